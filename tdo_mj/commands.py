@@ -1,0 +1,3 @@
+"""Registry of subcommands beyond ``check-model`` (filled as the package grows)."""
+
+REGISTRY: list = []

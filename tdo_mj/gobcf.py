@@ -1,0 +1,111 @@
+"""Generalised observability canonical form (GOBCF) of the flexible arm, SPEC section 3.
+
+``z = v(x)`` with ``z1 = [x1, ẋ1, ẍ1, x1⁽³⁾]``, ``z2 = [x2, ẋ2, ẍ2, x2⁽³⁾]`` (order
+``[z11, z12, z13, z14, z21, z22, z23, z24]``); ``v_inv`` is its explicit inverse (eq. 7);
+``y_i⁽⁴⁾ = a_i(x) + b_i(x) u_i``. Pure functions of arrays with the state on the last
+axis; complex input is allowed (the tests differentiate by complex step).
+"""
+
+import numpy as np
+
+from tdo_mj.models.flexarm import FlexArmParams
+
+
+def _parts(x: np.ndarray, p: FlexArmParams):
+    x1, v1, x2, v2, x3, v3, x4, v4 = np.moveaxis(np.asarray(x), -1, 0)
+    M = p.h5 + p.h2 * np.cos(x2) ** 2
+    S, C = np.sin(2 * x2), np.cos(2 * x2)
+    z13 = (-p.k1 * (x1 - x3) + p.h2 * S * v1 * v2) / M
+    z23 = -p.h1 * (p.k2 * (x2 - x4) + p.h6 * np.cos(x2) + 0.5 * p.h2 * S * v1**2)
+    z14 = (2 * p.h2 * S * v2 * z13 - p.k1 * (v1 - v3) + 2 * p.h2 * C * v1 * v2**2
+           + p.h2 * S * v1 * z23) / M
+    z24 = -p.h1 * (p.k2 * (v2 - v4) - p.h6 * np.sin(x2) * v2 + p.h2 * C * v1**2 * v2
+                   + p.h2 * S * v1 * z13)
+    return x1, v1, x2, v2, x3, x4, M, S, C, z13, z23, z14, z24
+
+
+def v(x: np.ndarray, p: FlexArmParams) -> np.ndarray:
+    """in: x (…, 8).  out: z (…, 8) = v(x)."""
+    x1, v1, x2, v2, _, _, _, _, _, z13, z23, z14, z24 = _parts(x, p)
+    return np.stack([x1, v1, z13, z14, x2, v2, z23, z24], axis=-1)
+
+
+def v_inv(z: np.ndarray, p: FlexArmParams) -> np.ndarray:
+    """in: z (…, 8).  out: x (…, 8) = v⁻¹(z), the explicit inverse of SPEC section 3."""
+    z11, z12, z13, z14, z21, z22, z23, z24 = np.moveaxis(np.asarray(z), -1, 0)
+    M = p.h5 + p.h2 * np.cos(z21) ** 2
+    S, C = np.sin(2 * z21), np.cos(2 * z21)
+    x3 = z11 + (M * z13 - p.h2 * S * z12 * z22) / p.k1
+    x4 = z21 + (z23 / p.h1 + p.h6 * np.cos(z21) + 0.5 * p.h2 * S * z12**2) / p.k2
+    v3 = z12 + (M * z14 - 2 * p.h2 * S * z22 * z13 - 2 * p.h2 * C * z12 * z22**2
+                - p.h2 * S * z12 * z23) / p.k1
+    v4 = z22 + (z24 / p.h1 - p.h6 * np.sin(z21) * z22 + p.h2 * C * z12**2 * z22
+                + p.h2 * S * z12 * z13) / p.k2
+    return np.stack([z11, z12, z21, z22, x3, v3, x4, v4], axis=-1)
+
+
+def a_b(x: np.ndarray, p: FlexArmParams) -> tuple[np.ndarray, np.ndarray]:
+    """in: x (…, 8).  out: a (…, 2), b (…, 2) with ``y_i⁽⁴⁾ = a_i + b_i u_i``.
+
+    Derived by differentiating z14, z24 once more along eq. 25 (the printed eq. 28 is
+    garbled; this form is checked against finite differences and complex-step
+    derivatives in the tests)."""
+    x1, v1, x2, v2, x3, x4, M, S, C, z13, z23, z14, z24 = _parts(x, p)
+    h1, h2, h3, h4, h6, k1, k2 = p.h1, p.h2, p.h3, p.h4, p.h6, p.k1, p.k2
+    a1 = (6 * h2 * C * (v2**2 * z13 + v1 * v2 * z23)
+          + h2 * S * (3 * v2 * z14 + 3 * z13 * z23 + v1 * z24 - 4 * v1 * v2**3)
+          - k1 * z13 + (k1**2 / h3) * (x1 - x3)) / M
+    a2 = -h1 * (k2 * z23 - (k2**2 / h4) * (x2 - x4)
+                - h6 * (np.cos(x2) * v2**2 + np.sin(x2) * z23)
+                - 2 * h2 * S * v1**2 * v2**2 + 4 * h2 * C * v1 * v2 * z13
+                + h2 * C * v1**2 * z23 + h2 * S * (z13**2 + v1 * z14))
+    b1 = k1 / (h3 * M)
+    b2 = np.broadcast_to(h1 * k2 / h4, np.shape(b1))
+    return np.stack([a1, a2], -1), np.stack([b1, b2], -1)
+
+
+def input_gain(y: np.ndarray, p: FlexArmParams) -> np.ndarray:
+    """in: y = [x1, x2] (…, 2).  out: b (…, 2) — depends on the output only (b̄ of IOLTDC)."""
+    x2 = np.asarray(y)[..., 1]
+    b1 = p.k1 / (p.h3 * (p.h5 + p.h2 * np.cos(x2) ** 2))
+    return np.stack([b1, np.broadcast_to(p.h1 * p.k2 / p.h4, np.shape(b1))], -1)
+
+
+def jacobian(x: np.ndarray, p: FlexArmParams) -> np.ndarray:
+    """in: x (8,).  out: ∂v/∂x (8×8), exact to round-off by complex-step differentiation
+    (the observability matrix Q of eq. 2, rows ordered as z)."""
+    h = 1e-30
+    x = np.asarray(x, dtype=float)
+    J = np.empty((8, 8))
+    for j in range(8):
+        xc = x.astype(complex)
+        xc[j] += 1j * h
+        J[:, j] = v(xc, p).imag / h
+    return J
+
+
+def _equilibrate(J: np.ndarray, passes: int = 4) -> np.ndarray:
+    """out: D1 J D2 with rows and columns scaled to unit max — same rank, and a condition
+    number that reflects geometry rather than units (k1 ~ 3e4 next to h5 ~ 0.08)."""
+    J = J.copy()
+    for _ in range(passes):
+        J /= np.maximum(np.abs(J).max(axis=1, keepdims=True), 1e-300)
+        J /= np.maximum(np.abs(J).max(axis=0, keepdims=True), 1e-300)
+    return J
+
+
+def transformability(p: FlexArmParams, n_samples: int = 200, seed: int = 0,
+                     scale: np.ndarray | None = None) -> dict:
+    """in: parameters, how many random states to sample.  out: ``{"min_rank", "samples",
+    "max_condition"}`` — the rank of the observability matrix at each sampled state
+    (the GOBCF transformability test of eq. 2), after row/column equilibration, counting
+    singular values above 1e-10 of the largest."""
+    rng = np.random.default_rng(seed)
+    scale = np.array([np.pi, 3, np.pi, 3, np.pi, 3, np.pi, 3]) if scale is None else scale
+    ranks, conds = [], []
+    for _ in range(n_samples):
+        x = rng.uniform(-1, 1, 8) * scale
+        sv = np.linalg.svd(_equilibrate(jacobian(x, p)), compute_uv=False)
+        ranks.append(int(np.sum(sv > sv[0] * 1e-10)))
+        conds.append(float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf"))
+    return {"samples": n_samples, "min_rank": min(ranks), "max_condition": max(conds)}

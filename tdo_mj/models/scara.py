@@ -1,0 +1,124 @@
+"""Horizontal two-link SCARA of the paper's section IV (SPEC section 7).
+
+State ``x = [q1, q̇1, q2, q̇2]`` (joint angles), output ``y = [q1, q2]``, input
+``u = [u1, u2]`` motor torques, amplified by the harmonic drives: joint torque ``N u``.
+No gravity acts on the vertical joint axes.
+"""
+
+from dataclasses import dataclass, fields, replace
+
+import mujoco
+import numpy as np
+
+from tdo_mj.models.inertia import first_moment, inertia_about_axis, subtree
+
+# Names in assets/scara.xml.
+LINKS = ("joint1", "joint2")
+MOTORS: tuple[str, ...] = ()
+ACTUATORS = ("motor1", "motor2")
+OUTPUTS = ("joint1", "joint2")
+STATE_NAMES = ("q1", "q1_dot", "q2", "q2_dot")
+
+
+@dataclass(frozen=True)
+class ScaraParams:
+    """Link data of section IV plus the drive (gear ratio, rotor inertia)."""
+
+    l1: float = 0.35  # link 1 length, m (paper)
+    l2: float = 0.20  # link 2 length, m (paper)
+    m1: float = 11.17  # kg (paper)
+    m2: float = 6.82  # kg (paper)
+    I1: float = 1.03  # kg m² about the centre of mass (paper)
+    I2: float = 0.224  # kg m² about the centre of mass (paper)
+    lc1: float = 0.30  # joint-to-centre-of-mass distance, m (paper "L1")
+    lc2: float = 0.28  # m (paper "L2")
+    N1: float = 100.0  # harmonic drive ratio (paper)
+    N2: float = 80.0  # (paper)
+    Jr1: float = 3.0e-5  # rotor inertia, kg m² — not in the paper: assets/README.md
+    Jr2: float = 1.0e-5  # kg m² — not in the paper: assets/README.md
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}
+
+    def coefficients(self) -> "ScaraCoefficients":
+        """out: the mass-matrix coefficients (what the dynamics depend on)."""
+        return ScaraCoefficients(
+            p1=self.I1 + self.m1 * self.lc1**2 + self.I2
+            + self.m2 * (self.l1**2 + self.lc2**2) + self.N1**2 * self.Jr1,
+            p2=self.m2 * self.l1 * self.lc2,
+            p3=self.I2 + self.m2 * self.lc2**2,
+            p4=self.I2 + self.m2 * self.lc2**2 + self.N2**2 * self.Jr2,
+            N1=self.N1, N2=self.N2,
+        )
+
+
+@dataclass(frozen=True)
+class ScaraCoefficients:
+    """``M = [[p1 + 2 p2 cos q2, p3 + p2 cos q2], [p3 + p2 cos q2, p4]]``, joint torque N u."""
+
+    p1: float
+    p2: float
+    p3: float
+    p4: float
+    N1: float
+    N2: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}
+
+    def scaled(self, s: float) -> "ScaraCoefficients":
+        """out: every inertia coefficient times s (a modelling error); gears unchanged."""
+        return replace(self, p1=self.p1 * s, p2=self.p2 * s, p3=self.p3 * s, p4=self.p4 * s)
+
+
+PAPER = ScaraParams()
+
+
+def mass_matrix(q2: np.ndarray | float, c: ScaraCoefficients) -> np.ndarray:
+    """in: q2 (…), coefficients.  out: M (…, 2, 2), the textbook two-link expression."""
+    cq = np.cos(q2)
+    m11 = c.p1 + 2 * c.p2 * cq
+    m12 = c.p3 + c.p2 * cq
+    m22 = np.broadcast_to(c.p4, np.shape(cq))
+    return np.stack([np.stack([m11, m12], -1), np.stack([m12, m22], -1)], -2)
+
+
+def coriolis(x: np.ndarray, c: ScaraCoefficients) -> np.ndarray:
+    """in: x (…, 4).  out: Coriolis/centrifugal forces (…, 2), so M q̈ + c = N u."""
+    _, v1, q2, v2 = np.moveaxis(np.asarray(x), -1, 0)
+    hs = c.p2 * np.sin(q2)
+    return np.stack([-hs * (2 * v1 * v2 + v2**2), hs * v1**2], -1)
+
+
+def dynamics(x: np.ndarray, u: np.ndarray, c: ScaraCoefficients) -> np.ndarray:
+    """in: x (…, 4), u (…, 2) motor torques.  out: ẋ (…, 4)."""
+    x = np.asarray(x)
+    tau = np.asarray(u) * np.array([c.N1, c.N2]) - coriolis(x, c)
+    qdd = np.linalg.solve(mass_matrix(x[..., 2], c), tau[..., None])[..., 0]
+    return np.stack([x[..., 1], qdd[..., 0], x[..., 3], qdd[..., 1]], -1)
+
+
+def identify(model: mujoco.MjModel) -> ScaraCoefficients:
+    """in: a compiled SCARA MJCF.  out: its mass-matrix coefficients and gears, read from
+    body inertias (forward kinematics at q = 0 and q2 = π/2), armatures and actuator gears."""
+    data = mujoco.MjData(model)
+    j1, j2 = (model.joint(n) for n in LINKS)
+    b1, b2 = int(j1.bodyid[0]), int(j2.bodyid[0])
+    tree1, tree2 = subtree(model, b1), subtree(model, b2)
+    arm1 = float(model.dof_armature[j1.dofadr[0]])
+    arm2 = float(model.dof_armature[j2.dofadr[0]])
+    data.qpos[:] = 0.0
+    mujoco.mj_kinematics(model, data)
+    i1, i2 = int(j1.id), int(j2.id)
+    m11_0 = inertia_about_axis(model, data, tree1, data.xanchor[i1], data.xaxis[i1]) + arm1
+    p3 = inertia_about_axis(model, data, tree2, data.xanchor[i2], data.xaxis[i2])
+    # p2 = m2 l1 lc2: link 2's first moment about its joint, dotted with link 1's vector.
+    mom2 = first_moment(model, data, tree2, data.xanchor[i2])
+    l1_vec = data.xanchor[i2] - data.xanchor[i1]
+    a = data.xaxis[i1]
+    l1_vec = l1_vec - (l1_vec @ a) * a
+    mom2 = mom2 - (mom2 @ a) * a
+    p2 = float(l1_vec @ mom2)
+    gear = [float(model.actuator(n).gear[0]) for n in ACTUATORS]
+    return ScaraCoefficients(p1=m11_0 - 2 * p2, p2=p2, p3=p3, p4=p3 + arm2, N1=gear[0],
+                             N2=gear[1])

@@ -1,0 +1,73 @@
+"""The analytic reference plant: a robot's equations integrated directly (classical RK4)."""
+
+from collections.abc import Callable
+
+import numpy as np
+
+from tdo_mj.models import ROBOTS
+
+
+class AnalyticPlant:
+    """in: motor torques u (held)  out: state x in the paper's order, as :class:`Plant`.
+
+    ``kind`` names the robot (``flexarm``: eq. 25 with any :class:`FlexArmParams`, the
+    paper's printed set included; ``scara``: :class:`ScaraCoefficients`).
+    """
+
+    def __init__(self, kind: str, params: object, physics_dt: float):
+        self.kind = kind
+        self.robot = ROBOTS[kind]
+        self.params = params
+        self.physics_dt = float(physics_dt)
+        self._f: Callable[[np.ndarray, np.ndarray], np.ndarray] = (
+            lambda x, u: self.robot.dynamics(x, u, params))
+        self._nl = len(self.robot.LINKS)
+        self.n_inputs = len(self.robot.ACTUATORS)
+        self.n_state = 2 * (len(self.robot.LINKS) + len(self.robot.MOTORS))
+        self._x = np.zeros(self.n_state)
+        self._u = np.zeros(self.n_inputs)
+        self._steps = 0
+
+    @property
+    def time(self) -> float:
+        return self._steps * self.physics_dt
+
+    def reset(self, x0: np.ndarray) -> None:
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (self.n_state,):
+            raise ValueError(f"initial state: expected {self.n_state} values, got {x0.shape}")
+        self._x = x0.copy()
+        self._u = np.zeros(self.n_inputs)
+        self._steps = 0
+
+    def set_torque(self, u: np.ndarray) -> None:
+        self._u[:] = u
+
+    def step(self, n: int = 1) -> None:
+        f, h, u, x = self._f, self.physics_dt, self._u, self._x
+        for _ in range(n):
+            k1 = f(x, u)
+            k2 = f(x + 0.5 * h * k1, u)
+            k3 = f(x + 0.5 * h * k2, u)
+            k4 = f(x + h * k3, u)
+            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        self._x = x
+        self._steps += n
+
+    def state(self, out: np.ndarray | None = None) -> np.ndarray:
+        if out is None:
+            return self._x.copy()
+        out[:] = self._x
+        return out
+
+    def link_angles(self) -> np.ndarray:
+        return self._x[0: 2 * self._nl: 2].copy()
+
+    def link_rates(self) -> np.ndarray:
+        return self._x[1: 2 * self._nl: 2].copy()
+
+    def motor_angles(self) -> np.ndarray:
+        return self._x[2 * self._nl::2].copy()
+
+    def motor_rates(self) -> np.ndarray:
+        return self._x[2 * self._nl + 1::2].copy()

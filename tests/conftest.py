@@ -1,0 +1,33 @@
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+FLEXARM = ROOT / "assets" / "flexarm.xml"
+SCARA = ROOT / "assets" / "scara.xml"
+MODELS = [FLEXARM, SCARA]
+
+
+def run_cli(*args: str, cwd: Path | None = None,
+            timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run ``tdo-mj`` as a user would (a fresh interpreter), capturing its output."""
+    return subprocess.run([sys.executable, "-m", "tdo_mj", *args], capture_output=True,
+                          text=True, cwd=cwd or ROOT, timeout=timeout)
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> None:
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+
+
+@pytest.fixture
+def flexarm_plant():
+    from tdo_mj.plants import MujocoPlant
+
+    return MujocoPlant(FLEXARM)
