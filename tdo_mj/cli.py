@@ -2,13 +2,22 @@
 a UserError becomes one line on stderr and exit status 2."""
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
 
 from tdo_mj.errors import UserError
 
+_NUM = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+# "-74.3-131j" is a value (a complex pole), not an option.
+_NEGATIVE_NUMBER = re.compile(rf"^-{_NUM}([-+]{_NUM}[jJ])?$|^-{_NUM}[jJ]$")
+
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
     def error(self, message: str) -> None:  # one line, exit 2, no usage block
         raise UserError(f"{self.prog}: {message}")
 

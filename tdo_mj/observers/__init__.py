@@ -1,0 +1,10 @@
+"""Observers behind one contract (:mod:`tdo_mj.observers.base`): the time delay observer
+(paper's and input-aware forms), numerical differentiation and the true-state oracle;
+gain design and error analysis in :mod:`tdo_mj.observers.design`."""
+
+from tdo_mj.observers.base import Observer
+from tdo_mj.observers.numdiff import NumericalDifferentiator
+from tdo_mj.observers.oracle import Oracle
+from tdo_mj.observers.tdo import TimeDelayObserver
+
+__all__ = ["NumericalDifferentiator", "Observer", "Oracle", "TimeDelayObserver"]

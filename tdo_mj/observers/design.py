@@ -1,0 +1,175 @@
+"""TDO gain design and error analysis (paper eqs. 15-24 as corrected in SPEC section 4).
+
+Pure functions. Sign convention: K multiplies ``ẑ1 − y`` (eq. 13), gains are negative.
+Error characteristic polynomial with ``c = (1 − α)/(αL)``::
+
+    s (s + c) (s^(n-1) − K1 s^(n-2) − … − K_(n-1)) − K_n/(αL) = 0
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import polynomial as P
+
+from tdo_mj.errors import UserError
+
+
+@dataclass(frozen=True)
+class Design:
+    """One admissible solution of the gain selection."""
+
+    alpha: float
+    K: tuple[float, ...]
+    poles: tuple[complex, ...]  # recomputed from (K, alpha, L)
+    L: float
+
+    @property
+    def steady_factor(self) -> float:
+        return steady_factor(self.K)
+
+    def as_json(self) -> dict:
+        return {"alpha": self.alpha, "K": list(self.K),
+                "poles": [[p.real, p.imag] for p in self.poles],
+                "steady_factor": self.steady_factor}
+
+
+def char_poly(K: np.ndarray, alpha: float, L: float) -> np.ndarray:
+    """in: gains K (n,), α, L.  out: monic coefficients, highest power first, of the error
+    characteristic polynomial (degree n + 1)."""
+    K = np.asarray(K, float)
+    n = len(K)
+    c = (1 - alpha) / (alpha * L)
+    inner = np.concatenate([[1.0], -K[: n - 1]])  # s^(n-1) − K1 s^(n-2) − … − K_(n-1)
+    poly = np.polymul([1.0, c, 0.0], inner)
+    poly[-1] -= K[-1] / (alpha * L)
+    return poly
+
+
+def error_poles(K: np.ndarray, alpha: float, L: float) -> np.ndarray:
+    """in: K, α, L.  out: the n + 1 poles of the observation-error dynamics."""
+    return _sorted(np.roots(char_poly(K, alpha, L)))
+
+
+def augmented_error_matrix(K: np.ndarray, alpha: float, L: float) -> np.ndarray:
+    """out: Ã of eq. 15 for ẽ = [e1..e_n, ė_n]: ė_j = e_(j+1) + K_j e1 (j < n),
+    ė_n = e_(n+1), ė_(n+1) = (K_n e1 − (1 − α) e_(n+1)) / (αL). Its eigenvalues are
+    :func:`error_poles`."""
+    K = np.asarray(K, float)
+    n = len(K)
+    A = np.zeros((n + 1, n + 1))
+    for j in range(n - 1):
+        A[j, j + 1] = 1.0
+        A[j, 0] += K[j]
+    A[n - 1, n] = 1.0
+    A[n, 0] = K[-1] / (alpha * L)
+    A[n, n] = -(1 - alpha) / (alpha * L)
+    return A
+
+
+def steady_factor(K: np.ndarray) -> float:
+    """out: sqrt(1 + K1² + … + K_(n-1)²) / |K_n| — eq. 19's gain on β."""
+    K = np.asarray(K, float)
+    return float(np.sqrt(1 + np.sum(K[:-1] ** 2)) / abs(K[-1]))
+
+
+def theorem1(K: np.ndarray, alpha: float, L: float, P_: float, Psi: float,
+             Phi: float) -> dict[str, float]:
+    """in: K, α, L and the bounds |a| < P, |ψ| < Ψ, |φ| < Φ.  out: β, the steady-state bound
+    ``steady_factor · β`` (eq. 19) and the ball radius ``δ = ‖T⁻¹‖‖T‖ · steady_factor · β``
+    (eq. 18), with T the eigenvector transform of Ã."""
+    beta = (1 - alpha) * P_ + alpha * L * Psi + alpha * Phi
+    _, V = np.linalg.eig(augmented_error_matrix(K, alpha, L))
+    cond = float(np.linalg.norm(V, 2) * np.linalg.norm(np.linalg.inv(V), 2))
+    f = steady_factor(K)
+    return {"beta": beta, "steady_bound": f * beta, "delta": cond * f * beta,
+            "cond_T": cond}
+
+
+def steady_error(K: np.ndarray, alpha: float, a: float) -> np.ndarray:
+    """out: the continuous-time steady error of ẑ for a constant ``y⁽ⁿ⁾ = a``:
+    ``e1 = (1 − α) a / K_n`` and ``e_(j+1) = −K_j (1 − α) a / K_n`` (j < n); the top one
+    equals ``−(Σ 1/|p|) a`` over the error poles."""
+    K = np.asarray(K, float)
+    e1 = (1 - alpha) * a / K[-1]
+    return np.concatenate([[e1], -K[:-1] * e1])
+
+
+def design(poles: list[complex], L: float) -> list[Design]:
+    """in: n + 1 desired poles (conjugate pairs), sample time L.  out: every admissible
+    (α ∈ (0, 1), real K) solution, each checked by recomputing its poles.
+    Raises UserError naming the condition that fails when there is none."""
+    poles = [complex(p) for p in poles]
+    _check_poles(poles, L)
+    A = np.real(np.poly(poles))[1:]  # A1 .. A_(n+1)
+    n = len(poles) - 1
+    # K_j as polynomials in c (low power first): K1 = c − A1, K_j = −A_j − c K_(j−1).
+    Kc = [np.array([-A[0], 1.0])]
+    for j in range(1, n - 1):
+        Kc.append(P.polysub([-A[j]], P.polymulx(Kc[-1])))
+    if n == 1:
+        roots = np.array([A[0]], dtype=complex)  # s(s + c) − K1/(αL): c = A1
+        constraint = "c = A1"
+    else:
+        g = P.polyadd([A[n - 1]], P.polymulx(Kc[n - 2]))  # A_n + c K_(n−1)(c) = 0
+        roots = P.polyroots(g)
+        constraint = f"A{n} + c·K{n - 1}(c) = 0"
+    out = []
+    for c in roots:
+        if abs(c.imag) > 1e-9 * max(1.0, abs(c.real)) or c.real <= 0:
+            continue
+        c = float(c.real)
+        alpha = 1.0 / (1.0 + c * L)
+        K = [float(P.polyval(c, k)) for k in Kc] + [float(-alpha * L * A[n])]
+        got = error_poles(np.array(K), alpha, L)
+        want = _sorted(np.array(poles))
+        if np.all(np.abs(got - want) <= 1e-6 * np.maximum(np.abs(want), 1.0)):
+            out.append(Design(alpha, tuple(K), tuple(complex(p) for p in got), L))
+    if not out:
+        rs = ", ".join(_fmt(r) for r in roots)
+        extra = ""
+        if n == 2:
+            extra = (f"; for n = 2 a real c needs A1² ≥ 4·A2, here A1² = {A[0] ** 2:.6g} < "
+                     f"4·A2 = {4 * A[1]:.6g}" if A[0] ** 2 < 4 * A[1] else "")
+        raise UserError(f"poles {' '.join(_fmt(p) for p in poles)}: no admissible solution — "
+                        f"the constraint {constraint} has no real root c > 0 (roots: {rs})"
+                        f"{extra}")
+    return out
+
+
+def _check_poles(poles: list[complex], L: float) -> None:
+    if not (np.isfinite(L) and L > 0):
+        raise UserError(f"--L: must be a positive sample time, got {L}")
+    if len(poles) < 2:
+        raise UserError(f"--poles: need n + 1 ≥ 2 poles for an n-state subsystem, got "
+                        f"{len(poles)}")
+    for p in poles:
+        if not np.isfinite(p):
+            raise UserError(f"--poles: {p} is not finite")
+        if p.real >= 0:
+            raise UserError(f"--poles: {_fmt(p)} is not in the open left half-plane")
+    rest = [p for p in poles if p.imag != 0]
+    while rest:
+        p = rest.pop()
+        match = [q for q in rest if abs(q - p.conjugate()) <= 1e-9 * abs(p)]
+        if not match:
+            raise UserError(f"--poles: complex pole {_fmt(p)} needs its conjugate "
+                            f"{_fmt(p.conjugate())}")
+        rest.remove(match[0])
+
+
+def _sorted(p: np.ndarray) -> np.ndarray:
+    return np.array(sorted(np.asarray(p, complex), key=lambda z: (round(z.real, 6), z.imag)))
+
+
+def _fmt(p: complex) -> str:
+    p = complex(p)
+    return f"{p.real:.6g}" if p.imag == 0 else f"{p.real:.6g}{p.imag:+.6g}j"
+
+
+def parse_pole(text: str) -> complex:
+    """in: '-5', '-74.3+131j'.  out: the complex number; UserError when it is not one."""
+    try:
+        return complex(text.replace(" ", "").replace("i", "j"))
+    except ValueError:
+        raise UserError(f"--poles: {text!r} is not a number (write complex poles as a+bj)") \
+            from None

@@ -1,0 +1,62 @@
+"""Numerical differentiation, the paper's baseline (SPEC section 5).
+
+Causal backward differences of the measured output: ``ẑ_(j+1) = ∇ʲ y(k) / Lʲ`` and
+``d = ∇ⁿ y(k) / Lⁿ``. ``∇ʲ y / Lʲ`` equals ``y⁽ʲ⁾`` exactly for polynomials of degree ≤ j,
+and ``y⁽ʲ⁾(t − jL/2)`` exactly for degree j + 1 (its lag).
+"""
+
+from math import comb
+
+import numpy as np
+
+from tdo_mj.observers.base import offsets
+
+
+def difference_matrix(n: int, L: float) -> np.ndarray:
+    """out: D (n+1 × n+1) with ``D @ [y(k), y(k−1), …, y(k−n)] = [y, ∇y/L, …, ∇ⁿy/Lⁿ]``."""
+    D = np.zeros((n + 1, n + 1))
+    for j in range(n + 1):
+        for m in range(j + 1):
+            D[j, m] = (-1) ** m * comb(j, m) / L**j
+    return D
+
+
+class NumericalDifferentiator:
+    """in: y(k)  out: z_hat (backward differences), d_hat = ∇ⁿy(k)/Lⁿ, a_hat = d_hat.
+
+    Before n samples have arrived the history is padded with y(0) (derivatives start at 0).
+    """
+
+    def __init__(self, degrees: tuple[int, ...], L: float):
+        self.degrees = tuple(int(n) for n in degrees)
+        self.q = len(self.degrees)
+        self.L = float(L)
+        nmax = max(self.degrees)
+        self._D = difference_matrix(nmax, self.L)
+        self._hist = np.zeros((nmax + 1, self.q))
+        self._out = np.zeros((nmax + 1, self.q))
+        self.z_hat = np.zeros(sum(self.degrees))
+        self.d_hat = np.zeros(self.q)
+        self.a_hat = self.d_hat
+        self._z0 = offsets(self.degrees)
+        idx_z, idx_d = [], []
+        for i, n in enumerate(self.degrees):
+            idx_z += [j * self.q + i for j in range(n)]
+            idx_d.append(n * self.q + i)
+        self._i_z = np.array(idx_z, dtype=np.intp)
+        self._i_d = np.array(idx_d, dtype=np.intp)
+
+    def reset(self, y0: np.ndarray) -> None:
+        self._hist[:] = y0
+        self._emit()
+
+    def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
+        np.copyto(self._hist[1:], self._hist[:-1])
+        self._hist[0] = y
+        self._emit()
+
+    def _emit(self) -> None:
+        np.dot(self._D, self._hist, out=self._out)
+        flat = self._out.reshape(-1)
+        np.take(flat, self._i_z, out=self.z_hat)
+        np.take(flat, self._i_d, out=self.d_hat)
