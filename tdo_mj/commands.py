@@ -30,4 +30,20 @@ def add_design_gains(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_design_gains)
 
 
-REGISTRY: list = [add_design_gains]
+def _run(args: argparse.Namespace) -> int:
+    from tdo_mj import run_cmd
+
+    sc, _, doc = run_cmd.run_scenario(args.scenario, args.out)
+    run_cmd.print_table(sc, doc)
+    print(f"\nmetrics: {args.out}/{sc.name}/metrics.json")
+    return 0
+
+
+def add_run(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run a scenario YAML: every variant, a table, metrics.json")
+    p.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
+    p.add_argument("--out", default="logs", help="output folder (default logs/)")
+    p.set_defaults(func=_run)
+
+
+REGISTRY: list = [add_design_gains, add_run]

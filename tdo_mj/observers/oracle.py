@@ -22,6 +22,7 @@ class Oracle:
         self.d_hat = np.zeros(2)
         self.a_hat = np.zeros(2)
         self._x_prev = None
+        self.x_true: np.ndarray | None = None
 
     def reset(self, y0: np.ndarray, x: np.ndarray | None = None) -> None:
         self.d_hat[:] = 0.0
@@ -51,6 +52,7 @@ class Oracle:
         else:
             self.z_hat[:] = x
         self._x_prev = np.array(x, dtype=float)
+        self.x_true = self._x_prev
 
 
 __all__ = ["Oracle", "flexarm"]

@@ -68,6 +68,7 @@ class TimeDelayObserver:
         self.q = len(self.Ks)
         self.p = int(n_inputs)
         self.input_gain = input_gain
+        self.input_aware = input_gain is not None
         self._M = tdo_matrix(self.Ks, self.alphas, self.L, np.zeros((self.q, self.p)))
         self._ns = sum(n + 1 for n in self.degrees)
         self._S = np.zeros(self._ns + self.q + self.p)

@@ -1,0 +1,56 @@
+"""Metrics of a trace: tracking (RMS against the desired response, overshoot, settling and
+rise time of each output's step), estimation RMS per canonical state, peak torque."""
+
+import numpy as np
+
+from tdo_mj.trace import Trace
+
+Z_NAMES = {"flexarm": ("z11", "z12", "z13", "z14", "z21", "z22", "z23", "z24"),
+           "scara": ("q1", "q1_dot", "q2", "q2_dot")}
+OUTPUTS = {"flexarm": ("link1", "link2"), "scara": ("joint1", "joint2")}
+
+
+def _f(v) -> float | None:
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def step_metrics(t: np.ndarray, y: np.ndarray, y0: float, target: float) -> dict:
+    """in: time, output, start, target.  out: overshoot (% of the step), 2 % settling time,
+    10–90 % rise time (None where undefined)."""
+    step = target - y0
+    if step == 0 or len(y) == 0 or not np.isfinite(y).all():
+        return {"overshoot_pct": None, "settling_time_s": None, "rise_time_s": None}
+    s = (y - y0) / step
+    over = max(0.0, float(s.max() - 1.0) * 100)
+    outside = np.nonzero(np.abs(s - 1.0) > 0.02)[0]
+    settle = None if len(outside) and outside[-1] == len(s) - 1 else (
+        float(t[outside[-1] + 1]) if len(outside) else 0.0)
+    i10, i90 = np.argmax(s >= 0.1), np.argmax(s >= 0.9)
+    rise = float(t[i90] - t[i10]) if s.max() >= 0.9 else None
+    return {"overshoot_pct": over, "settling_time_s": settle, "rise_time_s": rise}
+
+
+def metrics(tr: Trace, kind: str, target: list[float] | None) -> dict:
+    """in: a trace, the robot kind, the step targets (None for a sine).  out: the metrics
+    object of metrics.json for this variant."""
+    n = tr.n_written
+    t, y, yd = tr.t[:n], tr.y_true[:n], tr.y_d[:n, :, 0]
+    tracking = {}
+    for i, name in enumerate(OUTPUTS[kind]):
+        m = {"rms": _f(np.sqrt(np.mean((y[:, i] - yd[:, i]) ** 2)))}
+        if target is not None:
+            m.update(step_metrics(t, y[:, i], float(tr.y_true[0, i]), target[i]))
+        tracking[name] = m
+    est = {}
+    with np.errstate(all="ignore"):
+        for j, name in enumerate(Z_NAMES[kind]):
+            est[name] = _f(np.sqrt(np.mean((tr.z_hat[:n, j] - tr.z_true[:n, j]) ** 2)))
+        d_err = tr.d_hat[1:n] - tr.d_true[1:n]
+        order = 4 if kind == "flexarm" else 2
+        for i in range(2):
+            est[f"y{i + 1}_d{order}"] = _f(np.sqrt(np.mean(d_err[:, i] ** 2)))
+    sim_s = float(t[-1]) if n else 0.0
+    return {"diverged": tr.diverged, "diverged_at": tr.diverged_at, "tracking": tracking,
+            "estimation_rms": est, "u_peak": [_f(v) for v in np.nanmax(np.abs(tr.u[:n]), 0)],
+            "realtime_factor": _f(sim_s / tr.wall_s) if tr.wall_s > 0 else None}

@@ -1,0 +1,219 @@
+"""The closed loop at the control rate (SPEC section 1; STYLE: the hot loop reads top to
+bottom). Each tick k:
+
+    measure y(k) → observer.update(y(k), u(k−1)) → controller → apply u(k) (zero-order
+    hold) → advance physics L / physics_dt steps → write the tick into the trace buffers
+
+No file I/O, logging calls or array allocation happen inside the tick beyond what the
+observer and controller do (the paper-form TDO allocates none). A variant whose state turns
+non-finite or leaves ``max_abs_state`` stops there and is marked diverged at t.
+
+Custom control law (``controller: {kind: callback, callback: "module:function"}``)::
+
+    def law(k: int, t: float, obs, yd: np.ndarray, y: np.ndarray, u: np.ndarray) -> None
+
+``obs`` keeps the observer contract (``obs.z_hat``, ``obs.d_hat``, ``obs.a_hat``), ``yd`` is
+``(q, n + 1)`` (desired output and derivatives), ``y`` the measurement; write the torques
+into ``u`` (it holds u(k−1) on entry).
+"""
+
+import sys
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from tdo_mj import controllers, gobcf, reference
+from tdo_mj.models import flexarm, scara
+from tdo_mj.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
+from tdo_mj.plants import AnalyticPlant, MujocoPlant
+from tdo_mj.scenario import Scenario, Variant, _import_callback
+from tdo_mj.sensors import Sensor, quantum
+
+_INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+
+
+@dataclass
+class Built:
+    """The parts of one variant, ready to run."""
+
+    plant: object
+    true_params: object
+    model_params: object
+    sensor: Sensor
+    observer: object
+    controller: object
+    Yd: np.ndarray
+    x0: np.ndarray
+    n_sub: int
+    L: float
+    N: int
+    n_deg: int
+
+
+def make_plant(sc: Scenario):
+    """out: (plant, its true parameters)."""
+    if sc.backend == "mujoco":
+        plant = MujocoPlant(sc.model, physics_dt=sc.physics_dt)
+        if sc.integrator:
+            plant.model.opt.integrator = _INTEGRATORS[sc.integrator]
+        if sc.friction_coulomb or sc.friction_viscous:
+            plant.set_friction(sc.friction_coulomb, sc.friction_viscous)
+        return plant, plant.robot.identify(plant.model)
+    mp = MujocoPlant(sc.model)
+    if sc.params == "paper":
+        params = flexarm.PAPER if sc.kind == "flexarm" else scara.PAPER.coefficients()
+    else:
+        params = mp.robot.identify(mp.model)
+    dt = sc.physics_dt if sc.physics_dt is not None else mp.physics_dt
+    return AnalyticPlant(sc.kind, params, dt), params
+
+
+def initial_state(sc: Scenario, params) -> np.ndarray:
+    if isinstance(sc.initial_state, list):
+        return np.array(sc.initial_state, dtype=float)
+    if sc.kind == "flexarm":
+        if sc.initial_state == "paper":
+            return flexarm.PAPER_INITIAL_STATE.copy()
+        return flexarm.static_rest_state(np.pi / 2, params)  # the paper's pose, springs at rest
+    return np.zeros(4)
+
+
+def build(sc: Scenario, v: Variant) -> Built:
+    plant, true_params = make_plant(sc)
+    model_params = (true_params.scaled_h(sc.model_scale) if sc.kind == "flexarm"
+                    else true_params.scaled(sc.model_scale))
+    L = 1.0 / sc.rate
+    dt = plant.physics_dt
+    n_sub = round(L / dt)
+    N = round(sc.duration / L) + 1
+    n_deg = 4 if sc.kind == "flexarm" else 2
+    q_res = None if sc.counts_per_rev is None else quantum(sc.counts_per_rev, sc.gear, sc.side)
+    # one Generator per sensor from the scenario seed; every variant sees the same noise
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([sc.seed, 0])))
+    sensor = Sensor(2, q_res, sc.noise_std, sc.delay, rng)
+    if sc.kind == "flexarm":
+        b_model = controllers.arm_input_gain(model_params)
+    else:
+        b_model = controllers.scara_input_gain(model_params)
+    o = v.observer
+    if o.kind == "oracle":
+        obs = Oracle(sc.kind, true_params)
+    elif o.kind == "numdiff":
+        obs = NumericalDifferentiator((n_deg, n_deg), L)
+    else:
+        ig = (lambda y: np.diag(b_model(y))) if o.kind == "tdo-ia" else None
+        obs = TimeDelayObserver([np.array(k) for k in o.K], o.alpha, L, 2, input_gain=ig)
+    tl = None if sc.torque_limit is None else np.array(sc.torque_limit)
+    if sc.controller == "iolc":
+        ctl = controllers.IOLC(sc.poles, model_params, tl)
+    elif sc.controller in ("ioltdc", "tdc"):
+        ctl = controllers.TDE(sc.poles, 2, b_model, tl)
+    else:
+        ctl = _Callback(_import_callback(sc.callback, sc.path.parent if sc.path else None), L)
+    x0 = initial_state(sc, true_params)
+    y0 = x0[[0, 2]]
+    r = sc.reference
+    if r["kind"] == "step":
+        Yd = reference.step_response(y0, np.array(r["target"]), r["model_poles"], L, N)
+    else:
+        off = np.array(r["offset"]) if r.get("offset") is not None else y0
+        Yd = reference.sine(off, np.array(r["amplitude"]), np.array(r["frequency_hz"]), n_deg,
+                            L, N)
+    return Built(plant, true_params, model_params, sensor, obs, ctl, Yd, x0, n_sub, L, N, n_deg)
+
+
+class _Callback:
+    def __init__(self, fn, L: float):
+        self.fn, self.L = fn, L
+        self.u = np.zeros(2)
+        self.k = 0
+
+    def reset(self) -> None:
+        self.u[:] = 0.0
+        self.k = 0
+
+    def __call__(self, obs, yd, y):
+        self.fn(self.k, self.k * self.L, obs, yd, y, self.u)
+        self.k += 1
+        return self.u
+
+
+def run_variant(sc: Scenario, v: Variant, progress: bool = False):
+    """in: scenario, variant.  out: its Trace (true and estimated signals, control, flags)."""
+    from tdo_mj.trace import Trace
+
+    b = build(sc, v)
+    plant, sensor, obs, ctl, Yd = b.plant, b.sensor, b.observer, b.controller, b.Yd
+    nz = 2 * b.n_deg
+    tr = Trace.allocate(v.name, b.N, b.L, plant.n_state, 2, nz, 2, b.n_deg)
+    X, Ym, Yt, Z, Dh, U = tr.x, tr.y_meas, tr.y_true, tr.z_hat, tr.d_hat, tr.u
+    bound, n_sub = sc.max_abs_state, b.n_sub
+    plant.reset(b.x0)
+    ctl.reset()
+    u_prev = np.zeros(2)
+    x = np.empty(plant.n_state)
+    every = max(b.N // 20, 1) if progress and sys.stderr.isatty() and b.N > 2000 else 0
+    t0 = time.perf_counter()
+    for k in range(b.N):
+        plant.state(out=x)
+        y_true = x[0:4:2]
+        y = sensor.measure(y_true)
+        if k == 0:
+            if isinstance(obs, Oracle):
+                obs.reset(y, x)
+            else:
+                obs.reset(y)
+        else:
+            obs.update(y, u_prev, x)
+        u = ctl(obs, Yd[k], y)
+        X[k] = x
+        Yt[k] = y_true
+        Ym[k] = y
+        Z[k] = obs.z_hat
+        Dh[k] = obs.d_hat
+        U[k] = u
+        tr.n_written = k + 1
+        if not (np.isfinite(u).all() and np.abs(x).max() <= bound):
+            tr.diverged, tr.diverged_at = True, k * b.L
+            break
+        plant.set_torque(u)
+        plant.step(n_sub)
+        u_prev[:] = u
+        if every and k % every == 0:
+            print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr, flush=True)
+    tr.wall_s = time.perf_counter() - t0
+    if every:
+        print(f"\r  {v.name}: done in {tr.wall_s:.1f} s", file=sys.stderr)
+    tr.y_d[:] = Yd
+    _fill_truth(tr, sc.kind, b.true_params)
+    tr.meta = {"L": b.L, "n_sub": n_sub, "physics_dt": plant.physics_dt, "kind": sc.kind,
+               "observer": v.observer.kind, "gains": v.observer.gains_label}
+    return tr
+
+
+def _fill_truth(tr, kind: str, params) -> None:
+    """After the loop: true canonical states and y⁽ⁿ⁾ from the state trace (vectorised)."""
+    n = tr.n_written
+    X, U = tr.x[:n], tr.u[:n]
+    finite = np.isfinite(X).all(axis=1)
+    with np.errstate(all="ignore"):
+        tr.z_true = np.full_like(tr.z_hat, np.nan)
+        tr.d_true = np.full_like(tr.d_hat, np.nan)
+        if kind == "flexarm":
+            tr.z_true[:n][finite] = gobcf.v(X[finite], params)
+            a, bb = gobcf.a_b(X[:-1], params)
+            tr.d_true[1:n] = a + bb * U[:-1]
+        else:
+            tr.z_true[:n] = X
+            if n > 1:
+                tr.d_true[1:n] = scara.dynamics(X[:-1], U[:-1], params)[:, [1, 3]]
+
+
+def run(sc: Scenario, progress: bool = False) -> dict:
+    """in: a validated scenario.  out: {variant name: Trace} — every variant runs, diverged
+    ones included. Same scenario and seed → bit-identical traces."""
+    return {v.name: run_variant(sc, v, progress) for v in sc.variants}
