@@ -182,6 +182,9 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False):
             break
         plant.set_torque(u)
         plant.step(n_sub)
+        if plant.unstable():  # MuJoCo reset the state after a blow-up inside the step
+            tr.diverged, tr.diverged_at = True, (k + 1) * b.L
+            break
         u_prev[:] = u
         if every and k % every == 0:
             print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr, flush=True)

@@ -54,6 +54,10 @@ class AnalyticPlant:
         self._x = x
         self._steps += n
 
+    def unstable(self) -> bool:
+        """out: True once the integrated state is no longer finite."""
+        return not bool(np.isfinite(self._x).all())
+
     def state(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
             return self._x.copy()

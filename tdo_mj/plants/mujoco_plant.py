@@ -84,6 +84,9 @@ class MujocoPlant:
         self.n_state = 2 * len(joints)
         self.physics_dt = float(m.opt.timestep)
         self._buf = np.empty(len(joints))
+        self._badq = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._badv = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+        self._badc = int(mujoco.mjtWarning.mjWARN_BADCTRL)
 
     @property
     def time(self) -> float:
@@ -149,6 +152,12 @@ class MujocoPlant:
             self.model.dof_frictionloss[dofs] = coulomb
         if viscous is not None:
             self.model.dof_damping[dofs] = viscous
+
+    def unstable(self) -> bool:
+        """out: True once MuJoCo has flagged a bad acceleration, velocity or control (it then
+        resets the state silently, so a finite state alone does not prove a sane run)."""
+        w = self.data.warning
+        return bool(w[self._badq].number or w[self._badv].number or w[self._badc].number)
 
     def warnings(self) -> dict[str, int]:
         """out: MuJoCo warnings raised so far, by name (empty when none)."""
