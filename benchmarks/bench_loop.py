@@ -23,7 +23,7 @@ DURATION = 1.0  # the input-aware TDO + IOLTDC loop drifts unstable after ~1.5 s
 
 def _scenario(physics_dt: float) -> scenario.Scenario:
     d = yaml.load((ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml").read_text(),
-                  Loader=scenario._Loader)
+                  Loader=scenario.YamlLoader)
     d["plant"]["model"] = str(ROOT / "assets" / "flexarm.xml")
     d["plant"]["physics_dt"] = physics_dt
     d["duration"] = DURATION

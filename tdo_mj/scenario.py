@@ -17,12 +17,12 @@ from tdo_mj.errors import UserError
 from tdo_mj.paths import resolve
 
 
-class _Loader(yaml.SafeLoader):
+class YamlLoader(yaml.SafeLoader):
     """SafeLoader that reads YAML 1.2 floats (``1e4``, ``1.0e-3``), which YAML 1.1 leaves
     as strings."""
 
 
-_Loader.add_implicit_resolver(
+YamlLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
                 |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
@@ -181,7 +181,7 @@ def load(path: str | Path) -> Scenario:
         raise UserError(f"{p}: no such scenario file")
     text = p.read_text()
     try:
-        data = yaml.load(text, Loader=_Loader)
+        data = yaml.load(text, Loader=YamlLoader)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark else ""

@@ -16,7 +16,7 @@ SHIPPED = sorted(SCEN.glob("*.yaml"))
 
 
 def _short(path: Path, tmp_path: Path, duration: float = 0.3, **over) -> Path:
-    d = yaml.load(path.read_text(), Loader=scenario._Loader)
+    d = yaml.load(path.read_text(), Loader=scenario.YamlLoader)
     d["duration"] = duration
     d["plant"]["model"] = str(ROOT / "assets" / Path(d["plant"]["model"]).name)
     for k, v in over.items():
@@ -155,7 +155,7 @@ def test_callback_controller(tmp_path):
 
 # --- Show 5: malformed scenarios -------------------------------------------------------------
 
-GOOD = yaml.load((SCEN / "scara-tdc-paper.yaml").read_text(), Loader=scenario._Loader)
+GOOD = yaml.load((SCEN / "scara-tdc-paper.yaml").read_text(), Loader=scenario.YamlLoader)
 GOOD["plant"]["model"] = str(ROOT / "assets" / "scara.xml")
 
 
@@ -172,7 +172,7 @@ def _with(path: str, value):
     return yaml.safe_dump(d)
 
 
-ARM = yaml.load((SCEN / "flexarm-ioltdc-paper.yaml").read_text(), Loader=scenario._Loader)
+ARM = yaml.load((SCEN / "flexarm-ioltdc-paper.yaml").read_text(), Loader=scenario.YamlLoader)
 ARM["plant"]["model"] = str(ROOT / "assets" / "flexarm.xml")
 ARM["variants"][1]["observer"]["gains"] = {"K": [[-380, -57610, -5456737, -4862789]] * 2,
                                            "alpha": [0.8, 1.2]}

@@ -8,7 +8,7 @@ Uses the plant's own parameters (identified from the MJCF, or the analytic set).
 import numpy as np
 
 from tdo_mj import gobcf
-from tdo_mj.models import flexarm, scara
+from tdo_mj.models import scara
 
 
 class Oracle:
@@ -54,5 +54,3 @@ class Oracle:
         self._x_prev = np.array(x, dtype=float)
         self.x_true = self._x_prev
 
-
-__all__ = ["Oracle", "flexarm"]
