@@ -11,6 +11,7 @@
 controller's model only (the modelling-error scale never touches the plant).
 """
 
+import math
 from collections.abc import Callable
 from functools import lru_cache
 
@@ -92,8 +93,19 @@ class TDE(_Law):
 
 
 def arm_input_gain(model_params) -> Callable[[np.ndarray], np.ndarray]:
-    """out: y ↦ b̄(y) = [k1/(h3 M(x2)), h1 k2/h4] of the controller's model (IOLTDC)."""
-    return lambda y: gobcf.input_gain(y, model_params)
+    """out: y ↦ b̄(y) = [k1/(h3 M(x2)), h1 k2/h4] of the controller's model (IOLTDC) —
+    ``gobcf.input_gain`` for one sample, in scalars (it runs twice per tick). The returned
+    array is reused: copy it to keep it."""
+    p = model_params
+    out = np.array([0.0, p.h1 * p.k2 / p.h4])
+    num, h5, h2 = p.k1 / p.h3, p.h5, p.h2
+
+    def b(y: np.ndarray) -> np.ndarray:
+        c = math.cos(y[1])
+        out[0] = num / (h5 + h2 * c * c)
+        return out
+
+    return b
 
 
 @lru_cache(maxsize=16)

@@ -105,7 +105,7 @@ def build(sc: Scenario, v: Variant) -> Built:
     elif o.kind == "numdiff":
         obs = NumericalDifferentiator((n_deg, n_deg), L)
     else:
-        ig = (lambda y: np.diag(b_model(y))) if o.kind == "tdo-ia" else None
+        ig = _diag_gain(b_model) if o.kind == "tdo-ia" else None
         obs = TimeDelayObserver([np.array(k) for k in o.K], o.alpha, L, 2, input_gain=ig)
     tl = None if sc.torque_limit is None else np.array(sc.torque_limit)
     if sc.controller == "iolc":
@@ -124,6 +124,18 @@ def build(sc: Scenario, v: Variant) -> Built:
         Yd = reference.sine(off, np.array(r["amplitude"]), np.array(r["frequency_hz"]), n_deg,
                             L, N)
     return Built(plant, true_params, model_params, sensor, obs, ctl, Yd, x0, n_sub, L, N, n_deg)
+
+
+def _diag_gain(b_model):
+    """out: y ↦ diag(b̄(y)) (q × q), written into one reused buffer."""
+    buf = np.zeros((2, 2))
+    idx = np.array([0, 3])
+
+    def gain(y):
+        np.put(buf, idx, b_model(y))
+        return buf
+
+    return gain
 
 
 class _Callback:

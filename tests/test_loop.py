@@ -218,3 +218,14 @@ def test_malformed_scenarios_exit_2_and_write_nothing(label, text, needle, tmp_p
 
 def test_missing_scenario_file(tmp_path):
     assert_one_line_error(run_cli("run", str(tmp_path / "none.yaml")), "no such scenario")
+
+
+def test_fast_arm_input_gain_equals_gobcf():
+    from tdo_mj import controllers, gobcf
+    from tdo_mj.models import flexarm
+
+    p = flexarm.PAPER.scaled_h(0.7)
+    b = controllers.arm_input_gain(p)
+    rng = np.random.default_rng(0)
+    for y in rng.uniform(-3, 3, (50, 2)):
+        np.testing.assert_allclose(b(y), gobcf.input_gain(y, p), rtol=1e-14)

@@ -85,6 +85,10 @@ class TimeDelayObserver:
                                       for b, n in zip(s0, self.degrees, strict=False)])
         self._rows_top = np.array([b + n - 1 for b, n in zip(blocks, self.degrees, strict=False)])
         self._ucols = np.arange(self._ns + self.q, self._ns + self.q + self.p)
+        shape = self._M.shape
+        self._flat_top = np.ravel_multi_index(np.ix_(self._rows_top, self._ucols), shape).ravel()
+        self._flat_d = np.ravel_multi_index(np.ix_(self._i_d, self._ucols), shape).ravel()
+        self._LB = np.zeros(self.q * self.p)
         self.z_hat = np.zeros(sum(self.degrees))
         self.d_hat = np.zeros(self.q)
         self.a_hat = np.zeros(self.q)
@@ -106,9 +110,10 @@ class TimeDelayObserver:
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         S, O = self._S, self._O
         if self.input_gain is not None:
-            B = self.input_gain(S[self._ns:self._ns + self.q])  # at y(k−1)
-            self._M[np.ix_(self._rows_top, self._ucols)] = self.L * B
-            self._M[np.ix_(self._i_d, self._ucols)] = B
+            B = self.input_gain(S[self._ns:self._ns + self.q]).reshape(-1)  # at y(k−1)
+            np.multiply(B, self.L, out=self._LB)
+            np.put(self._M, self._flat_top, self._LB)
+            np.put(self._M, self._flat_d, B)
         S[self._ns + self.q:] = u_prev
         np.dot(self._M, S, out=O)
         np.take(O, self._i_state, out=S[:self._ns])
