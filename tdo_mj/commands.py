@@ -3,6 +3,8 @@
 import argparse
 import json
 
+from tdo_mj.errors import UserError
+
 
 def _design_gains(args: argparse.Namespace) -> int:
     from tdo_mj.observers import design as D
@@ -31,19 +33,126 @@ def add_design_gains(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import signal
+
     from tdo_mj import run_cmd
 
-    sc, _, doc = run_cmd.run_scenario(args.scenario, args.out)
+    def _term(signum, frame):  # SIGTERM ends the run like Ctrl-C: files closed, marked
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _term)
+    if args.pose_rate < 0:
+        raise UserError(f"--pose-rate: must be ≥ 0, got {args.pose_rate:g}")
+    sc, _, doc = run_cmd.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
+                                      mcap=not args.no_mcap, pose_rate=args.pose_rate)
     run_cmd.print_table(sc, doc)
-    print(f"\nmetrics: {args.out}/{sc.name}/metrics.json")
+    d = f"{args.out}/{sc.name}"
+    files = ["metrics.json"] + ([] if args.no_rrd else [f"{sc.name}.rrd"]) + (
+        [] if args.no_mcap else [f"{v}.mcap" for v in doc["variants"]])
+    print(f"\nwrote {d}/: {', '.join(files)}")
+    if not args.no_rrd:
+        print(f"view: tdo-mj view {d}/{sc.name}.rrd")
     return 0
 
 
 def add_run(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run a scenario YAML: every variant, a table, metrics.json")
+    p = sub.add_parser("run", help="run a scenario YAML: every variant, a table, recordings")
     p.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
     p.add_argument("--out", default="logs", help="output folder (default logs/)")
+    p.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
+    p.add_argument("--no-mcap", action="store_true", help="do not write the MCAP files")
+    p.add_argument("--pose-rate", type=float, default=50.0, metavar="HZ",
+                   help="rate of the 3D robot poses in the recordings (default 50; 0: none)")
     p.set_defaults(func=_run)
 
 
-REGISTRY: list = [add_design_gains, add_run]
+def _diff(args: argparse.Namespace) -> int:
+    from tdo_mj.record import compare, load
+
+    if args.rtol < 0 or args.atol < 0:
+        raise UserError("--rtol/--atol: must be ≥ 0")
+    a, b = load(args.a), load(args.b)
+    diffs = compare(a, b, args.rtol, args.atol, args.signals)
+    if not diffs:
+        n = sum(t.n_written for t in b.values())
+        print(f"equal within rtol={args.rtol:g}, atol={args.atol:g}: {len(b)} variant(s), "
+              f"{n} ticks")
+        return 0
+    for d in diffs[: args.max]:
+        print(d)
+    if len(diffs) > args.max:
+        print(f"… {len(diffs) - args.max} more differences")
+    return 1
+
+
+def add_diff(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("diff", help="compare two recordings: 0 equal, 1 differ, 2 unreadable")
+    p.add_argument("a", help="actual: .mcap, .rrd or a run folder")
+    p.add_argument("b", help="expected: .mcap, .rrd or a run folder")
+    p.add_argument("--rtol", type=float, default=0.0, help="relative tolerance (default 0)")
+    p.add_argument("--atol", type=float, default=0.0, help="absolute tolerance (default 0)")
+    p.add_argument("--signals", nargs="+", metavar="S",
+                   help="signals to compare: groups (z_hat, u, …) or group[column]")
+    p.add_argument("--max", type=int, default=20, help="differences to print (default 20)")
+    p.set_defaults(func=_diff)
+
+
+def _view(args: argparse.Namespace) -> int:
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from tdo_mj.record.compare import MCAP_MAGIC, RRD_MAGIC
+
+    p = Path(args.path)
+    files = sorted(p.glob("*.rrd")) or sorted(p.glob("*.mcap")) if p.is_dir() else [p]
+    if not files or not all(f.is_file() for f in files):
+        raise UserError(f"{p}: no such recording")
+    for f in files:
+        with open(f, "rb") as fh:
+            head = fh.read(8)
+        if head != MCAP_MAGIC and head[:4] != RRD_MAGIC:
+            raise UserError(f"{f}: not a recording (expected an MCAP or Rerun .rrd file)")
+    exe = shutil.which("rerun") or shutil.which("rerun", path=str(Path(sys.executable).parent))
+    cmd = [exe] if exe else [sys.executable, "-m", "rerun"]
+    cmd += [str(f) for f in files]
+    shown = " ".join(cmd)
+    headless = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or
+                                                         os.environ.get("WAYLAND_DISPLAY"))
+    if args.print or headless:
+        if headless and not args.print:
+            print("no display here; on a machine with one, run:")
+        print(shown)
+        return 0
+    return subprocess.call(cmd)
+
+
+def add_view(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("view", help="open a recording in the Rerun viewer")
+    p.add_argument("path", help=".rrd, .mcap, or a run folder (logs/<name>)")
+    p.add_argument("--print", action="store_true", help="print the viewer command only")
+    p.set_defaults(func=_view)
+
+
+def _golden(args: argparse.Namespace) -> int:
+    from tdo_mj import run_cmd
+
+    for s in args.scenarios:
+        sc, _, doc = run_cmd.run_scenario(s, args.out, progress=False, rrd=False,
+                                          pose_rate=0.0, decimate=args.decimate)
+        print(f"{args.out}/{sc.name}/: " + ", ".join(
+            f"{v} ({m['status']})" for v, m in doc["variants"].items()))
+    return 0
+
+
+def add_golden(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("golden", help="write decimated MCAP golden traces for regression tests")
+    p.add_argument("scenarios", nargs="+", help="scenario files")
+    p.add_argument("--out", default="tests/golden", help="folder (default tests/golden)")
+    p.add_argument("--decimate", type=int, default=10, help="keep every N-th tick (default 10)")
+    p.set_defaults(func=_golden)
+
+
+REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden]

@@ -1,8 +1,7 @@
 """``tdo-mj run SCENARIO.yaml [--out DIR]``: run every variant, print a comparison table and
-write ``DIR/<name>/metrics.json`` (atomically: a file is whole or absent)."""
+write ``DIR/<name>/`` — ``<name>.rrd``, one ``<variant>.mcap`` each, ``metrics.json`` —
+replacing any earlier run's folder whole (see :mod:`tdo_mj.record.session`)."""
 
-import json
-import os
 import platform
 from pathlib import Path
 
@@ -11,24 +10,48 @@ import mujoco
 from tdo_mj import __version__, metrics, runner, scenario
 
 
-def run_scenario(path: str | Path, out: str | Path | None = "logs",
-                 progress: bool = True) -> tuple[scenario.Scenario, dict, dict]:
-    """in: scenario path, output folder (None: write nothing).  out: (scenario, traces,
-    metrics document). Validates everything before running or writing."""
-    sc = scenario.load(path)
-    traces = runner.run(sc, progress=progress)
+def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
+                complete: bool = True) -> dict:
+    """out: the metrics.json document of a run (the variants that ran)."""
     target = sc.reference.get("target")
-    doc = {"scenario": sc.name, "seed": sc.seed, "file": str(path),
-           "versions": {"tdo_mj": __version__, "mujoco": mujoco.__version__,
-                        "python": platform.python_version()},
-           "variants": {name: metrics.metrics(tr, sc.kind, target)
-                        for name, tr in traces.items()}}
-    if out is not None:
-        d = Path(out) / sc.name
-        d.mkdir(parents=True, exist_ok=True)
-        tmp = d / ".metrics.json.tmp"
-        tmp.write_text(json.dumps(doc, indent=2) + "\n")
-        os.replace(tmp, d / "metrics.json")
+    return {"scenario": sc.name, "seed": sc.seed, "file": str(path), "complete": complete,
+            "versions": {"tdo_mj": __version__, "mujoco": mujoco.__version__,
+                         "python": platform.python_version()},
+            "variants": {name: {"status": tr.status, **metrics.metrics(tr, sc.kind, target)}
+                         for name, tr in traces.items()}}
+
+
+def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
+                 rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
+                 decimate: int = 1) -> tuple[scenario.Scenario, dict, dict]:
+    """in: scenario path, output folder (None: write nothing), which recordings.
+    out: (scenario, traces, metrics document). Validates everything before running or
+    writing. On KeyboardInterrupt the folder still gets every tick run so far (marked
+    interrupted) before the interrupt propagates."""
+    sc = scenario.load(path)
+    if out is None:
+        traces = runner.run(sc, progress=progress)
+        return sc, traces, metrics_doc(sc, path, traces)
+    from tdo_mj.record.session import Recorder
+
+    rec = Recorder(sc, out, rrd=rrd, mcap=mcap, pose_rate=pose_rate, decimate=decimate)
+    traces: dict = {}
+
+    class _Keep:  # keeps each trace as soon as its variant starts, for a partial metrics.json
+        def begin(self, tr):
+            traces[tr.variant] = tr
+            rec.begin(tr)
+
+        write = staticmethod(rec.write)
+        end = staticmethod(rec.end)
+
+    try:
+        runner.run(sc, progress=progress, sink=_Keep())
+    except BaseException:
+        rec.finish(metrics_doc(sc, path, traces, complete=False))
+        raise
+    doc = metrics_doc(sc, path, traces)
+    rec.finish(doc)
     return sc, traces, doc
 
 
@@ -41,7 +64,8 @@ def print_table(sc: scenario.Scenario, doc: dict) -> None:
     print(f"\n{sc.name}: {sc.controller}, {sc.backend} backend, {sc.duration:g} s, seed {sc.seed}")
     print(hdr)
     for name, m in doc["variants"].items():
-        st = f"diverged@{m['diverged_at']:.3f}s" if m["diverged"] else "ok"
+        st = f"diverged@{m['diverged_at']:.3f}s" if m["diverged"] else m.get("status", "ok")
+        st = "ok" if st == "complete" else st
         row = f"{name:<14}{st:<16}"
         for o in outs:
             t = m["tracking"][o]

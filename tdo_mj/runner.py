@@ -154,81 +154,112 @@ class _Callback:
         return self.u
 
 
-def run_variant(sc: Scenario, v: Variant, progress: bool = False):
-    """in: scenario, variant.  out: its Trace (true and estimated signals, control, flags)."""
+CHUNK = 1000  # ticks per truth fill and per recording flush (fixed: traces never depend on
+# whether recordings are on)
+
+
+def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
+    """in: scenario, variant, an optional sink (``begin(tr)``, ``write(tr, k0, k1)`` for each
+    block of ticks as it completes, ``end(tr)`` once, also after an interrupt or a
+    divergence).  out: its Trace (true and estimated signals, control, flags).
+
+    A KeyboardInterrupt (Ctrl-C, or SIGTERM turned into one by the CLI) stops the loop; the
+    ticks written so far are flushed to the sink, the trace is marked ``interrupted`` and the
+    interrupt propagates."""
     from tdo_mj.trace import Trace
 
     b = build(sc, v)
     plant, sensor, obs, ctl, Yd = b.plant, b.sensor, b.observer, b.controller, b.Yd
     nz = 2 * b.n_deg
     tr = Trace.allocate(v.name, b.N, b.L, plant.n_state, 2, nz, 2, b.n_deg)
+    tr.y_d[:] = Yd
+    tr.z_true = np.full_like(tr.z_hat, np.nan)
+    tr.d_true = np.full_like(tr.d_hat, np.nan)
+    tr.meta = {"L": b.L, "n_sub": b.n_sub, "physics_dt": plant.physics_dt, "kind": sc.kind,
+               "observer": v.observer.kind, "gains": v.observer.gains_label}
     X, Ym, Yt, Z, Dh, U = tr.x, tr.y_meas, tr.y_true, tr.z_hat, tr.d_hat, tr.u
-    bound, n_sub = sc.max_abs_state, b.n_sub
+    bound, n_sub, kind, params = sc.max_abs_state, b.n_sub, sc.kind, b.true_params
+    if sink is not None:
+        sink.begin(tr)
     plant.reset(b.x0)
     ctl.reset()
     u_prev = np.zeros(2)
     x = np.empty(plant.n_state)
     every = max(b.N // 20, 1) if progress and sys.stderr.isatty() and b.N > 2000 else 0
+    k0 = 0
     t0 = time.perf_counter()
-    for k in range(b.N):
-        plant.state(out=x)
-        y_true = x[0:4:2]
-        y = sensor.measure(y_true)
-        if k == 0:
-            if isinstance(obs, Oracle):
-                obs.reset(y, x)
+    try:
+        for k in range(b.N):
+            plant.state(out=x)
+            y_true = x[0:4:2]
+            y = sensor.measure(y_true)
+            if k == 0:
+                obs.reset(y, x=x)
             else:
-                obs.reset(y)
-        else:
-            obs.update(y, u_prev, x)
-        u = ctl(obs, Yd[k], y)
-        X[k] = x
-        Yt[k] = y_true
-        Ym[k] = y
-        Z[k] = obs.z_hat
-        Dh[k] = obs.d_hat
-        U[k] = u
-        tr.n_written = k + 1
-        if not (np.isfinite(u).all() and np.abs(x).max() <= bound):
-            tr.diverged, tr.diverged_at = True, k * b.L
-            break
-        plant.set_torque(u)
-        plant.step(n_sub)
-        if plant.unstable():  # MuJoCo reset the state after a blow-up inside the step
-            tr.diverged, tr.diverged_at = True, (k + 1) * b.L
-            break
-        u_prev[:] = u
-        if every and k % every == 0:
-            print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr, flush=True)
-    tr.wall_s = time.perf_counter() - t0
+                obs.update(y, u_prev, x)
+            u = ctl(obs, Yd[k], y)
+            X[k] = x
+            Yt[k] = y_true
+            Ym[k] = y
+            Z[k] = obs.z_hat
+            Dh[k] = obs.d_hat
+            U[k] = u
+            tr.n_written = k + 1
+            if not (np.isfinite(u).all() and np.abs(x).max() <= bound):
+                tr.diverged, tr.diverged_at = True, k * b.L
+                break
+            plant.set_torque(u)
+            plant.step(n_sub)
+            if plant.unstable():  # MuJoCo reset the state after a blow-up inside the step
+                tr.diverged, tr.diverged_at = True, (k + 1) * b.L
+                break
+            u_prev[:] = u
+            if k + 1 - k0 == CHUNK:
+                _fill_truth(tr, kind, params, k0, k + 1)
+                if sink is not None:
+                    sink.write(tr, k0, k + 1)
+                k0 = k + 1
+            if every and k % every == 0:
+                print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr, flush=True)
+    except BaseException:
+        tr.status = "interrupted"
+        raise
+    finally:
+        tr.wall_s = time.perf_counter() - t0
+        if tr.diverged:
+            tr.status = "diverged"
+        if tr.n_written > k0:
+            _fill_truth(tr, kind, params, k0, tr.n_written)
+            if sink is not None:
+                sink.write(tr, k0, tr.n_written)
+        if sink is not None:
+            sink.end(tr)
     if every:
         print(f"\r  {v.name}: done in {tr.wall_s:.1f} s", file=sys.stderr)
-    tr.y_d[:] = Yd
-    _fill_truth(tr, sc.kind, b.true_params)
-    tr.meta = {"L": b.L, "n_sub": n_sub, "physics_dt": plant.physics_dt, "kind": sc.kind,
-               "observer": v.observer.kind, "gains": v.observer.gains_label}
     return tr
 
 
-def _fill_truth(tr, kind: str, params) -> None:
-    """After the loop: true canonical states and y⁽ⁿ⁾ from the state trace (vectorised)."""
-    n = tr.n_written
-    X, U = tr.x[:n], tr.u[:n]
+def _fill_truth(tr, kind: str, params, k0: int, k1: int) -> None:
+    """Rows [k0, k1): true canonical states from x(k), true y⁽ⁿ⁾ at t − L from x(k−1) and
+    u(k−1) (vectorised over the block)."""
+    X = tr.x[k0:k1]
     finite = np.isfinite(X).all(axis=1)
+    j0 = max(k0, 1)
     with np.errstate(all="ignore"):
-        tr.z_true = np.full_like(tr.z_hat, np.nan)
-        tr.d_true = np.full_like(tr.d_hat, np.nan)
         if kind == "flexarm":
-            tr.z_true[:n][finite] = gobcf.v(X[finite], params)
-            a, bb = gobcf.a_b(X[:-1], params)
-            tr.d_true[1:n] = a + bb * U[:-1]
+            tr.z_true[k0:k1][finite] = gobcf.v(X[finite], params)
+            if k1 > j0:
+                a, bb = gobcf.a_b(tr.x[j0 - 1:k1 - 1], params)
+                tr.d_true[j0:k1] = a + bb * tr.u[j0 - 1:k1 - 1]
         else:
-            tr.z_true[:n] = X
-            if n > 1:
-                tr.d_true[1:n] = scara.dynamics(X[:-1], U[:-1], params)[:, [1, 3]]
+            tr.z_true[k0:k1] = X
+            if k1 > j0:
+                tr.d_true[j0:k1] = scara.dynamics(tr.x[j0 - 1:k1 - 1], tr.u[j0 - 1:k1 - 1],
+                                                  params)[:, [1, 3]]
 
 
-def run(sc: Scenario, progress: bool = False) -> dict:
-    """in: a validated scenario.  out: {variant name: Trace} — every variant runs, diverged
-    ones included. Same scenario and seed → bit-identical traces."""
-    return {v.name: run_variant(sc, v, progress) for v in sc.variants}
+def run(sc: Scenario, progress: bool = False, sink=None) -> dict:
+    """in: a validated scenario, an optional sink (see :func:`run_variant`).  out: {variant
+    name: Trace} — every variant runs, diverged ones included. Same scenario and seed →
+    bit-identical traces."""
+    return {v.name: run_variant(sc, v, progress, sink) for v in sc.variants}

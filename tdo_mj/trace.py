@@ -24,6 +24,7 @@ class Trace:
     n_written: int = 0  # ticks written (N unless the run stopped early)
     diverged: bool = False
     diverged_at: float | None = None
+    status: str = "complete"  # complete | diverged | interrupted
     wall_s: float = 0.0
     meta: dict = field(default_factory=dict)
 

@@ -57,7 +57,7 @@ def test_infeasible_pole_set_is_refused_with_reason():
 def _drive(obs, f, T, warm=False):
     """Feed y = f(t)[0]; out: t, error ẑ − z (z from f's derivatives), d − y⁽ⁿ⁾."""
     z0 = np.array(f(0.0)[:4])
-    obs.reset(np.array([z0[0]]), z0 if warm else None)
+    obs.reset(np.array([z0[0]]), z0=z0 if warm else None)
     ts, E, Ed = [], [], []
     for k in range(1, round(T / L) + 1):
         t = k * L

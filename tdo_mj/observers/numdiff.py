@@ -46,7 +46,7 @@ class NumericalDifferentiator:
         self._i_z = np.array(idx_z, dtype=np.intp)
         self._i_d = np.array(idx_d, dtype=np.intp)
 
-    def reset(self, y0: np.ndarray) -> None:
+    def reset(self, y0: np.ndarray, x: np.ndarray | None = None) -> None:
         self._hist[:] = y0
         self._emit()
 

@@ -94,8 +94,10 @@ class TimeDelayObserver:
         self.a_hat = np.zeros(self.q)
         self._z0 = offsets(self.degrees)
 
-    def reset(self, y0: np.ndarray, z0: np.ndarray | None = None) -> None:
-        """ẑ(0) = [y(0), 0, …] (or a known ``z0``, flat like z_hat), â = 0, e(0) = 0."""
+    def reset(self, y0: np.ndarray, x: np.ndarray | None = None, *,
+              z0: np.ndarray | None = None) -> None:
+        """ẑ(0) = [y(0), 0, …] (or a known ``z0``, flat like z_hat), â = 0, e(0) = 0.
+        ``x`` (the true state) is part of the contract and not used."""
         self._S[:] = 0.0
         self._S[self._ns:self._ns + self.q] = y0
         if z0 is None:

@@ -159,6 +159,22 @@ class MujocoPlant:
         w = self.data.warning
         return bool(w[self._badq].number or w[self._badv].number or w[self._badc].number)
 
+    def body_poses(self, X: np.ndarray) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """in: states (m, n_state) in the paper's order.  out: (body names, world positions
+        (m, nbody, 3), world quaternions (m, nbody, 4) as w, x, y, z) from forward
+        kinematics. Uses this plant's MjData: call it on a plant kept for drawing only."""
+        m, d = self.model, self.data
+        names = [m.body(i).name for i in range(1, m.nbody)]
+        X = np.atleast_2d(X)
+        pos = np.empty((len(X), m.nbody - 1, 3))
+        quat = np.empty((len(X), m.nbody - 1, 4))
+        for i, x in enumerate(X):
+            d.qpos[self._qadr] = np.where(np.isfinite(x[0::2]), x[0::2], 0.0)
+            mujoco.mj_kinematics(m, d)
+            pos[i] = d.xpos[1:]
+            quat[i] = d.xquat[1:]
+        return names, pos, quat
+
     def warnings(self) -> dict[str, int]:
         """out: MuJoCo warnings raised so far, by name (empty when none)."""
         return {mujoco.mjtWarning(i).name: int(w.number)

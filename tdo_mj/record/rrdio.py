@@ -1,0 +1,289 @@
+"""``<name>.rrd``: one Rerun recording per scenario, every variant in it, so the viewer
+overlays them; a blueprint stored in the file lays out the comparison.
+
+Entity tree (``v`` = variant; every series is float64 on the ``sim_time`` timeline):
+
+- ``outputs/<out>/v``: true, measured, desired output
+- ``reference/<out>/v``: the desired output's derivatives 1 … n
+- ``states/<z>/v``: true and estimated canonical state
+- ``d/<out>/v``: true and estimated y⁽ⁿ⁾ at t − L
+- ``control/<u>/v``: torque; ``plant/v``: the full true state (paper order)
+- ``errors/tracking/<out>/v``, ``errors/estimation/<z or d>/v``: derived, for plotting
+- ``robot/v/<body>``: body poses (decimated) with the MJCF's geoms below them
+
+Properties: ``tdo_mj`` (format, scenario, YAML, seed, L, versions) and ``status_<v>`` per
+variant (complete | diverged | interrupted, ticks written); a variant without one was
+not closed by tdo_mj.
+"""
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from tdo_mj.errors import UserError
+from tdo_mj.record import mcapio
+from tdo_mj.record.geometry import Shape
+from tdo_mj.record.layout import GROUPS, ORDER, columns
+from tdo_mj.trace import Trace
+
+PALETTE = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148, 103, 189),
+           (140, 86, 75), (227, 119, 194), (23, 190, 207)]
+TIMELINE = "sim_time"
+
+
+def series(kind: str, v: str) -> list[tuple[str, list[tuple[str, int]], list[str]]]:
+    """out: (entity path, [(group, flat column)], series names) of every stored series of
+    variant ``v`` — the one map the writer and the reader share."""
+    c = columns(kind)
+    n = ORDER[kind]
+    out = []
+    for i, o in enumerate(c["y_true"]):
+        b = i * (n + 1)
+        out.append((f"outputs/{o}/{v}", [("y_true", i), ("y_meas", i), ("y_d", b)],
+                    [f"{v} true", f"{v} measured", f"{v} desired"]))
+        out.append((f"reference/{o}/{v}", [("y_d", b + j) for j in range(1, n + 1)],
+                    [f"{v} d{j}" for j in range(1, n + 1)]))
+        out.append((f"d/{o}/{v}", [("d_true", i), ("d_hat", i)],
+                    [f"{v} true", f"{v} estimate"]))
+    for j, z in enumerate(c["z_hat"]):
+        out.append((f"states/{z}/{v}", [("z_true", j), ("z_hat", j)],
+                    [f"{v} true", f"{v} estimate"]))
+    for j, a in enumerate(c["u"]):
+        out.append((f"control/{a}/{v}", [("u", j)], [v]))
+    out.append((f"plant/{v}", [("x", j) for j in range(len(c["x"]))],
+                [f"{v} {s}" for s in c["x"]]))
+    return out
+
+
+def _error_paths(kind: str, v: str) -> list[str]:
+    c = columns(kind)
+    return ([f"errors/tracking/{o}/{v}" for o in c["y_true"]]
+            + [f"errors/estimation/{z}/{v}" for z in (*c["z_hat"], *c["d_hat"])])
+
+
+def _shade(rgb, f: float) -> list[int]:
+    return [int(255 - (255 - x) * f) for x in rgb]
+
+
+def blueprint(kind: str, variants: list[str]) -> rrb.Blueprint:
+    """out: the stored layout: signal tabs on the left, one 3D view per variant right."""
+    c = columns(kind)
+    n = ORDER[kind]
+
+    def ts(origin: str, name: str) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(origin=origin, name=name)
+
+    tabs = rrb.Tabs(
+        rrb.Grid(*[ts(f"outputs/{o}", f"{o}: true / measured / desired") for o in c["y_true"]],
+                 *[ts(f"errors/tracking/{o}", f"{o} tracking error") for o in c["y_true"]],
+                 name="outputs"),
+        rrb.Grid(*[ts(f"states/{z}", f"{z}: true vs estimate") for z in c["z_hat"]],
+                 name="canonical states"),
+        rrb.Grid(*[ts(f"errors/estimation/{z}", f"{z} estimation error")
+                   for z in (*c["z_hat"], *c["d_hat"])], name="estimation errors"),
+        rrb.Grid(*[ts(f"d/{o}", f"{o}: y^({n}) true vs estimate") for o in c["y_true"]],
+                 *[ts(f"control/{a}", f"{a} torque") for a in c["u"]], name="y^(n), control"),
+        rrb.Grid(*[ts(f"plant/{v}", f"{v}: plant state") for v in variants],
+                 *[ts(f"reference/{o}", f"{o}: desired derivatives") for o in c["y_true"]],
+                 name="plant, reference"),
+    )
+    robots = rrb.Grid(*[rrb.Spatial3DView(origin=f"robot/{v}", name=f"{v}") for v in variants])
+    return rrb.Blueprint(rrb.Horizontal(tabs, robots, column_shares=[3, 2]),
+                         rrb.TimePanel(timeline=TIMELINE), collapse_panels=False)
+
+
+class RrdScenarioWriter:
+    """in: every variant's tick blocks, in turn.  out: ``path``, streamed as it goes (Rerun
+    writes chunks as they are sent; nothing accumulates here)."""
+
+    def __init__(self, path: Path, header: dict[str, str], variants: list[str],
+                 shapes: list[Shape], poses, pose_every: int = 20):
+        self.path, self.header, self.shapes, self.poses = path, header, shapes, poses
+        self.kind, self.pose_every = header["kind"], pose_every
+        self.variants = variants
+        import uuid
+
+        self.rec = rr.RecordingStream("tdo_mj", recording_id=str(uuid.uuid4()),
+                                      send_properties=False)
+        self.rec.save(str(path), default_blueprint=blueprint(self.kind, variants))
+        self.rec.send_recording_name(header["scenario"])
+        self.rec.send_property("tdo_mj", rr.AnyValues(**header, format=mcapio.FORMAT,
+                                                      variants=",".join(variants)))
+        self.rec.log("description", rr.TextDocument(_describe(header), media_type="text/markdown"),
+                     static=True)
+        self._open = True
+
+    def begin(self, tr: Trace) -> None:
+        v = tr.variant
+        self.L = tr.meta["L"]
+        rgb = PALETTE[self.variants.index(v) % len(PALETTE)]
+        log = self.rec.log
+        for path, cols, names in series(self.kind, v):
+            shades = np.linspace(0.45, 1.0, len(cols))[::-1] if len(cols) > 1 else [1.0]
+            colors = [_shade(rgb, f) for f in shades]
+            log(path, rr.SeriesLines(names=names, colors=colors), static=True)
+        for path in _error_paths(self.kind, v):
+            log(path, rr.SeriesLines(names=[v], colors=[list(rgb)]), static=True)
+        root = f"robot/{v}"
+        log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for s in self.shapes:
+            log(f"{root}/{s.body}/{s.name}", _archetype(s), static=True)
+        self._meta = {"observer": tr.meta["observer"], "gains": tr.meta["gains"]}
+
+    def write(self, tr: Trace, k0: int, k1: int) -> None:
+        v, m = tr.variant, k1 - k0
+        ks = np.arange(k0, k1)
+        idx = [rr.TimeColumn(TIMELINE, duration=mcapio.tick_times_ns(ks, self.L)
+                             .astype("timedelta64[ns]"))]
+        flat = {g: getattr(tr, g)[k0:k1].reshape(m, -1) for g in GROUPS}
+        send = self.rec.send_columns
+        for path, cols, _ in series(self.kind, v):
+            vals = np.stack([flat[g][:, j] for g, j in cols], axis=1)
+            send(path, indexes=idx, columns=rr.Scalars.columns(scalars=vals.ravel())
+                 .partition([len(cols)] * m))
+        with np.errstate(all="ignore"):
+            err = mcapio.error_rows(tr, ks)
+        for j, path in enumerate(_error_paths(self.kind, v)):
+            send(path, indexes=idx, columns=rr.Scalars.columns(scalars=err[:, j]))
+        pe = self.pose_every
+        ip = np.arange(-(-k0 // pe) * pe, k1, pe)
+        if len(ip):
+            names, pos, quat = self.poses(tr.x[ip])
+            pidx = [rr.TimeColumn(TIMELINE, duration=mcapio.tick_times_ns(ip, self.L)
+                                  .astype("timedelta64[ns]"))]
+            for b, name in enumerate(names):
+                send(f"robot/{v}/{name}", indexes=pidx, columns=rr.Transform3D.columns(
+                    translation=pos[:, b], quaternion=quat[:, b][:, [1, 2, 3, 0]]))
+
+    def end(self, tr: Trace) -> None:
+        st = mcapio.status_record(tr)
+        self.rec.send_property(f"status_{tr.variant}", rr.AnyValues(**st, **self._meta))
+
+    def close(self) -> None:
+        if self._open:
+            self.rec.flush()
+            self.rec.disconnect()
+            self._open = False
+
+
+def _describe(h: dict[str, str]) -> str:
+    return (f"# {h['scenario']}\n\nseed {h['seed']}, L = {h['L']} s; tdo_mj "
+            f"{h['tdo_mj_version']}, MuJoCo {h['mujoco_version']}, Python "
+            f"{h['python_version']}\n\n```yaml\n{h['scenario_yaml']}\n```\n")
+
+
+def _archetype(s: Shape):
+    w, x, y, z = s.quat
+    q = rr.Quaternion(xyzw=[x, y, z, w])
+    col = [round(float(255 * c)) for c in s.rgba]
+    if s.kind in ("box", "plane"):
+        return rr.Boxes3D(half_sizes=[s.half], centers=[s.pos], quaternions=[q], colors=[col],
+                          fill_mode="solid")
+    if s.kind in ("sphere", "ellipsoid"):
+        return rr.Ellipsoids3D(half_sizes=[s.half], centers=[s.pos], quaternions=[q],
+                               colors=[col], fill_mode="solid")
+    if s.kind == "cylinder":
+        return rr.Cylinders3D(lengths=[2 * s.half[2]], radii=[s.radius], centers=[s.pos],
+                              quaternions=[q], colors=[col], fill_mode="solid")
+    # capsule: Rerun's runs from its origin along +z; start it half a length below centre
+    R = _rot(s.quat)
+    start = s.pos - R[:, 2] * s.half[2]
+    return rr.Capsules3D(lengths=[2 * s.half[2]], radii=[s.radius], translations=[start],
+                         quaternions=[q], colors=[col], fill_mode="solid")
+
+
+def _rot(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def read(path: str | Path) -> dict[str, Trace]:
+    """in: a ``.rrd`` written by tdo_mj.  out: {variant: Trace}, bit-exact to the runner's
+    (t rebuilt as k·L).  Raises UserError when unreadable or not a tdo_mj recording."""
+    import rerun.chunk as rc
+
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"{p}: no such file")
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            reader = rc.RrdReader(p)
+        if any("no footer" in str(w.message) for w in caught):
+            raise UserError(f"{p}: RRD has no footer (truncated or still being written)")
+        recs = reader.recordings()
+        if not recs:
+            raise UserError(f"{p}: no recording in the file")
+        props: dict[str, dict] = {}
+        data: dict[str, list] = {}
+        for ch in reader.stream(store=recs[0]).to_chunks():
+            ep = ch.entity_path
+            if ep.startswith("/__properties/"):
+                d = ch.to_record_batch().to_pydict()
+                props[ep.removeprefix("/__properties/")] = {
+                    k: _scalar(v[-1]) for k, v in d.items() if not k.startswith("rerun.")}
+            elif not ch.is_static and ch.num_rows:
+                rb = ch.to_record_batch()
+                if TIMELINE not in rb.schema.names or "Scalars:scalars" not in rb.schema.names:
+                    continue
+                t = rb.column(TIMELINE).cast("int64").to_numpy()
+                col = rb.column("Scalars:scalars")
+                vals = col.flatten().to_numpy(zero_copy_only=False).reshape(len(t), -1)
+                data.setdefault(ep.lstrip("/"), []).append((t, vals))
+    except UserError:
+        raise
+    except Exception as e:
+        raise UserError(f"{p}: unreadable RRD ({type(e).__name__}: {' '.join(str(e).split())})"
+                        ) from None
+    head = props.get("tdo_mj")
+    if not head or head.get("format") != mcapio.FORMAT:
+        raise UserError(f"{p}: not a tdo_mj recording (no '{mcapio.FORMAT}' property)")
+    out = {}
+    for v in head["variants"].split(","):
+        st = props.get(f"status_{v}")
+        out[v] = _assemble(p, head, v, st, data)
+    return out
+
+
+def _scalar(v):
+    return v[0] if isinstance(v, list) and len(v) == 1 else v
+
+
+def _assemble(p: Path, head: dict, v: str, status: dict | None, data: dict) -> Trace:
+    kind, L = head["kind"], float(head["L"])
+    cols = columns(kind)
+    arrays = {g: None for g in GROUPS}
+    times = None
+    for path, spec, _ in series(kind, v):
+        parts = data.get(path, [])
+        if parts:
+            t = np.concatenate([a for a, _ in parts])
+            vals = np.concatenate([b for _, b in parts])
+            order = np.argsort(t, kind="stable")
+            t, vals = t[order], vals[order]
+        else:
+            t, vals = np.zeros(0, np.int64), np.zeros((0, len(spec)))
+        if times is None:
+            times = t
+        elif not np.array_equal(t, times):
+            raise UserError(f"{p}: entity {path} has different times from the others")
+        for j, (g, c) in enumerate(spec):
+            if arrays[g] is None:
+                arrays[g] = np.full((len(t), len(cols[g])), np.nan)
+            arrays[g][:, c] = vals[:, j]
+    n = len(times)
+    k = np.rint(times / (L * 1e9)).astype(np.int64)
+    q = len(cols["y_true"])
+    tr = Trace(variant=v, t=k * L, x=arrays["x"], y_true=arrays["y_true"],
+               y_meas=arrays["y_meas"], z_hat=arrays["z_hat"], d_hat=arrays["d_hat"],
+               u=arrays["u"], y_d=arrays["y_d"].reshape(n, q, -1), z_true=arrays["z_true"],
+               d_true=arrays["d_true"], n_written=n)
+    mcapio.apply_status(tr, status, {**head, "variant": v})
+    if status:
+        tr.meta.update(observer=status.get("observer"), gains=status.get("gains"))
+    return tr

@@ -1,0 +1,115 @@
+"""One run's output folder: the writers a run feeds, and the swap that makes a re-run
+replace ``DIR/<name>/`` whole.
+
+Everything is written into ``DIR/.<name>.partial-<pid>/`` first; :meth:`Recorder.finish`
+closes the files (marking what did not complete), writes ``metrics.json`` and renames the
+folder into place, with SIGINT/SIGTERM held off for those few renames. ``DIR/<name>/`` is
+therefore always one run's files, never a mixture; a process killed outright leaves only
+the hidden partial folder.
+"""
+
+import json
+import os
+import platform
+import shutil
+import signal
+from contextlib import contextmanager
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from tdo_mj import __version__
+from tdo_mj.record.geometry import shapes
+from tdo_mj.record.mcapio import McapTraceWriter
+from tdo_mj.record.rrdio import RrdScenarioWriter
+from tdo_mj.scenario import Scenario
+from tdo_mj.trace import Trace
+
+
+def header(sc: Scenario) -> dict[str, str]:
+    """out: what every recording of ``sc`` carries about its origin (strings)."""
+    return {"scenario": sc.name, "kind": sc.kind, "seed": str(sc.seed), "L": repr(1.0 / sc.rate),
+            "backend": sc.backend, "controller": sc.controller,
+            "scenario_file": str(sc.path or ""), "scenario_yaml": sc.source,
+            "tdo_mj_version": __version__, "mujoco_version": mujoco.__version__,
+            "numpy_version": np.__version__, "python_version": platform.python_version(),
+            "platform": platform.platform()}
+
+
+@contextmanager
+def signals_held():
+    """SIGINT and SIGTERM wait (stay pending) until the block ends."""
+    sigs = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class Recorder:
+    """in: a scenario and an output folder.  out: ``DIR/<name>/{<name>.rrd, <variant>.mcap,
+    metrics.json}``. Is the runner's sink (``begin``/``write``/``end`` per variant)."""
+
+    def __init__(self, sc: Scenario, out: str | Path, rrd: bool = True, mcap: bool = True,
+                 pose_rate: float = 50.0, decimate: int = 1):
+        from tdo_mj.plants.mujoco_plant import MujocoPlant
+
+        self.final = Path(out) / sc.name
+        self.tmp = Path(out) / f".{sc.name}.partial-{os.getpid()}"
+        if self.tmp.exists():
+            shutil.rmtree(self.tmp)
+        self.tmp.mkdir(parents=True)
+        self.header = header(sc)
+        draw = MujocoPlant(sc.model)  # its own MjData, for forward kinematics only
+        self._shapes = shapes(draw.model)
+        self._poses = draw.body_poses
+        self.pose_every = max(1, round(sc.rate / pose_rate)) if pose_rate > 0 else 1 << 62
+        self.decimate, self.mcap = decimate, mcap
+        self.rrd = (RrdScenarioWriter(self.tmp / f"{sc.name}.rrd", self.header,
+                                      [v.name for v in sc.variants], self._shapes, self._poses,
+                                      self.pose_every) if rrd else None)
+        self._m: McapTraceWriter | None = None
+
+    def begin(self, tr: Trace) -> None:
+        if self.mcap:
+            self._m = McapTraceWriter(self.tmp / f"{tr.variant}.mcap", self.header,
+                                      self._shapes, self._poses, self.decimate, self.pose_every)
+            self._m.begin(tr)
+        if self.rrd:
+            self.rrd.begin(tr)
+
+    def write(self, tr: Trace, k0: int, k1: int) -> None:
+        if self._m:
+            self._m.write(tr, k0, k1)
+        if self.rrd:
+            self.rrd.write(tr, k0, k1)
+
+    def end(self, tr: Trace) -> None:
+        with signals_held():
+            if self._m:
+                self._m.end(tr)
+                self._m = None
+            if self.rrd:
+                self.rrd.end(tr)
+
+    def finish(self, doc: dict | None) -> Path:
+        """Close everything, write ``metrics.json`` (when given) and move the folder into
+        place.  out: the final folder."""
+        with signals_held():
+            if self.rrd:
+                self.rrd.close()
+            if doc is not None:
+                (self.tmp / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+            old = None
+            if self.final.exists():
+                old = self.final.with_name(f".{self.final.name}.old-{os.getpid()}")
+                os.rename(self.final, old)
+            os.rename(self.tmp, self.final)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        return self.final
+
+    def files(self) -> list[Path]:
+        return sorted(self.final.iterdir()) if self.final.exists() else []
