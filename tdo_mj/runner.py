@@ -216,9 +216,9 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
             u_prev[:] = u
             if k + 1 - k0 == CHUNK:
                 _fill_truth(tr, kind, params, k0, k + 1)
-                if sink is not None:
-                    sink.write(tr, k0, k + 1)
-                k0 = k + 1
+                ka, k0 = k0, k + 1  # advanced first: an interrupt raised as the write
+                if sink is not None:  # returns must not write this block again
+                    sink.write(tr, ka, k0)
             if every and k % every == 0:
                 print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr, flush=True)
     except BaseException:

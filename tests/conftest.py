@@ -31,3 +31,23 @@ def flexarm_plant():
     from tdo_mj.plants import MujocoPlant
 
     return MujocoPlant(FLEXARM)
+
+
+def short_scenario(path: Path, tmp_path: Path, duration: float = 0.3, **over) -> Path:
+    """A copy of a shipped scenario in tmp_path, shortened, with dotted-path overrides."""
+    import yaml
+
+    from tdo_mj import scenario
+
+    d = yaml.load(path.read_text(), Loader=scenario.YamlLoader)
+    d["duration"] = duration
+    d["plant"]["model"] = str(ROOT / "assets" / Path(d["plant"]["model"]).name)
+    for k, v in over.items():
+        cur = d
+        *head, last = k.split(".")
+        for h in head:
+            cur = cur[h]
+        cur[last] = v
+    p = tmp_path / path.name
+    p.write_text(yaml.safe_dump(d, allow_unicode=True))
+    return p

@@ -1,12 +1,11 @@
 """[loop] sensors, controllers, runner, scenarios (issue 4, Show 1-3, 5)."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, assert_one_line_error, run_cli
+from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
 from tdo_mj import runner, scenario
 from tdo_mj.sensors import Sensor, quantum
@@ -15,19 +14,7 @@ SCEN = ROOT / "scenarios"
 SHIPPED = sorted(SCEN.glob("*.yaml"))
 
 
-def _short(path: Path, tmp_path: Path, duration: float = 0.3, **over) -> Path:
-    d = yaml.load(path.read_text(), Loader=scenario.YamlLoader)
-    d["duration"] = duration
-    d["plant"]["model"] = str(ROOT / "assets" / Path(d["plant"]["model"]).name)
-    for k, v in over.items():
-        cur = d
-        *head, last = k.split(".")
-        for h in head:
-            cur = cur[h]
-        cur[last] = v
-    p = tmp_path / path.name
-    p.write_text(yaml.safe_dump(d, allow_unicode=True))
-    return p
+_short = short_scenario
 
 
 # --- Show 2: sensors -------------------------------------------------------------------------

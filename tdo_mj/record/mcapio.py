@@ -19,7 +19,7 @@ from mcap.writer import CompressionType, Writer
 from tdo_mj.errors import UserError
 from tdo_mj.record import protoschema as P
 from tdo_mj.record.geometry import Shape
-from tdo_mj.record.layout import GROUPS, columns
+from tdo_mj.record.layout import GROUPS, ORDER, columns
 from tdo_mj.trace import Trace
 
 FORMAT = "tdo_mj.trace/1"
@@ -48,7 +48,7 @@ class McapTraceWriter:
         self._f = None
 
     def begin(self, tr: Trace) -> None:
-        self.L = tr.meta["L"]
+        self.L = float(tr.meta["L"])
         self._f = open(self.path, "wb")
         w = self._w = Writer(self._f, compression=CompressionType.ZSTD, chunk_size=1 << 20)
         w.start(profile="", library=f"tdo_mj {self.header['tdo_mj_version']}")
@@ -67,8 +67,10 @@ class McapTraceWriter:
         self._scene = w.register_channel(
             "/scene", "protobuf", w.register_schema("foxglove.SceneUpdate", "protobuf", fox))
         w.add_metadata("tdo_mj", {**self.header, "format": FORMAT, "variant": tr.variant,
-                                  "decimate": str(self.decimate),
-                                  "observer": tr.meta["observer"], "gains": tr.meta["gains"]})
+                                  "decimate": str(int(self.header.get("decimate", 1))
+                                                  * self.decimate),
+                                  "observer": str(tr.meta.get("observer", "")),
+                                  "gains": str(tr.meta.get("gains", ""))})
         w.add_message(self._scene, 0, self._scene_update(), 0)
         self._seq = 0
 
@@ -76,16 +78,16 @@ class McapTraceWriter:
         d = self.decimate
         idx = np.arange(-(-k0 // d) * d, k1, d)
         if len(idx):
-            times = tick_times_ns(idx, self.L).tolist()
+            times = tick_times_ns(np.rint(tr.t[idx] / self.L), self.L).tolist()
             m = len(idx)
             for g in GROUPS:
                 self._emit(self._ch[g], getattr(tr, g)[idx].reshape(m, -1), times)
             with np.errstate(all="ignore"):
                 self._emit(self._ch["errors"], error_rows(tr, idx), times)
         pe = self.pose_every
-        ip = np.arange(-(-k0 // pe) * pe, k1, pe)
+        ip = np.arange(-(-k0 // pe) * pe, k1, pe) if self.poses else ()
         if len(ip):
-            self._transforms(tr.x[ip], tick_times_ns(ip, self.L))
+            self._transforms(tr.x[ip], tick_times_ns(np.rint(tr.t[ip] / self.L), self.L))
 
     def _emit(self, ch: int, vals: np.ndarray, times: list[int]) -> None:
         blob, sz = P.encode_rows(np.ascontiguousarray(vals, dtype=np.float64))
@@ -142,6 +144,20 @@ class McapTraceWriter:
         self._f = None
 
 
+def write(path: str | Path, tr: Trace, header: dict[str, str] | None = None,
+          decimate: int = 1) -> None:
+    """in: a whole trace (e.g. one loaded and edited), the header (default: the trace's own
+    ``meta``, as loaded).  out: ``path``, a tdo_mj MCAP without the robot's 3D channels' data."""
+    meta = {**tr.meta, "L": tr.meta["L"]}
+    head = header or {k: (v if isinstance(v, str) else repr(v)) for k, v in meta.items()
+                      if v is not None}
+    head.setdefault("tdo_mj_version", "unknown")
+    w = McapTraceWriter(Path(path), head, [], None, decimate)
+    w.begin(tr)
+    w.write(tr, 0, tr.n_written)
+    w.end(tr)
+
+
 def status_record(tr: Trace) -> dict[str, str]:
     """out: the run's outcome as metadata strings."""
     return {"status": tr.status, "n_written": str(tr.n_written),
@@ -193,15 +209,26 @@ def _assemble(p: Path, head: dict, status: dict | None, got: dict) -> Trace:
         elif not np.array_equal(ts, times):
             raise UserError(f"{p}: channel /{g} has different times from the others")
         arrays[g] = _decode(p, g, cols[g], schema, channel, ds)
-    n = 0 if times is None else len(times)
-    k = np.rint((times if n else np.zeros(0)) / (L * 1e9)).astype(np.int64)
-    q = len(cols["y_true"])
-    tr = Trace(variant=head["variant"], t=k * L, x=arrays["x"], y_true=arrays["y_true"],
-               y_meas=arrays["y_meas"], z_hat=arrays["z_hat"], d_hat=arrays["d_hat"],
-               u=arrays["u"], y_d=arrays["y_d"].reshape(n, q, -1), z_true=arrays["z_true"],
-               d_true=arrays["d_true"], n_written=n)
+    if times is not None and len(times) > 1 and not (np.diff(times) > 0).all():
+        raise UserError(f"{p}: tick times are not strictly increasing (a damaged file)")
+    tr = trace_from_arrays(head["variant"], kind, L,
+                           np.zeros(0, np.int64) if times is None else times, arrays)
     apply_status(tr, status, head)
     return tr
+
+
+def trace_from_arrays(variant: str, kind: str, L: float, times_ns: np.ndarray,
+                      arrays: dict[str, np.ndarray]) -> Trace:
+    """in: tick times (ns) and each group's (n, columns) array, as a recording holds them.
+    out: the Trace (t = k·L, y_d reshaped to (n, q, n + 1))."""
+    n = len(times_ns)
+    k = np.rint(times_ns / (L * 1e9)).astype(np.int64)
+    q = len(columns(kind)["y_true"])
+    yd = arrays["y_d"].reshape(n, q, ORDER[kind] + 1)
+    return Trace(variant=variant, t=k * L, x=arrays["x"], y_true=arrays["y_true"],
+                 y_meas=arrays["y_meas"], z_hat=arrays["z_hat"], d_hat=arrays["d_hat"],
+                 u=arrays["u"], y_d=yd, z_true=arrays["z_true"], d_true=arrays["d_true"],
+                 n_written=n)
 
 
 def apply_status(tr: Trace, status: dict | None, head: dict) -> None:

@@ -246,6 +246,8 @@ def read(path: str | Path) -> dict[str, Trace]:
     out = {}
     for v in head["variants"].split(","):
         st = props.get(f"status_{v}")
+        if st is None and not any(path in data for path, _, _ in series(head["kind"], v)):
+            continue  # never started (the run was interrupted before it)
         out[v] = _assemble(p, head, v, st, data)
     return out
 
@@ -276,13 +278,9 @@ def _assemble(p: Path, head: dict, v: str, status: dict | None, data: dict) -> T
             if arrays[g] is None:
                 arrays[g] = np.full((len(t), len(cols[g])), np.nan)
             arrays[g][:, c] = vals[:, j]
-    n = len(times)
-    k = np.rint(times / (L * 1e9)).astype(np.int64)
-    q = len(cols["y_true"])
-    tr = Trace(variant=v, t=k * L, x=arrays["x"], y_true=arrays["y_true"],
-               y_meas=arrays["y_meas"], z_hat=arrays["z_hat"], d_hat=arrays["d_hat"],
-               u=arrays["u"], y_d=arrays["y_d"].reshape(n, q, -1), z_true=arrays["z_true"],
-               d_true=arrays["d_true"], n_written=n)
+    if times is not None and len(times) > 1 and not (np.diff(times) > 0).all():
+        raise UserError(f"{p}: tick times are not strictly increasing (a damaged file)")
+    tr = mcapio.trace_from_arrays(v, kind, L, times, arrays)
     mcapio.apply_status(tr, status, {**head, "variant": v})
     if status:
         tr.meta.update(observer=status.get("observer"), gains=status.get("gains"))

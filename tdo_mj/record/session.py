@@ -72,19 +72,25 @@ class Recorder:
                                       self.pose_every) if rrd else None)
         self._m: McapTraceWriter | None = None
 
+    # Writers run with SIGINT/SIGTERM held: an interrupt lands between blocks, never inside
+    # a writer, so the files it leaves are consistent.
+
     def begin(self, tr: Trace) -> None:
-        if self.mcap:
-            self._m = McapTraceWriter(self.tmp / f"{tr.variant}.mcap", self.header,
-                                      self._shapes, self._poses, self.decimate, self.pose_every)
-            self._m.begin(tr)
-        if self.rrd:
-            self.rrd.begin(tr)
+        with signals_held():
+            if self.mcap:
+                self._m = McapTraceWriter(self.tmp / f"{tr.variant}.mcap", self.header,
+                                          self._shapes, self._poses, self.decimate,
+                                          self.pose_every)
+                self._m.begin(tr)
+            if self.rrd:
+                self.rrd.begin(tr)
 
     def write(self, tr: Trace, k0: int, k1: int) -> None:
-        if self._m:
-            self._m.write(tr, k0, k1)
-        if self.rrd:
-            self.rrd.write(tr, k0, k1)
+        with signals_held():
+            if self._m:
+                self._m.write(tr, k0, k1)
+            if self.rrd:
+                self.rrd.write(tr, k0, k1)
 
     def end(self, tr: Trace) -> None:
         with signals_held():
