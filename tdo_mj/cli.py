@@ -48,8 +48,17 @@ def _extra_commands() -> list:
     return REGISTRY
 
 
+def _mujoco_warning(msg: str) -> None:
+    """MuJoCo's warnings go to stderr, not to stdout and ./MUJOCO_LOG.TXT (a run reports the
+    divergence they signal in its table and files)."""
+    print(f"MuJoCo warning: {msg}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """in: argv.  out: exit status (0 ok, 1 a check failed or traces differ, 2 bad input)."""
+    import mujoco
+
+    mujoco.set_mju_user_warning(_mujoco_warning)
     try:
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
