@@ -1,14 +1,24 @@
-"""Linearised sampled closed loops (SPEC section 9): the one-tick map of the loop built from
-the project's own observer and controller classes, as a matrix, and its eigenvalues.
+"""Linearised sampled closed loops: the one-tick map of the loop built from the project's
+own observer and controller classes, as a matrix, and its eigenvalues.
 
-Every part of the tick used here is linear (chain-of-integrators plant, TDO, TDE law at a
-zero reference), so column j of the map is the tick applied to the j-th unit state.
+- :func:`chain_ioltdc_map` (SPEC section 9): every part is linear (chain-of-integrators
+  plant, TDO, TDE law at a zero reference), so column j is the tick applied to the j-th
+  unit state.
+- :class:`LoopMap` / :func:`analyze` (``tdo-mj analyze``): a scenario's real loop (the
+  MuJoCo or analytic plant over one period, the observer, the controller and their
+  one-sample delays), linearised by central differences about its rest point at an output
+  (found by Newton's method, so unstable rest points are found too).
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from tdo_mj import controllers, reference
-from tdo_mj.observers import TimeDelayObserver
+from tdo_mj.errors import UserError
+from tdo_mj.models import flexarm
+from tdo_mj.observers import Oracle, TimeDelayObserver
+from tdo_mj.scenario import Scenario, Variant
 
 
 def zoh(A: np.ndarray, B: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
@@ -71,3 +81,167 @@ def chain_ioltdc_map(lam: float, K: np.ndarray, alpha: float, L: float, *, z_tru
 
 def spectral_radius(J: np.ndarray) -> float:
     return float(np.abs(np.linalg.eigvals(J)).max())
+
+
+# --- The real loop of a scenario variant, linearised about an equilibrium -----------------
+
+@dataclass
+class Linearisation:
+    """One variant's sampled loop linearised at a rest point of output ``y``."""
+
+    variant: str
+    point: str  # "start" | "target"
+    y: np.ndarray
+    eigenvalues: np.ndarray  # sorted by modulus, largest first
+    residual: float  # |F(s*) − s*| at the rest point found (relative)
+
+    @property
+    def radius(self) -> float:
+        return float(np.abs(self.eigenvalues[0]))
+
+    @property
+    def stable(self) -> bool:
+        return self.radius < 1.0
+
+    def as_json(self) -> dict:
+        return {"variant": self.variant, "point": self.point, "y": self.y.tolist(),
+                "spectral_radius": self.radius, "stable": self.stable,
+                "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues[:8]],
+                "residual": self.residual}
+
+
+class LoopMap:
+    """in: a scenario variant.  out: its one-tick map s(k) → s(k+1) built from the runner's
+    own parts (plant over L, observer, controller), with the loop state
+    ``s = [x, observer state, controller state, u(k−1)]``. The sensor is taken as exact
+    (quantisation, noise and delay are not part of the linear model)."""
+
+    def __init__(self, sc: Scenario, v: Variant):
+        from tdo_mj import runner
+
+        b = runner.build(sc, v)
+        for part, what in ((b.observer, "observer"), (b.controller, "controller")):
+            if not hasattr(part, "get_state"):
+                raise UserError(f"{v.name}: a {what} of type {type(part).__name__} cannot be "
+                                f"linearised (callback controllers keep unknown state)")
+        self.sc, self.v, self.b = sc, v, b
+        self.kind = sc.kind
+        self.nx = b.plant.n_state
+        self.obs, self.ctl, self.plant = b.observer, b.controller, b.plant
+        self.obs.reset(b.x0[[0, 2]], x=b.x0)
+        self.no = len(self.obs.get_state()) if self.kind == "scara" or not isinstance(
+            self.obs, Oracle) else self.nx
+        self.nc = len(self.ctl.get_state())
+
+    def _split(self, s: np.ndarray):
+        nx, no, nc = self.nx, self.no, self.nc
+        return s[:nx], s[nx:nx + no], s[nx + no:nx + no + nc], s[nx + no + nc:]
+
+    def tick(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        x, so, scl, u_prev = self._split(s)
+        self.plant.reset(x)
+        self.obs.set_state(so)
+        self.ctl.set_state(scl)
+        y = x[[0, 2]].copy()
+        self.obs.update(y, u_prev, x)
+        u = self.ctl(self.obs, yd, y).copy()
+        self.plant.set_torque(u)
+        self.plant.step(self.b.n_sub)
+        return np.concatenate([self.plant.state(), self.obs.get_state(), self.ctl.get_state(),
+                               u])
+
+    def rest(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """out: (a first guess of the loop's rest state at output y, the constant reference
+        row) — the plant at static rest, the observer run to its fixed point."""
+        p = self.b.true_params
+        if self.kind == "flexarm":
+            x = flexarm.static_rest_state(float(y[1]), p)
+            x[0] = x[4] = y[0]
+            u = flexarm.static_torque(float(y[1]), p)
+        else:
+            x = np.array([y[0], 0.0, y[1], 0.0])
+            u = np.zeros(2)
+        yd = np.zeros((2, self.b.n_deg + 1))
+        yd[:, 0] = y
+        self.obs.reset(y, x=x)
+        self.obs.set_state(self._observer_rest(y, u, x))
+        cs = self.ctl.get_state()
+        if len(cs):
+            b = self.ctl.input_gain(y)
+            cs = np.concatenate([u, b])
+        return np.concatenate([x, self.obs.get_state(), cs, u]), yd
+
+    def _observer_rest(self, y, u, x) -> np.ndarray:
+        """out: the observer's fixed point for constant y, u (its update is affine in its
+        state there, so Newton's method lands in one or two steps)."""
+        obs = self.obs
+
+        def f(so):
+            obs.set_state(so)
+            obs.update(y, u, x)
+            return obs.get_state()
+
+        so = obs.get_state()
+        for _ in range(3):
+            r = f(so) - so
+            n = len(so)
+            J = np.empty((n, n))
+            for j in range(n):
+                e = np.zeros(n)
+                e[j] = h = max(1.0, abs(so[j])) * 1e-3
+                J[:, j] = (f(so + e) - f(so - e)) / (2 * h)
+            so = so - np.linalg.lstsq(J - np.eye(n), r, rcond=None)[0]
+        return so
+
+    def jacobian(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        n = len(s)
+        J = np.empty((n, n))
+        for j in range(n):
+            h = 1e-6 * max(1.0, abs(s[j]))
+            sp, sm = s.copy(), s.copy()
+            sp[j] += h
+            sm[j] -= h
+            J[:, j] = (self.tick(sp, yd) - self.tick(sm, yd)) / (2 * h)
+        return J
+
+    def linearise(self, y: np.ndarray, point: str) -> Linearisation:
+        s, yd = self.rest(np.asarray(y, float))
+        scale = np.maximum(1.0, np.abs(s))
+        def res(s):
+            return float(np.max(np.abs(self.tick(s, yd) - s) / scale))
+
+        r0 = res(s)
+        for _ in range(12):  # damped Newton on F(s) = s: the rest point, stable or not
+            if r0 < 1e-10:
+                break
+            J = self.jacobian(s, yd)
+            step = np.linalg.lstsq(J - np.eye(len(s)), self.tick(s, yd) - s, rcond=None)[0]
+            for lam in (1.0, 0.5, 0.25, 0.125, 0.0625):
+                r1 = res(s - lam * step)
+                if r1 < r0:
+                    s, r0 = s - lam * step, r1
+                    break
+            else:
+                break
+        J = self.jacobian(s, yd)
+        res = float(np.max(np.abs(self.tick(s, yd) - s) / scale))
+        ev = np.linalg.eigvals(J)
+        ev = ev[np.argsort(-np.abs(ev), kind="stable")]
+        return Linearisation(self.v.name, point, np.asarray(y, float), ev, res)
+
+
+def analyze(sc: Scenario) -> list[Linearisation]:
+    """in: a scenario.  out: each variant's loop linearised at the start output and at the
+    step target (or the sine's offset)."""
+    from tdo_mj import runner
+
+    out = []
+    for v in sc.variants:
+        lm = LoopMap(sc, v)
+        y0 = runner.initial_state(sc, lm.b.true_params)[[0, 2]]
+        r = sc.reference
+        target = np.array(r["target"]) if r["kind"] == "step" else (
+            np.array(r["offset"]) if r.get("offset") is not None else y0)
+        for point, y in (("start", y0), ("target", target)):
+            out.append(lm.linearise(y, point))
+    return out

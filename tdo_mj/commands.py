@@ -155,4 +155,86 @@ def add_golden(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_golden)
 
 
-REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden]
+def _analyze(args: argparse.Namespace) -> int:
+    from tdo_mj import analysis, scenario
+
+    sc = scenario.load(args.scenario)
+    res = analysis.analyze(sc)
+    if args.json:
+        print(json.dumps({"scenario": sc.name, "results": [r.as_json() for r in res],
+                          "prediction": {r.variant: ("stable" if r.stable else "unstable")
+                                         for r in res if r.point == "target"}}))
+        return 0
+    print(f"{sc.name}: {sc.controller.upper()}, {sc.backend} backend, L = {1e3 / sc.rate:g} ms;"
+          f" sampled loop linearised at rest (sensor taken exact: no quantisation, noise or"
+          f" delay)")
+    print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius':>10}  {'':<10}"
+          f"largest eigenvalues")
+    for r in res:
+        ev = ", ".join(_eig(e) for e in _conj_once(r.eigenvalues)[:3])
+        y = "[" + ", ".join(f"{v:.4g}" for v in r.y) + "]"
+        flag = "" if r.residual < 1e-6 else f"  (no exact rest point: residual {r.residual:.1e})"
+        print(f"{r.variant:<12}{r.point:<8}{y:<22}{r.radius:>10.5f}  "
+              f"{'stable' if r.stable else 'UNSTABLE':<10}{ev}{flag}")
+    pred = ", ".join(f"{r.variant} {'stable' if r.stable else 'unstable'}" for r in res
+                     if r.point == "target")
+    print(f"\nprediction (at the target, where the loop settles): {pred}")
+    return 0
+
+
+def _conj_once(ev):
+    out = []
+    for e in ev:
+        if e.imag < 0 and any(abs(o - e.conjugate()) < 1e-12 for o in out):
+            continue
+        out.append(e)
+    return out
+
+
+def _eig(e: complex) -> str:
+    return f"{e.real:.5f}" if abs(e.imag) < 1e-12 else f"{e.real:.5f}±{abs(e.imag):.5f}j"
+
+
+def add_analyze(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("analyze", help="linearise each variant's sampled loop: eigenvalues, "
+                                       "predicted stability")
+    p.add_argument("scenario", help="scenario file")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.set_defaults(func=_analyze)
+
+
+def _report(args: argparse.Namespace) -> int:
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    if importlib.util.find_spec("matplotlib") is None:
+        raise UserError("report: plotting needs the report extra: pip install 'tdo-mj[report]'")
+    if not 0 < args.duration_scale <= 1:
+        raise UserError(f"--duration-scale: must be in (0, 1], got {args.duration_scale:g}")
+    from tdo_mj.reproduce import document
+
+    grid = document.FULL_GRID if args.grid is None else tuple(args.grid)
+    if any(g <= 0 for g in grid):
+        raise UserError("--grid: scales must be > 0")
+    res = document.build(Path(args.out), args.duration_scale, grid,
+                         progress=lambda s: print(f"  {s}", file=sys.stderr))
+    for v in res["verdicts"]:
+        print(f"claim {v.claim}: {v.verdict}")
+    print(f"wrote {res['report']} and {len(res['figures'])} figures")
+    return 0
+
+
+def add_report(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("report", help="reproduce the paper: run its cases, figures, REPORT.md "
+                                      "with a verdict per claim")
+    p.add_argument("--out", default="docs/reproduction", help="folder (default docs/reproduction)")
+    p.add_argument("--duration-scale", type=float, default=1.0, metavar="F",
+                   help="run each scenario for F × its duration (default 1; less for a quick look)")
+    p.add_argument("--grid", type=float, nargs="+", metavar="S",
+                   help="pole scales of the stability-region map (default 0.25 … 4)")
+    p.set_defaults(func=_report)
+
+
+REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden, add_analyze,
+                  add_report]

@@ -58,6 +58,13 @@ class IOLC(_Law):
     def reset(self) -> None:
         self.u[:] = 0.0
 
+    def get_state(self) -> np.ndarray:
+        """out: nothing: IOLC keeps no state between ticks."""
+        return np.zeros(0)
+
+    def set_state(self, s: np.ndarray) -> None:
+        pass
+
     def __call__(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
         x_hat = obs.x_true if getattr(obs, "x_true", None) is not None \
             else gobcf.v_inv(obs.z_hat, self.p)
@@ -80,6 +87,14 @@ class TDE(_Law):
     def reset(self) -> None:
         self.u[:] = 0.0
         self.H[:] = 0.0
+
+    def get_state(self) -> np.ndarray:
+        """out: [u(k−1), b̄(k−1)], what the next time-delay estimate uses."""
+        return np.concatenate([self.u, self.b_prev])
+
+    def set_state(self, s: np.ndarray) -> None:
+        self.u[:] = s[:self.q]
+        self.b_prev[:] = s[self.q:]
 
     def __call__(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
         if getattr(obs, "input_aware", False):

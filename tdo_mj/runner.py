@@ -188,52 +188,54 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
     every = max(b.N // 20, 1) if progress and sys.stderr.isatty() and b.N > 2000 else 0
     k0 = 0
     t0 = time.perf_counter()
-    try:
-        for k in range(b.N):
-            plant.state(out=x)
-            y_true = x[0:4:2]
-            y = sensor.measure(y_true)
-            if k == 0:
-                obs.reset(y, x=x)
-            else:
-                obs.update(y, u_prev, x)
-            u = ctl(obs, Yd[k], y)
-            X[k] = x
-            Yt[k] = y_true
-            Ym[k] = y
-            Z[k] = obs.z_hat
-            Dh[k] = obs.d_hat
-            U[k] = u
-            tr.n_written = k + 1
-            if not (np.isfinite(u).all() and np.abs(x).max() <= bound):
-                tr.diverged, tr.diverged_at = True, k * b.L
-                break
-            plant.set_torque(u)
-            plant.step(n_sub)
-            if plant.unstable():  # MuJoCo reset the state after a blow-up inside the step
-                tr.diverged, tr.diverged_at = True, (k + 1) * b.L
-                break
-            u_prev[:] = u
-            if k + 1 - k0 == CHUNK:
-                _fill_truth(tr, kind, params, k0, k + 1)
-                ka, k0 = k0, k + 1  # advanced first: an interrupt raised as the write
-                if sink is not None:  # returns must not write this block again
-                    sink.write(tr, ka, k0)
-            if every and k % every == 0:
-                print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr, flush=True)
-    except BaseException:
-        tr.status = "interrupted"
-        raise
-    finally:
-        tr.wall_s = time.perf_counter() - t0
-        if tr.diverged:
-            tr.status = "diverged"
-        if tr.n_written > k0:
-            _fill_truth(tr, kind, params, k0, tr.n_written)
+    with np.errstate(all="ignore"):  # a diverging variant overflows; it is reported
+        try:
+            for k in range(b.N):
+                plant.state(out=x)
+                y_true = x[0:4:2]
+                y = sensor.measure(y_true)
+                if k == 0:
+                    obs.reset(y, x=x)
+                else:
+                    obs.update(y, u_prev, x)
+                u = ctl(obs, Yd[k], y)
+                X[k] = x
+                Yt[k] = y_true
+                Ym[k] = y
+                Z[k] = obs.z_hat
+                Dh[k] = obs.d_hat
+                U[k] = u
+                tr.n_written = k + 1
+                if not (np.isfinite(u).all() and np.abs(x).max() <= bound):
+                    tr.diverged, tr.diverged_at = True, k * b.L
+                    break
+                plant.set_torque(u)
+                plant.step(n_sub)
+                if plant.unstable():  # MuJoCo reset the state after a blow-up inside the step
+                    tr.diverged, tr.diverged_at = True, (k + 1) * b.L
+                    break
+                u_prev[:] = u
+                if k + 1 - k0 == CHUNK:
+                    _fill_truth(tr, kind, params, k0, k + 1)
+                    ka, k0 = k0, k + 1  # advanced first: an interrupt raised as the write
+                    if sink is not None:  # returns must not write this block again
+                        sink.write(tr, ka, k0)
+                if every and k % every == 0:
+                    print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr,
+                          flush=True)
+        except BaseException:
+            tr.status = "interrupted"
+            raise
+        finally:
+            tr.wall_s = time.perf_counter() - t0
+            if tr.diverged:
+                tr.status = "diverged"
+            if tr.n_written > k0:
+                _fill_truth(tr, kind, params, k0, tr.n_written)
+                if sink is not None:
+                    sink.write(tr, k0, tr.n_written)
             if sink is not None:
-                sink.write(tr, k0, tr.n_written)
-        if sink is not None:
-            sink.end(tr)
+                sink.end(tr)
     if every:
         print(f"\r  {v.name}: done in {tr.wall_s:.1f} s", file=sys.stderr)
     return tr

@@ -126,12 +126,8 @@ def _theorem1_check(E, dz_top, K, alpha):
     observer's slow pole (the arm's spring modes) — eq. 39 is a quasi-static argument. The
     ball radius δ (eq. 18, ‖T⁻¹‖‖T‖ ~ 1e8 here) bounds the whole augmented error."""
     e_aug = np.column_stack([E, np.gradient(E[:, -1], L)])
-    P_ = np.abs(dz_top).max()
-    Phi = np.abs(np.diff(dz_top)).max()
-    en = E[:, -1]
-    psi = (en[1:-1] - en[:-2]) / L - (en[2:] - en[:-2]) / (2 * L)
-    Psi = np.abs(psi).max()
-    th = D.theorem1(K, alpha, L, P_, Psi, Phi)
+    th = D.theorem1_measured(E, dz_top, K, alpha, L)
+    P_, Psi, Phi = th["P"], th["Psi"], th["Phi"]
     half = len(E) // 2
     worst = np.linalg.norm(E[half:], axis=1).max()
     worst_aug = np.linalg.norm(e_aug[half:], axis=1).max()

@@ -85,6 +85,21 @@ def theorem1(K: np.ndarray, alpha: float, L: float, P_: float, Psi: float,
             "cond_T": cond}
 
 
+def theorem1_measured(E: np.ndarray, d_true: np.ndarray, K: np.ndarray, alpha: float,
+                      L: float) -> dict[str, float]:
+    """in: a run's state error E (m, n) of one subsystem and its true y⁽ⁿ⁾ (m,).  out:
+    :func:`theorem1` with P, Ψ, Φ measured from the run (P = max|y⁽ⁿ⁾|, Φ = max of its
+    one-step change, Ψ = max gap between the Euler and central derivative of e_n), plus
+    those bounds. The bound is then a statement about this run (the paper's P, Ψ, Φ are
+    a priori bounds nobody prints for the arm)."""
+    P_ = float(np.abs(d_true).max())
+    Phi = float(np.abs(np.diff(d_true)).max())
+    en = E[:, -1]
+    psi = (en[1:-1] - en[:-2]) / L - (en[2:] - en[:-2]) / (2 * L)
+    Psi = float(np.abs(psi).max())
+    return {**theorem1(K, alpha, L, P_, Psi, Phi), "P": P_, "Psi": Psi, "Phi": Phi}
+
+
 def steady_error(K: np.ndarray, alpha: float, a: float) -> np.ndarray:
     """out: the continuous-time steady error of ẑ for a constant ``y⁽ⁿ⁾ = a``:
     ``e1 = (1 − α) a / K_n`` and ``e_(j+1) = −K_j (1 − α) a / K_n`` (j < n); the top one

@@ -50,6 +50,13 @@ class NumericalDifferentiator:
         self._hist[:] = y0
         self._emit()
 
+    def get_state(self) -> np.ndarray:
+        """out: the samples kept for the next tick, y(k) … y(k−n+1)."""
+        return self._hist[:-1].reshape(-1).copy()
+
+    def set_state(self, s: np.ndarray) -> None:
+        self._hist[:-1] = np.asarray(s).reshape(self._hist[:-1].shape)
+
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         np.copyto(self._hist[1:], self._hist[:-1])
         self._hist[0] = y

@@ -31,6 +31,13 @@ class Oracle:
         if x is not None:
             self._set_z(x)
 
+    def get_state(self) -> np.ndarray:
+        """out: x(k−1), from which the next d_hat comes."""
+        return np.array(self._x_prev, dtype=float)
+
+    def set_state(self, s: np.ndarray) -> None:
+        self._x_prev = np.array(s, dtype=float)
+
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         if x is None:
             raise ValueError("the oracle needs the true state x")

@@ -109,6 +109,14 @@ class TimeDelayObserver:
         self.d_hat[:] = 0.0
         self.a_hat[:] = 0.0
 
+    def get_state(self) -> np.ndarray:
+        """out: the internal state carried from tick to tick ([ẑ, â] per subsystem, y(k−1)),
+        for linearising the loop (:mod:`tdo_mj.analysis`)."""
+        return self._S[:self._ns + self.q].copy()
+
+    def set_state(self, s: np.ndarray) -> None:
+        self._S[:self._ns + self.q] = s
+
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         S, O = self._S, self._O
         if self.input_gain is not None:
