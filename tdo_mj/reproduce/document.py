@@ -75,6 +75,44 @@ def build(out: Path, duration_scale: float = 1.0, grid=FULL_GRID, progress=None)
     return {"figures": figs, "report": rep, "verdicts": vs, "runs": runs}
 
 
+def _likely_reasons(runs, region) -> str:
+    """What differs from the paper, with the numbers that say so."""
+    arm = [r for r in runs if r.case.stem.startswith("flexarm")]
+    same = tot = 0
+    for r in arm:
+        if r.config[0] != "mujoco":
+            continue
+        twin = R.find(runs, r.case.stem, ("analytic", r.config[1]))
+        for v in r.traces:
+            tot += 1
+            same += r.metrics[v]["diverged"] == twin.metrics[v]["diverged"]
+    radii = [r.predicted("tdo").radius for r in runs if r.lin]
+    so = region["obs_scales"]
+    ia = region["radius"]["tdo-ia"]
+    stable_rows = [so[i] for i in range(len(so)) if np.any(ia[i] < 1)]
+    paper = region["radius"]["tdo"]
+    lines = ["**What differs from the paper, and the likely reasons.**\n",
+             f"- *The observer in the loop.* The paper-form TDO's linearised loop has spectral "
+             f"radius {min(radii):.4f} … {max(radii):.4f} (> 1) at the target in every case: "
+             f"it estimates y⁽ⁿ⁾ one sample late and the controllers subtract that estimate, a "
+             f"loop SPEC section 9 shows unstable on a chain of integrators. This is the "
+             f"main reason, independent of our model choices.",
+             f"- *Gains.* Over the stability-region grid the paper-form TDO is stable at "
+             f"{int(np.sum(paper < 1))} of {int(np.sum(np.isfinite(paper)))} points; the "
+             f"input-aware form at {int(np.sum(ia < 1))} of {int(np.sum(np.isfinite(ia)))}"
+             + (f", with observer poles scaled by {', '.join(f'{s:g}' for s in stable_rows)}"
+                if stable_rows else "") +
+             ". The paper's controller gains and step targets are not printed; ours are in "
+             "the scenario files.",
+             f"- *Model realisability.* The MuJoCo arm differs from the printed parameters "
+             f"only in h2; the analytic backend runs the printed set. Divergence outcomes "
+             f"agree between the two in {same} of {tot} arm runs.",
+             "- *Discretisation.* 1 kHz control with zero-order hold and one-sample delays in "
+             "the TDO and the time-delay estimate; physics at 0.1 ms (RK4). The paper's "
+             "simulation step is not printed.\n"]
+    return "\n".join(lines)
+
+
 def _scenario_quantum(sc) -> float | None:
     from tdo_mj.sensors import quantum
 
@@ -107,6 +145,7 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path) -> str:
     for v in vs:
         w(f"| {v.claim}. {CLAIMS[v.claim]} | **{v.verdict}** | {v.why} |")
     w("")
+    w(_likely_reasons(runs, region))
     w("### How the verdicts are computed\n")
     w(verdicts.__doc__.split("\n\n", 1)[1].strip() + "\n")
     fig_of = {c.claim: (f"arm_{c.stem}.png" if c.stem.startswith("flexarm") else "scara.png")
