@@ -15,6 +15,14 @@ STYLE = {"actual": ("true states", "C0", "-"), "tdo": ("TDO (paper)", "C3", "-")
 DPI = 110
 
 
+def _save(fig, path: Path, title: str) -> Path:
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
 def _curve(ax, tr, y, key):
     label, color, ls = STYLE[key]
     n = tr.n_written
@@ -49,12 +57,7 @@ def arm_case(runs, out: Path, stem: str, title: str) -> Path:
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     axes[0, 0].legend(fontsize=8, loc="best")
-    fig.suptitle(title)
-    fig.tight_layout()
-    p = out / f"arm_{stem}.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return _save(fig, out / f"arm_{stem}.png", title)
 
 
 def scara(run, shadow_est: dict, out: Path) -> Path:
@@ -94,12 +97,7 @@ def scara(run, shadow_est: dict, out: Path) -> Path:
         ax.set_xlabel("t (s)")
     axes[0, 0].legend(fontsize=8)
     axes[1, 0].legend(fontsize=8)
-    fig.suptitle("SCARA, TDC (Fig. 6)")
-    fig.tight_layout()
-    p = out / "scara.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return _save(fig, out / "scara.png", "SCARA, TDC (Fig. 6)")
 
 
 def theorem1(t, errs: list[np.ndarray], bounds: list[dict], out: Path) -> Path:
@@ -113,12 +111,8 @@ def theorem1(t, errs: list[np.ndarray], bounds: list[dict], out: Path) -> Path:
         ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8, loc="lower right")
-    fig.suptitle("Arm: TDO state error against Theorem 1 (P, Ψ, Φ measured from the run)")
-    fig.tight_layout()
-    p = out / "theorem1_bound.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return _save(fig, out / "theorem1_bound.png",
+                 "Arm: TDO state error against Theorem 1 (P, Ψ, Φ measured from the run)")
 
 
 def sensitivity(sens: dict, out: Path) -> Path:
@@ -143,12 +137,8 @@ def sensitivity(sens: dict, out: Path) -> Path:
             ax.set_title(f"{robot}: against {axis}", fontsize=9)
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=7, ncol=2)
-    fig.suptitle("Noise sensitivity (observers run on the true-state trajectory)")
-    fig.tight_layout()
-    p = out / "noise_sensitivity.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return _save(fig, out / "noise_sensitivity.png",
+                 "Noise sensitivity (observers run on the true-state trajectory)")
 
 
 def stability_region(reg: dict, out: Path) -> Path:
@@ -170,9 +160,5 @@ def stability_region(reg: dict, out: Path) -> Path:
         if 1.0 in so and 1.0 in scl:
             ax.add_patch(plt.Rectangle((scl.index(1.0) - 0.5, so.index(1.0) - 0.5), 1, 1,
                                        fill=False, ec="k", lw=2))
-    fig.suptitle("Arm under IOLTDC (Fig. 4 case): linearised loop at the target")
-    fig.tight_layout()
-    p = out / "stability_region.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return _save(fig, out / "stability_region.png",
+                 "Arm under IOLTDC (Fig. 4 case): linearised loop at the target")
