@@ -236,5 +236,34 @@ def add_report(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_report)
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    import signal
+
+    from tdo_mj.sweep import command
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _term)
+    res = command.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
+                            args.threads)
+    command.print_summary(res)
+    return 0
+
+
+def add_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="grid / Monte Carlo sweep over a scenario, batched "
+                                     "(sweep.parquet, summary, heat maps)")
+    p.add_argument("file", help="sweep file (sweeps/*.yaml) or a scenario with a sweep section")
+    p.add_argument("--out", default="logs", help="output folder (default logs/)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local (default): batches in this process; ray: shards on a cluster")
+    p.add_argument("--address", default=None, help="Ray cluster address (default: start one)")
+    p.add_argument("--fresh", action="store_true", help="ignore rows of an earlier run")
+    p.add_argument("--threads", type=int, default=0,
+                   help="MuJoCo batch threads (default 0: all CPUs)")
+    p.set_defaults(func=_sweep)
+
+
 REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden, add_analyze,
-                  add_report]
+                  add_report, add_sweep]

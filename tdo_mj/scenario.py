@@ -312,6 +312,7 @@ def parse(data: Any, base: Path | None = None, source: str = "",
         obs = _observer(vm.sub("observer"), f"variants[{i}].observer", n_deg, L)
         vm.done()
         variants.append(Variant(vname, obs))
+    top.get("sweep", None)  # read by tdo-mj sweep (tdo_mj/sweep/spec.py); run ignores it
     top.done()
     return Scenario(name=name, description=desc, model=model_path, backend=backend,
                     params=params, physics_dt=physics_dt, integrator=integrator,

@@ -1,0 +1,115 @@
+"""``tdo-mj sweep FILE [--out DIR] [--executor local|ray] [--address A] [--fresh]``."""
+
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+from tdo_mj.sweep import execute, output, spec
+
+
+def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
+              address: str | None = None, fresh: bool = False, nthread: int = 0,
+              quiet: bool = False) -> dict:
+    """in: a sweep file, an output folder.  out: {"folder", "rows", "files", "resumed"};
+    writes ``DIR/<name>/`` (rows.jsonl, sweep.parquet, summary.json, heat maps, recordings
+    of the members the file names). Resumes from rows.jsonl unless ``fresh``."""
+    sw = spec.load(path)
+    folder = Path(out) / sw.name
+    rows = output.Rows(folder, sw.digest(), fresh)
+    say = (lambda s: None) if quiet else (lambda s: print(s, file=sys.stderr))
+    if rows.discarded:
+        say(f"  {folder}/rows.jsonl was for another version of the sweep: starting afresh")
+    total = sum(len(m.sc.variants) for m in sw.members)
+    todo = execute.shards(sw, rows.done())
+    if rows.resumed:
+        say(f"  resuming: {rows.resumed} of {total} lanes already done")
+
+    def on_rows(rs, i, n):
+        rows.add(rs)
+        if not quiet:
+            execute.progress(len(rows.rows), total)
+
+    if executor == "ray":
+        execute.run_ray(sw, todo, on_rows, address)
+    else:
+        execute.run_local(sw, todo, on_rows, nthread)
+    variant_order = [v.name for v in sw.members[0].sc.variants]
+    allrows = output.ordered(rows.rows, variant_order)
+    files = [folder / "rows.jsonl"]
+    output.write_parquet(allrows, folder / "sweep.parquet")
+    files.append(folder / "sweep.parquet")
+    summ = output.summary(allrows, [a.path for a in sw.axes])
+    (folder / "summary.json").write_text(json.dumps(summ, indent=1) + "\n")
+    files.append(folder / "summary.json")
+    files += _heatmaps(sw, allrows, folder, variant_order)
+    files += _record(sw, allrows, folder, variant_order)
+    return {"folder": folder, "rows": allrows, "files": files, "resumed": rows.resumed,
+            "sweep": sw}
+
+
+def _heatmaps(sw, rows, folder: Path, variants) -> list[Path]:
+    import importlib.util
+
+    if not sw.heatmaps or importlib.util.find_spec("matplotlib") is None:
+        return []
+    out = []
+    for h in sw.heatmaps:
+        metric = h.get("metric", sw.metric)
+        for v in ([h["variant"]] if "variant" in h else variants):
+            name = f"heatmap_{metric}_{h['x']}_{h['y']}_{v}.png".replace("/", "_")
+            out.append(output.heatmap(rows, h["x"], h["y"], metric, v, folder / name))
+    return out
+
+
+def pick(sw, rows, which, variant: str) -> int | None:
+    """out: the member index of ``best``/``worst`` (by the sweep's metric among the
+    variant's completed rows), or the index itself."""
+    if isinstance(which, int):
+        return which
+    ok = [r for r in rows if r["variant"] == variant and not r["diverged"]
+          and r.get(sw.metric) is not None]
+    if not ok:
+        return None
+    def key(r):
+        return (r[sw.metric])
+    return (min(ok, key=key) if which == "best" else max(ok, key=key))["member"]
+
+
+def _record(sw, rows, folder: Path, variants) -> list[Path]:
+    from tdo_mj import run_cmd
+
+    out = []
+    chosen = dict.fromkeys(i for i in (pick(sw, rows, w, variants[0]) for w in sw.record)
+                           if i is not None)
+    for i in chosen:
+        m = sw.members[i]
+        d = folder / "members"
+        d.mkdir(exist_ok=True)
+        f = d / f"{m.data['name']}.yaml"
+        f.write_text(f"# member {i} of {sw.name}: {json.dumps(m.values)}\n"
+                     + yaml.safe_dump(m.data, allow_unicode=True, sort_keys=False))
+        sc, _, _ = run_cmd.run_scenario(f, d, progress=False)
+        out.append(d / sc.name)
+    return out
+
+
+def print_summary(res: dict) -> None:
+    sw, rows = res["sweep"], res["rows"]
+    div = sum(bool(r["diverged"]) for r in rows)
+    print(f"{sw.name}: {len(sw.members)} members × {len(rows) // max(len(sw.members), 1)} "
+          f"variant(s) = {len(rows)} runs, {div} diverged"
+          + (f" ({res['resumed']} resumed)" if res["resumed"] else ""))
+    m = sw.metric
+    for a in sw.axes:
+        print(f"\n{m} by {a.path} (mean over completed runs; diverged/total):")
+        summ = output.summary(rows, [a.path])[a.path]
+        for var, levels in summ.items():
+            cells = []
+            for lv, s in levels.items():
+                v = s.get(m)
+                cells.append(f"{lv}: {'—' if v is None else format(v['mean'], '.3g')} "
+                             f"({s['diverged']}/{s['n']})")
+            print(f"  {var:<10} " + "   ".join(cells))
+    print(f"\nwrote {res['folder']}/: " + ", ".join(str(Path(f).name) for f in res["files"]))

@@ -1,0 +1,123 @@
+"""Running a sweep: lanes (member × variant) grouped by what a batch must share, cut into
+shards, each shard one :class:`BatchLoop` (or single runs where batching does not apply),
+run here or on Ray. A shard is a pure function of its lanes, so the rows do not depend on
+which executor ran it or in which order."""
+
+import sys
+from dataclasses import dataclass
+
+from tdo_mj import metrics, runner
+from tdo_mj.sweep.batch import BatchLoop, group_key
+from tdo_mj.sweep.spec import Sweep
+
+SHARD = 64  # lanes per batch
+
+
+@dataclass(frozen=True)
+class Lane:
+    member: int
+    variant: str
+
+
+def shards(sw: Sweep, done: set[Lane] = frozenset(), size: int = SHARD) -> list[list[Lane]]:
+    """out: the lanes still to run, grouped (same group key) and cut into shards of ≤ size,
+    in a fixed order."""
+    groups: dict[tuple, list[Lane]] = {}
+    for m in sw.members:
+        for v in m.sc.variants:
+            lane = Lane(m.index, v.name)
+            if lane in done:
+                continue
+            groups.setdefault(group_key(m.sc, v), []).append(lane)
+    out = []
+    for lanes in groups.values():
+        out += [lanes[i:i + size] for i in range(0, len(lanes), size)]
+    return out
+
+
+def run_shard(sw: Sweep, lanes: list[Lane], nthread: int = 0) -> list[dict]:
+    """in: a sweep and some of its lanes.  out: one row per lane (axis values, flags,
+    metrics)."""
+    pairs = []
+    for ln in lanes:
+        sc = sw.members[ln.member].sc
+        pairs.append((sc, next(v for v in sc.variants if v.name == ln.variant)))
+    sc0, _v0 = pairs[0]
+    if sc0.backend == "mujoco" and sc0.controller != "callback":
+        traces = BatchLoop(pairs, nthread).run()
+    else:
+        traces = [runner.run_variant(sc, v) for sc, v in pairs]
+    return [row(sw, ln, sc, tr) for ln, (sc, _), tr in zip(lanes, pairs, traces, strict=True)]
+
+
+def row(sw: Sweep, ln: Lane, sc, tr) -> dict:
+    m = metrics.metrics(tr, sc.kind, sc.reference.get("target"))
+    r = {"member": ln.member, "variant": ln.variant}
+    r.update({f"axis:{k}": v for k, v in sw.members[ln.member].values.items()})
+    r.update({"status": tr.status, "diverged": m["diverged"], "diverged_at": m["diverged_at"]})
+    for o, t in m["tracking"].items():
+        for k, v in t.items():
+            r[f"tracking.{o}.{k}"] = v
+    for k, v in m["estimation_rms"].items():
+        r[f"estimation_rms.{k}"] = v
+    for i, v in enumerate(m["u_peak"]):
+        r[f"u_peak.{i + 1}"] = v
+    r["tracking_rms"] = _mean([m["tracking"][o]["rms"] for o in m["tracking"]])
+    return r
+
+
+def _mean(vals):
+    vals = [v for v in vals if v is not None]
+    return sum(vals) / len(vals) if vals else None
+
+
+def run_local(sw: Sweep, todo: list[list[Lane]], on_rows, nthread: int = 0) -> None:
+    for i, lanes in enumerate(todo):
+        on_rows(run_shard(sw, lanes, nthread), i, len(todo))
+
+
+def run_ray(sw: Sweep, todo: list[list[Lane]], on_rows, address: str | None = None) -> None:
+    """Each shard a Ray task (the sweep file is re-read in the worker: files, not pickled
+    models, cross the wire). Rows are handed over as shards finish."""
+    try:
+        import ray
+    except ImportError:
+        from tdo_mj.errors import UserError
+
+        raise UserError("--executor ray: needs the ray extra: pip install 'tdo-mj[ray]'") from None
+    started = False
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                 logging_level="ERROR")
+        started = True
+    try:
+        task = ray.remote(_ray_shard)
+        pending = {task.remote(str(sw.path), [(ln.member, ln.variant) for ln in lanes]): i
+                   for i, lanes in enumerate(todo)}
+        n = 0
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            i = pending.pop(ready[0])
+            on_rows(ray.get(ready[0]), n, len(todo))
+            n += 1
+            del i
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _ray_shard(path: str, lanes: list[tuple[int, str]]) -> list[dict]:
+    from tdo_mj.sweep import spec
+
+    sw = spec.load(path)
+    return run_shard(sw, [Lane(m, v) for m, v in lanes], nthread=1)
+
+
+def progress(done: int, total: int) -> None:
+    if sys.stderr.isatty():
+        w = 30
+        f = int(w * done / max(total, 1))
+        print(f"\r  sweep [{'#' * f}{'.' * (w - f)}] {done}/{total} lanes", end="",
+              file=sys.stderr, flush=True)
+        if done >= total:
+            print(file=sys.stderr)

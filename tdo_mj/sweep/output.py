@@ -1,0 +1,167 @@
+"""A sweep's files: ``rows.jsonl`` (appended as shards finish — what a resumed sweep
+keeps), ``sweep.parquet`` (one row per member × variant), ``summary.json`` (each metric
+over each axis) and, with the report extra, heat maps.
+
+Parquet, through pyarrow: rerun-sdk already depends on it, so it is always there and no
+CSV fallback is needed; it keeps column types (floats, bools, nulls) that CSV loses.
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from tdo_mj.sweep.execute import Lane
+
+
+class Rows:
+    """in: rows as they finish.  out: ``DIR/rows.jsonl``, one JSON object per line, the
+    first line naming the sweep's digest."""
+
+    def __init__(self, folder: Path, digest: str, fresh: bool = False):
+        self.path = folder / "rows.jsonl"
+        self.rows: list[dict] = []
+        self.resumed = 0
+        self.discarded = False
+        folder.mkdir(parents=True, exist_ok=True)
+        if self.path.exists() and not fresh:
+            lines = self.path.read_text().splitlines()
+            head = json.loads(lines[0]) if lines else {}
+            if head.get("digest") == digest:
+                for ln in lines[1:]:
+                    try:
+                        self.rows.append(json.loads(ln))
+                    except json.JSONDecodeError:  # a line cut by the interrupt
+                        break
+                self.resumed = len(self.rows)
+            else:
+                self.discarded = bool(lines)
+        with open(self.path, "w") as f:  # rewrite: header and the whole lines kept
+            f.write(json.dumps({"digest": digest}) + "\n")
+            for r in self.rows:
+                f.write(json.dumps(r) + "\n")
+
+    def done(self) -> set[Lane]:
+        return {Lane(r["member"], r["variant"]) for r in self.rows}
+
+    def add(self, rows: list[dict]) -> None:
+        with open(self.path, "a") as f:
+            for r in rows:
+                f.write(json.dumps(r) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.rows += rows
+
+
+def ordered(rows: list[dict], variant_order: list[str]) -> list[dict]:
+    return sorted(rows, key=lambda r: (r["member"], variant_order.index(r["variant"])))
+
+
+def _cell(v):
+    return json.dumps(v) if isinstance(v, list | dict) else v
+
+
+def write_parquet(rows: list[dict], path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols: dict[str, list] = {}
+    for r in rows:
+        for k in r:
+            cols.setdefault(k, [])
+    table = pa.table({k: [_cell(r.get(k)) for r in rows] for k in cols})
+    tmp = path.with_suffix(".parquet.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def summary(rows: list[dict], axes: list[str]) -> dict:
+    """out: {axis: {variant: {level: {metric: {mean, min, max, n, diverged}}}}}; random
+    axes are binned into quintiles."""
+    metrics_ = [k for k in rows[0] if k.startswith(("tracking", "estimation_rms", "u_peak"))]
+    out: dict = {}
+    for ax in axes:
+        col = f"axis:{ax}"
+        vals = [r[col] for r in rows]
+        numeric = all(isinstance(v, int | float) for v in vals)
+        levels = sorted({json.dumps(v) for v in vals})
+        binned = numeric and len(levels) > 12
+        if binned:
+            edges = np.quantile(np.array(vals, float), np.linspace(0, 1, 6))
+        out[ax] = {}
+        for var in dict.fromkeys(r["variant"] for r in rows):
+            per: dict = {}
+            for r in rows:
+                if r["variant"] != var:
+                    continue
+                if binned:
+                    j = min(int(np.searchsorted(edges, r[col], side="right")) - 1, 4)
+                    key = f"[{edges[j]:.4g}, {edges[j + 1]:.4g}]"
+                else:
+                    key = json.dumps(r[col])
+                per.setdefault(key, []).append(r)
+            out[ax][var] = {lv: _stats(rs, metrics_) for lv, rs in per.items()}
+    return out
+
+
+def _stats(rs: list[dict], metrics_: list[str]) -> dict:
+    s = {"n": len(rs), "diverged": sum(bool(r["diverged"]) for r in rs)}
+    for m in metrics_:
+        v = np.array([r[m] for r in rs if r.get(m) is not None], float)
+        v = v[np.isfinite(v)]
+        s[m] = None if not len(v) else {"mean": float(v.mean()), "min": float(v.min()),
+                                        "max": float(v.max())}
+    return s
+
+
+def heatmap(rows: list[dict], x: str, y: str, metric: str, variant: str, path: Path) -> Path:
+    """A metric (median over the other axes, log colour) over two axes; diverged members
+    count as missing and their share is printed in each cell."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rs = [r for r in rows if r["variant"] == variant]
+    xs = sorted({json.dumps(r[f"axis:{x}"]) for r in rs}, key=_sort_key)
+    ys = sorted({json.dumps(r[f"axis:{y}"]) for r in rs}, key=_sort_key)
+    V = np.full((len(ys), len(xs)), np.nan)
+    D = np.zeros((len(ys), len(xs)))
+    for i, yv in enumerate(ys):
+        for j, xv in enumerate(xs):
+            cell = [r for r in rs if json.dumps(r[f"axis:{x}"]) == xv and
+                    json.dumps(r[f"axis:{y}"]) == yv]
+            ok = [r[metric] for r in cell if not r["diverged"] and r.get(metric) is not None]
+            D[i, j] = sum(bool(r["diverged"]) for r in cell) / max(len(cell), 1)
+            if ok:
+                V[i, j] = float(np.median(ok))
+    fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3, 0.8 * len(ys) + 2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        im = ax.imshow(np.log10(V), origin="lower", aspect="auto", cmap="viridis")
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            t = "diverged" if np.isnan(V[i, j]) else f"{V[i, j]:.3g}"
+            if D[i, j] and not np.isnan(V[i, j]):
+                t += f"\n({D[i, j]:.0%} div.)"
+            ax.text(j, i, t, ha="center", va="center", fontsize=7, color="w")
+    ax.set_xticks(range(len(xs)), [_short(v) for v in xs])
+    ax.set_yticks(range(len(ys)), [_short(v) for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    fig.colorbar(im, ax=ax, label=f"log10 {metric}")
+    ax.set_title(f"{metric} ({variant}; median over the other axes)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _sort_key(s: str):
+    v = json.loads(s)
+    return (0, v, "") if isinstance(v, int | float) else (1, 0, s)
+
+
+def _short(s: str) -> str:
+    v = json.loads(s)
+    return f"{v:.3g}" if isinstance(v, float) else str(v)

@@ -1,0 +1,396 @@
+"""Sweep files: axes over a base scenario's fields, expanded into members.
+
+A sweep is either a file naming its base (``base: ../scenarios/x.yaml``) or a ``sweep:``
+section inside a scenario. Fields (``sweeps/README.md`` documents them with examples)::
+
+    name, base, overrides (dotted path → value, for every member), variants (subset),
+    mode: grid | monte_carlo, samples (monte_carlo), seed (random draws),
+    axes: [{path, values | range: {start, stop, num | step} | random: {dist, low, high}}],
+    record: [best, worst, <member index>…], metric (for best/worst), heatmaps: [{x, y, metric}]
+
+``path`` is a dotted path into the scenario (``controller.model_scale``,
+``sensor.resolver.counts_per_rev``, ``sensor.noise_std``; ``variants[2].observer.gains``),
+or one of the derived axes ``observer.alpha`` (α of every TDO variant, gains kept),
+``observer.pole_scale`` (every TDO variant's error poles × s, gains redesigned) and
+``controller.pole_scale`` (tracking poles × s). A scalar given where the scenario holds
+two numbers sets both. Every axis value and every member is validated by the scenario
+schema before anything runs; errors name the axis.
+"""
+
+import copy
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from tdo_mj import scenario
+from tdo_mj.errors import UserError
+from tdo_mj.paths import resolve
+
+DERIVED = ("observer.alpha", "observer.pole_scale", "controller.pole_scale")
+DISTS = ("uniform", "loguniform", "normal", "integers")
+
+
+@dataclass
+class Axis:
+    path: str
+    values: list | None  # explicit (list or range); None for random
+    random: dict | None = None
+
+    @property
+    def name(self) -> str:
+        return self.path
+
+
+@dataclass
+class Member:
+    index: int
+    values: dict[str, Any]  # axis path → value
+    data: dict  # the member's scenario document
+    sc: scenario.Scenario | None = None
+
+
+@dataclass
+class Sweep:
+    name: str
+    path: Path
+    base: Path
+    base_data: dict
+    axes: list[Axis]
+    mode: str
+    samples: int | None
+    seed: int
+    variants: list[str] | None
+    record: list
+    metric: str
+    heatmaps: list[dict]
+    members: list[Member] = field(default_factory=list)
+    text: str = ""
+
+    def digest(self) -> str:
+        """out: a hash of what determines the rows (for resuming)."""
+        h = hashlib.sha256(self.text.encode())
+        h.update(json.dumps(self.base_data, sort_keys=True, default=str).encode())
+        return h.hexdigest()[:16]
+
+
+def _set(data: dict, path: str, value, where: str) -> None:
+    cur: Any = data
+    keys = _split(path, where)
+    for k in keys[:-1]:
+        if isinstance(k, int):
+            if not isinstance(cur, list) or k >= len(cur):
+                raise UserError(f"{where}: unknown path {path!r} (no element [{k}])")
+            cur = cur[k]
+        else:
+            if not isinstance(cur, dict):
+                raise UserError(f"{where}: unknown path {path!r} ({k!r} is not a mapping)")
+            cur = cur.setdefault(k, {})
+    last = keys[-1]
+    if isinstance(last, int):
+        if not isinstance(cur, list) or last >= len(cur):
+            raise UserError(f"{where}: unknown path {path!r}")
+        cur[last] = value
+        return
+    if not isinstance(cur, dict):
+        raise UserError(f"{where}: unknown path {path!r}")
+    old = cur.get(last)
+    if (isinstance(old, list) and len(old) == 2 and all(isinstance(v, int | float) for v in old)
+            and isinstance(value, int | float) and not isinstance(value, bool)):
+        value = [value, value]
+    cur[last] = value
+
+
+def _split(path: str, where: str) -> list:
+    out: list = []
+    for part in path.split("."):
+        name, _, rest = part.partition("[")
+        if not name:
+            raise UserError(f"{where}: bad path {path!r}")
+        out.append(name)
+        while rest:
+            idx, _, rest = rest.partition("]")
+            if not idx.isdigit():
+                raise UserError(f"{where}: bad index in path {path!r}")
+            out.append(int(idx))
+            rest = rest.lstrip("[")
+    return out
+
+
+def _exists(data: dict, path: str) -> bool:
+    cur: Any = data
+    for k in _split(path, "path"):
+        if isinstance(k, int):
+            if not isinstance(cur, list) or k >= len(cur):
+                return False
+        elif not isinstance(cur, dict) or k not in cur:
+            return False
+        cur = cur[k]
+    return True
+
+
+def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
+    """in: a scenario document, {axis path: value}.  out: a new document with them set."""
+    from tdo_mj.observers import design
+
+    d = copy.deepcopy(base)
+    for path, v in values.items():
+        w = f"{where} ({path} = {v!r})"
+        if path == "controller.pole_scale":
+            d["controller"]["poles"] = [p * float(v) for p in d["controller"]["poles"]]
+        elif path in ("observer.alpha", "observer.pole_scale"):
+            L = 1.0 / float(d.get("control", {}).get("rate", 1000.0))
+            for var in d["variants"]:
+                o = var.get("observer", {})
+                if o.get("kind") not in ("tdo", "tdo-ia"):
+                    continue
+                K, alpha = _gains(o, L, w)
+                if path == "observer.alpha":
+                    a = [float(v)] * 2 if isinstance(v, int | float) else list(v)
+                    o["gains"] = {"K": K, "alpha": a}
+                else:  # redesign from the scaled poles; of several solutions, the one
+                    # whose α is nearest the current
+                    K2, A2 = [], []
+                    for k, al in zip(K, alpha, strict=True):
+                        ps = design.error_poles(np.array(k), al, L) * float(v)
+                        try:
+                            sols = design.design(list(ps), L)
+                        except UserError as e:
+                            raise UserError(f"{w}: {e}") from None
+                        best = min(sols, key=lambda s_: abs(s_.alpha - al))
+                        K2.append([float(x) for x in best.K])
+                        A2.append(float(best.alpha))
+                    o["gains"] = {"K": K2, "alpha": A2}
+        else:
+            _set(d, path, v, w)
+    return d
+
+
+def _gains(o: dict, L: float, where: str):
+    """out: (K per subsystem, α per subsystem) of a TDO observer entry."""
+    from tdo_mj.observers import design
+    from tdo_mj.observers import gains as G
+
+    g = o.get("gains")
+    if g == "paper":
+        return ([[float(k) for k in G.K1_PAPER], [float(k) for k in G.K2_PAPER]],
+                [G.ALPHA_PAPER, G.ALPHA_PAPER])
+    if isinstance(g, dict) and "K" in g:
+        return [list(map(float, k)) for k in g["K"]], [float(a) for a in g["alpha"]]
+    if isinstance(g, dict) and "poles" in g:
+        pick = int(g.get("pick", 0))
+        K, A = [], []
+        for pp in g["poles"]:
+            sol = design.design([design.parse_pole(str(p)) for p in pp], L)[pick]
+            K.append([float(k) for k in sol.K])
+            A.append(float(sol.alpha))
+        return K, A
+    raise UserError(f"{where}: the observer's gains must be paper, {{K, alpha}} or {{poles}}")
+
+
+def _axis(a: Any, i: int) -> Axis:
+    w = f"sweep.axes[{i}]"
+    m = scenario._Map(a, w)
+    path = m.get("path", required=True)
+    if not isinstance(path, str) or not path:
+        raise UserError(f"{w}.path: expected a dotted path, got {path!r}")
+    kinds = [k for k in ("values", "range", "random") if k in a]
+    if len(kinds) != 1:
+        raise UserError(f"{w} ({path}): give exactly one of values, range, random")
+    if "values" in a:
+        vals = m.get("values")
+        if not isinstance(vals, list):
+            raise UserError(f"{w}.values ({path}): expected a list")
+        if not vals:
+            raise UserError(f"{w}.values ({path}): empty axis")
+        m.done()
+        return Axis(path, list(vals))
+    if "range" in a:
+        r = m.sub("range")
+        start = r.num("start", required=True)
+        stop = r.num("stop", required=True)
+        num, step = r.num("num", None, lo=1, integer=True), r.num("step", None, lo=0,
+                                                                  lo_open=True)
+        scale = r.choice("scale", ("linear", "log"), "linear")
+        r.done()
+        m.done()
+        if (num is None) == (step is None):
+            raise UserError(f"{w}.range ({path}): give num or step")
+        if step is not None:
+            n = int(np.floor((stop - start) / step + 1e-9)) + 1
+            if n < 1:
+                raise UserError(f"{w}.range ({path}): empty axis (stop < start)")
+            vals = [start + j * step for j in range(n)]
+            if all(isinstance(x, int) for x in (start, stop, step)):
+                vals = [int(v) for v in vals]
+        elif scale == "log":
+            if start <= 0 or stop <= 0:
+                raise UserError(f"{w}.range ({path}): a log range needs start, stop > 0")
+            vals = list(np.geomspace(start, stop, num))
+        else:
+            vals = list(np.linspace(start, stop, num))
+        return Axis(path, [float(v) if isinstance(v, np.floating) else v for v in vals])
+    r = m.sub("random")
+    dist = r.choice("dist", DISTS, "uniform")
+    low, high = r.num("low", required=True), r.num("high", required=True)
+    r.done()
+    m.done()
+    if high <= low:
+        raise UserError(f"{w}.random ({path}): high must exceed low")
+    if dist == "loguniform" and low <= 0:
+        raise UserError(f"{w}.random ({path}): loguniform needs low > 0")
+    return Axis(path, None, {"dist": dist, "low": low, "high": high})
+
+
+def _draw(ax: Axis, rng: np.random.Generator):
+    r = ax.random
+    if r is None:
+        return ax.values[int(rng.integers(len(ax.values)))]
+    if r["dist"] == "uniform":
+        return float(rng.uniform(r["low"], r["high"]))
+    if r["dist"] == "loguniform":
+        return float(np.exp(rng.uniform(np.log(r["low"]), np.log(r["high"]))))
+    if r["dist"] == "integers":
+        return int(rng.integers(int(r["low"]), int(r["high"]) + 1))
+    mu, sd = (r["low"] + r["high"]) / 2, (r["high"] - r["low"]) / 4  # ±2σ = [low, high]
+    return float(rng.normal(mu, sd))
+
+
+def load(path: str | Path) -> Sweep:
+    """in: a sweep file, or a scenario with a ``sweep:`` section.  out: the validated
+    Sweep with every member's scenario parsed. Raises UserError naming the axis."""
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"{p}: no such sweep file")
+    text = p.read_text()
+    try:
+        doc = yaml.load(text, Loader=scenario.YamlLoader)
+    except yaml.YAMLError as e:
+        raise UserError(f"{p}: not valid YAML ({getattr(e, 'problem', e)})") from None
+    if not isinstance(doc, dict):
+        raise UserError(f"{p}: expected a mapping")
+    if "sweep" in doc:  # a scenario with a sweep section
+        sw = doc["sweep"]
+        base_path, base_data = p, {k: v for k, v in doc.items() if k != "sweep"}
+        if not isinstance(sw, dict):
+            raise UserError("sweep: expected a mapping")
+        sw = {"name": f"{doc.get('name', p.stem)}-sweep", **sw}
+    else:
+        sw = doc
+        b = sw.get("base")
+        if not isinstance(b, str):
+            raise UserError("base: required (the scenario file the sweep varies)")
+        base_path = resolve(b, p.parent)
+        if not base_path.is_file():
+            raise UserError(f"base: no such scenario file {b!r}")
+        base_data = yaml.load(base_path.read_text(), Loader=scenario.YamlLoader)
+        base_data = {k: v for k, v in base_data.items() if k != "sweep"}
+    m = scenario._Map(sw, "sweep" if "sweep" in doc else "")
+    name = m.get("name", required=True)
+    if not isinstance(name, str) or not scenario._NAME.match(name):
+        raise UserError(f"name: expected letters, digits, '_', '-', '.', got {name!r}")
+    m.get("base", None)
+    over = m.get("overrides", {}) or {}
+    if not isinstance(over, dict):
+        raise UserError("overrides: expected a mapping of dotted path → value")
+    for k, v in over.items():
+        _set(base_data, str(k), v, f"overrides.{k}")
+    base_data["plant"]["model"] = str(resolve(base_data["plant"]["model"], base_path.parent))
+    vsel = m.get("variants", None)
+    if vsel is not None:
+        names = [v.get("name") for v in base_data.get("variants", [])]
+        if not isinstance(vsel, list) or not vsel:
+            raise UserError("variants: expected a non-empty list of the base's variant names")
+        for v in vsel:
+            if v not in names:
+                raise UserError(f"variants: the base has no variant {v!r} ({', '.join(names)})")
+        base_data["variants"] = [v for v in base_data["variants"] if v["name"] in vsel]
+    mode = m.choice("mode", ("grid", "monte_carlo"), "grid")
+    samples = m.num("samples", None, lo=1, integer=True)
+    seed = m.num("seed", 0, lo=0, integer=True)
+    raw = m.get("axes", required=True)
+    if not isinstance(raw, list) or not raw:
+        raise UserError("axes: expected a non-empty list")
+    axes = [_axis(a, i) for i, a in enumerate(raw)]
+    if len({a.path for a in axes}) != len(axes):
+        raise UserError("axes: the same path appears twice")
+    if mode == "monte_carlo" and samples is None:
+        raise UserError("samples: required with mode: monte_carlo (how many members)")
+    if mode == "grid":
+        for i, a in enumerate(axes):
+            if a.random is not None:
+                raise UserError(f"axes[{i}] ({a.path}): random draws need mode: monte_carlo")
+        if samples is not None:
+            raise UserError("samples: only with mode: monte_carlo (a grid is the product)")
+    record = m.get("record", []) or []
+    if not isinstance(record, list):
+        raise UserError("record: expected a list (best, worst, member indices)")
+    metric = m.get("metric", "tracking_rms")
+    heat = m.get("heatmaps", []) or []
+    m.done()
+    for i, a in enumerate(axes):  # each axis alone, on the base: errors name the axis
+        w = f"sweep.axes[{i}]"
+        if a.path not in DERIVED and not _exists(base_data, a.path) and not _parent_exists(
+                base_data, a.path):
+            raise UserError(f"{w}.path: unknown path {a.path!r} in the base scenario")
+        probe = a.values if a.values is not None else [a.random["low"], a.random["high"]]
+        for v in probe:
+            _validate(apply(base_data, {a.path: v}, w), base_path, f"{w} ({a.path} = {v!r})")
+    sw_obj = Sweep(name, p, base_path, base_data, axes, mode, samples, seed, vsel, record,
+                   metric, heat, text=text)
+    sw_obj.members = expand(sw_obj)
+    for mem in sw_obj.members:
+        mem.sc = _validate(mem.data, base_path, f"member {mem.index} {mem.values}")
+    for i, r in enumerate(record):
+        if not (r in ("best", "worst") or (isinstance(r, int) and 0 <= r < len(sw_obj.members))):
+            raise UserError(f"record[{i}]: expected best, worst or a member index "
+                            f"0…{len(sw_obj.members) - 1}, got {r!r}")
+    for i, h in enumerate(heat):
+        if not isinstance(h, dict) or {"x", "y"} - set(h):
+            raise UserError(f"heatmaps[{i}]: expected {{x: axis, y: axis, metric: …}}")
+        for k in ("x", "y"):
+            if h[k] not in [a.path for a in axes]:
+                raise UserError(f"heatmaps[{i}].{k}: {h[k]!r} is not an axis of this sweep")
+    return sw_obj
+
+
+def _parent_exists(data: dict, path: str) -> bool:
+    keys = _split(path, "path")
+    cur: Any = data
+    for k in keys[:-1]:
+        if isinstance(k, int):
+            if not isinstance(cur, list) or k >= len(cur):
+                return False
+        elif not isinstance(cur, dict) or k not in cur:
+            return False
+        cur = cur[k]
+    return isinstance(cur, dict)
+
+
+def _validate(d: dict, base_path: Path, where: str) -> scenario.Scenario:
+    try:
+        return scenario.parse(copy.deepcopy(d), base=base_path.parent, path=base_path,
+                              source=yaml.safe_dump(d, allow_unicode=True, sort_keys=False))
+    except UserError as e:
+        raise UserError(f"{where}: {e}") from None
+
+
+def expand(sw: Sweep) -> list[Member]:
+    """out: the members: the product of the axes (grid) or ``samples`` draws."""
+    if sw.mode == "grid":
+        combos = itertools.product(*[a.values for a in sw.axes])
+        vals = [dict(zip([a.path for a in sw.axes], c, strict=True)) for c in combos]
+    else:
+        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([sw.seed, 7])))
+        vals = [{a.path: _draw(a, rng) for a in sw.axes} for _ in range(sw.samples)]
+    out = []
+    for i, v in enumerate(vals):
+        d = apply(sw.base_data, v, f"member {i}")
+        d["name"] = f"{sw.name}-m{i:05d}"
+        out.append(Member(i, v, d))
+    return out
