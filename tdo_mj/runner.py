@@ -20,6 +20,7 @@ into ``u`` (it holds u(k−1) on entry).
 import sys
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 
 import mujoco
 import numpy as np
@@ -82,8 +83,10 @@ def initial_state(sc: Scenario, params) -> np.ndarray:
     return np.zeros(4)
 
 
-def build(sc: Scenario, v: Variant) -> Built:
-    plant, true_params = make_plant(sc)
+def build(sc: Scenario, v: Variant, plant_and_params: tuple | None = None) -> Built:
+    """in: scenario, variant, optionally an existing (plant, true parameters) to share
+    (the batched loop builds its lanes around one).  out: the parts of one run."""
+    plant, true_params = plant_and_params or make_plant(sc)
     model_params = (true_params.scaled_h(sc.model_scale) if sc.kind == "flexarm"
                     else true_params.scaled(sc.model_scale))
     L = 1.0 / sc.rate
@@ -118,12 +121,21 @@ def build(sc: Scenario, v: Variant) -> Built:
     y0 = x0[[0, 2]]
     r = sc.reference
     if r["kind"] == "step":
-        Yd = reference.step_response(y0, np.array(r["target"]), r["model_poles"], L, N)
+        Yd = _step_response(tuple(y0), tuple(r["target"]), tuple(r["model_poles"]), L, N)
     else:
         off = np.array(r["offset"]) if r.get("offset") is not None else y0
         Yd = reference.sine(off, np.array(r["amplitude"]), np.array(r["frequency_hz"]), n_deg,
                             L, N)
     return Built(plant, true_params, model_params, sensor, obs, ctl, Yd, x0, n_sub, L, N, n_deg)
+
+
+@lru_cache(maxsize=32)
+def _step_response(y0: tuple, target: tuple, poles: tuple, L: float, N: int) -> np.ndarray:
+    """The reference model's response, computed once per distinct reference (members of a
+    sweep share it); read-only — the loop only reads rows of it."""
+    Yd = reference.step_response(np.array(y0), np.array(target), list(poles), L, N)
+    Yd.flags.writeable = False
+    return Yd
 
 
 def _diag_gain(b_model):

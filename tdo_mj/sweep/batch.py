@@ -237,7 +237,8 @@ class BatchLoop:
         if sc0.controller == "callback":
             raise ValueError("callback controllers run one by one")
         self.lanes = lanes
-        self.built = [runner.build(sc, v) for sc, v in lanes]
+        shared = runner.make_plant(sc0)  # one compiled model for the lanes' builds
+        self.built = [runner.build(sc, v, shared) for sc, v in lanes]
         b0 = self.built[0]
         self.kind, self.N, self.L, self.n_sub = sc0.kind, b0.N, b0.L, b0.n_sub
         self.bound = sc0.max_abs_state

@@ -1,0 +1,152 @@
+"""[sweeps] sweep files, the batched loop, executors, resume (issue 7, Show 1-3)."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+from conftest import ROOT, assert_one_line_error, run_cli
+
+from tdo_mj import runner
+from tdo_mj.sweep import command, spec
+from tdo_mj.sweep.batch import BatchLoop
+
+SCEN = ROOT / "scenarios"
+
+
+def _write(tmp_path, name, doc) -> str:
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return str(p)
+
+
+def _sweep(tmp_path, base="scara-tdc-paper", **kw) -> str:
+    doc = {"name": "t", "base": str(SCEN / f"{base}.yaml"), "overrides": {"duration": 0.4},
+           "axes": [{"path": "controller.model_scale", "values": [0.8, 1.0]},
+                    {"path": "sensor.noise_std", "values": [0.0, 1.0e-4]}], **kw}
+    return _write(tmp_path, "sweep", doc)
+
+
+# --- Show 1: batched = single run, member by member ---------------------------------------
+
+@pytest.mark.parametrize("base,over,rtol", [
+    # SCARA: the batched arithmetic is the single path's, to the bit
+    ("scara-tdc-paper", {}, 0.0),
+    # arm from rest, IOLTDC: vectorised sums and np.cos for math.cos differ in the last
+    # bit; the loop carries that round-off (measured: ≤ 4e-9 of each signal's range)
+    ("flexarm-ioltdc-paper", {"initial_state": "rest"}, 1e-7),
+])
+def test_batched_equals_single_runs(base, over, rtol, tmp_path):
+    axes = [{"path": "controller.model_scale", "values": [0.9, 1.0, 1.1]},
+            {"path": "sensor.noise_std", "values": [0.0, 1.0e-5]},
+            {"path": "sensor.seed", "values": [0, 1]}]
+    if base.startswith("flexarm"):
+        axes.append({"path": "observer.pole_scale", "values": [2.0]})
+    f = _write(tmp_path, "s", {"name": "eq", "base": str(SCEN / f"{base}.yaml"),
+                               "overrides": {"duration": 0.5, **over}, "axes": axes})
+    sw = spec.load(f)
+    assert len(sw.members) == 12
+    for vname in [v.name for v in sw.members[0].sc.variants]:
+        lanes = [(m.sc, next(v for v in m.sc.variants if v.name == vname)) for m in sw.members]
+        batched = BatchLoop(lanes).run()
+        for (sc, v), b in zip(lanes, batched, strict=True):
+            s = runner.run_variant(sc, v)
+            assert (b.n_written, b.diverged, b.diverged_at) == (s.n_written, s.diverged,
+                                                               s.diverged_at), vname
+            if s.diverged:  # an unstable loop amplifies round-off: compare the first half
+                n = s.n_written // 2
+            else:
+                n = s.n_written
+            for sig, arr in s.signals().items():
+                a = arr[:n]
+                scale = np.nanmax(np.abs(a)) if np.isfinite(a).any() else 0.0
+                np.testing.assert_allclose(b.signals()[sig][:n], a, rtol=rtol,
+                                           atol=rtol * scale, err_msg=f"{vname}.{sig}")
+
+
+# --- Show 2: Ray gives the same table as the local executor ---------------------------------
+
+def test_ray_executor_gives_the_local_table(tmp_path):
+    pytest.importorskip("ray")
+    import pyarrow.parquet as pq
+
+    f = _sweep(tmp_path, variants=["actual", "tdo-ia"])
+    loc = command.run_sweep(f, tmp_path / "local", quiet=True)
+    ray_ = command.run_sweep(f, tmp_path / "ray", executor="ray", quiet=True)
+    a = pq.read_table(loc["folder"] / "sweep.parquet")
+    b = pq.read_table(ray_["folder"] / "sweep.parquet")
+    assert a.num_rows == 8 and a.equals(b)
+
+
+# --- Show 3: malformed sweeps: exit 2, one line, nothing run ---------------------------------
+
+@pytest.mark.parametrize("label,axes,extra,needle", [
+    ("unknown axis", [{"path": "controller.gainz", "values": [1]}], {}, "controller.gainz"),
+    ("unknown nested", [{"path": "sensor.resolver.countz", "values": [1]}], {},
+     "sweep.axes[0]"),
+    ("empty axis", [{"path": "controller.model_scale", "values": []}], {}, "empty axis"),
+    ("out of range", [{"path": "controller.model_scale", "values": [1.0, -2.0]}], {},
+     "sweep.axes[0] (controller.model_scale = -2.0)"),
+    ("bad noise", [{"path": "sensor.noise_std", "values": [-1e-3]}], {}, "sensor.noise_std"),
+    ("monte carlo without count", [{"path": "controller.model_scale",
+                                    "random": {"low": 0.5, "high": 1.5}}],
+     {"mode": "monte_carlo"}, "samples: required"),
+    ("random in a grid", [{"path": "controller.model_scale",
+                           "random": {"low": 0.5, "high": 1.5}}], {}, "monte_carlo"),
+])
+def test_malformed_sweeps_exit_2(label, axes, extra, needle, tmp_path):
+    f = _write(tmp_path, "bad", {"name": "bad", "base": str(SCEN / "scara-tdc-paper.yaml"),
+                                 "axes": axes, **extra})
+    proc = run_cli("sweep", f, "--out", str(tmp_path / "out"))
+    assert_one_line_error(proc, needle)
+    assert not (tmp_path / "out").exists()
+
+
+# --- the rest: Monte Carlo, resume, a sweep section, the CLI's files ------------------------
+
+def test_monte_carlo_is_seeded_and_in_range(tmp_path):
+    f = _sweep(tmp_path, mode="monte_carlo", samples=6, seed=3, axes=[
+        {"path": "controller.model_scale", "random": {"dist": "uniform", "low": 0.7,
+                                                      "high": 1.3}},
+        {"path": "sensor.resolver.counts_per_rev", "values": [1024, 4096]}])
+    a, b = spec.load(f), spec.load(f)
+    va = [m.values for m in a.members]
+    assert va == [m.values for m in b.members] and len(va) == 6
+    assert all(0.7 <= v["controller.model_scale"] <= 1.3 for v in va)
+    assert {m.sc.counts_per_rev for m in a.members} <= {1024, 4096}
+
+
+def test_interrupted_sweep_resumes(tmp_path):
+    import pyarrow.parquet as pq
+
+    f = _sweep(tmp_path)
+    full = command.run_sweep(f, tmp_path / "o", quiet=True)
+    rows = (full["folder"] / "rows.jsonl").read_text().splitlines()
+    assert len(rows) == 1 + 16
+    (full["folder"] / "rows.jsonl").write_text("\n".join(rows[:6]) + "\n" + rows[6][:20])
+    again = command.run_sweep(f, tmp_path / "o", quiet=True)
+    assert again["resumed"] == 5
+    ref = command.run_sweep(f, tmp_path / "fresh", fresh=True, quiet=True)
+    assert pq.read_table(again["folder"] / "sweep.parquet").equals(
+        pq.read_table(ref["folder"] / "sweep.parquet"))
+
+
+def test_sweep_section_in_a_scenario_and_cli_outputs(tmp_path):
+    d = yaml.load((SCEN / "scara-tdc-paper.yaml").read_text(), Loader=__import__(
+        "tdo_mj.scenario", fromlist=["YamlLoader"]).YamlLoader)
+    d["duration"] = 0.3
+    d["plant"]["model"] = str(ROOT / "assets" / "scara.xml")
+    d["sweep"] = {"variants": ["tdo-ia"], "axes": [{"path": "controller.pole_scale",
+                                                    "values": [0.8, 1.2]}],
+                  "record": ["best"], "heatmaps": []}
+    f = _write(tmp_path, "scen", d)
+    assert run_cli("run", f, "--out", str(tmp_path / "run")).returncode == 0  # run ignores it
+    proc = run_cli("sweep", f, "--out", str(tmp_path / "o"))
+    assert proc.returncode == 0, proc.stderr
+    folder = tmp_path / "o" / "scara-tdc-paper-sweep"
+    names = {p.name for p in folder.iterdir()}
+    assert {"rows.jsonl", "sweep.parquet", "summary.json", "members"} <= names
+    summ = json.loads((folder / "summary.json").read_text())
+    assert set(summ["controller.pole_scale"]["tdo-ia"]) == {"0.8", "1.2"}
+    recorded = list((folder / "members").glob("*/*.mcap"))
+    assert recorded, "the best member's recordings"
