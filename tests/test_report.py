@@ -14,7 +14,8 @@ from tdo_mj.reproduce import verdicts
 
 FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",
            "arm_flexarm-ioltdc-paper.png", "arm_flexarm-ioltdc-error30.png", "scara.png",
-           "theorem1_bound.png", "noise_sensitivity.png", "stability_region.png"]
+           "theorem1_bound.png", "noise_sensitivity.png", "stability_region.png",
+           "sweep_estimation_rms.z14_observer.alpha_sensor.noise_std_tdo-ia.png"]
 VERDICT = re.compile(r"^\| (\d)\. .*\| \*\*(reproduced|partly|not reproduced)\*\* \|", re.M)
 
 
@@ -37,7 +38,8 @@ def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     assert sorted(found) == ["1", "2", "3", "4", "5"], found
     assert [found[str(v.claim)] for v in res["verdicts"]] == [v.verdict for v in res["verdicts"]]
     for head in ("## What was run", "## Measured metrics", "## Why, where a case fails",
-                 "## Theorem 1 on the arm", "## Noise sensitivity", "## Backends"):
+                 "## Theorem 1 on the arm", "## Noise sensitivity", "## Backends",
+                 "## Robustness"):
         assert head in text
     assert "2^10" in text and "2^20" in text  # resolution sweep from 2^10 to 2^20
     for f in FIGURES:

@@ -68,11 +68,52 @@ def build(out: Path, duration_scale: float = 1.0, grid=FULL_GRID, progress=None)
     region = R.stability_region(grid, grid, say)
     figs.append(F.stability_region(region, out))
 
+    say("robustness sweep (sweeps/arm-alpha-noise.yaml)")
+    robust = _robustness(out, duration_scale)
+    figs += robust["figures"]
     vs = verdicts.judge(runs)
     text = _document(runs, vs, sens, bounds, errs, region, duration_scale, out)
+    text += _robustness_section(robust)
     rep = out / "REPORT.md"
     rep.write_text(text)
     return {"figures": figs, "report": rep, "verdicts": vs, "runs": runs}
+
+
+SWEEP = "arm-alpha-noise"
+
+
+def _robustness(out: Path, scale: float) -> dict:
+    """Run the shipped sweep (rows in a temporary folder) and keep its heat maps."""
+    import shutil
+    import tempfile
+
+    from tdo_mj.paths import ROOT
+    from tdo_mj.sweep import command
+
+    with tempfile.TemporaryDirectory() as tmp:
+        res = command.run_sweep(ROOT / "sweeps" / f"{SWEEP}.yaml", tmp, quiet=True,
+                                fresh=True, duration_scale=scale, record=False)
+        figs = []
+        for f in res["files"]:
+            if f.suffix == ".png":
+                dst = out / f"sweep_{f.name.removeprefix('heatmap_')}"
+                shutil.copyfile(f, dst)
+                figs.append(dst)
+    return {"figures": figs, "rows": res["rows"], "sweep": res["sweep"]}
+
+
+def _robustness_section(rb: dict) -> str:
+    rows, sw = rb["rows"], rb["sweep"]
+    div = sum(bool(r["diverged"]) for r in rows)
+    L = ["## Robustness: α and gain scale against noise and model error\n",
+         f"The paper's section 5 says α and the gains trade robustness to model error "
+         f"against noise sensitivity. `tdo-mj sweep sweeps/{SWEEP}.yaml` answers it for the "
+         f"arm (IOLTDC from rest, input-aware TDO): {len(rows)} closed-loop runs over "
+         + " × ".join(f"{a.path} {a.values}" for a in sw.axes)
+         + f"; {div} diverged. Median over the other axes:\n"]
+    for f in rb["figures"]:
+        L.append(f"![{f.stem}]({f.name})\n")
+    return "\n".join(L) + "\n"
 
 
 def _likely_reasons(runs, region) -> str:

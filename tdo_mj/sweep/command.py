@@ -11,11 +11,11 @@ from tdo_mj.sweep import execute, output, spec
 
 def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
               address: str | None = None, fresh: bool = False, nthread: int = 0,
-              quiet: bool = False) -> dict:
+              quiet: bool = False, duration_scale: float = 1.0, record: bool = True) -> dict:
     """in: a sweep file, an output folder.  out: {"folder", "rows", "files", "resumed"};
     writes ``DIR/<name>/`` (rows.jsonl, sweep.parquet, summary.json, heat maps, recordings
     of the members the file names). Resumes from rows.jsonl unless ``fresh``."""
-    sw = spec.load(path)
+    sw = spec.load(path, duration_scale)
     folder = Path(out) / sw.name
     rows = output.Rows(folder, sw.digest(), fresh)
     say = (lambda s: None) if quiet else (lambda s: print(s, file=sys.stderr))
@@ -44,7 +44,8 @@ def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local
     (folder / "summary.json").write_text(json.dumps(summ, indent=1) + "\n")
     files.append(folder / "summary.json")
     files += _heatmaps(sw, allrows, folder, variant_order)
-    files += _record(sw, allrows, folder, variant_order)
+    if record:
+        files += _record(sw, allrows, folder, variant_order)
     return {"folder": folder, "rows": allrows, "files": files, "resumed": rows.resumed,
             "sweep": sw}
 

@@ -261,9 +261,10 @@ def _draw(ax: Axis, rng: np.random.Generator):
     return float(rng.normal(mu, sd))
 
 
-def load(path: str | Path) -> Sweep:
-    """in: a sweep file, or a scenario with a ``sweep:`` section.  out: the validated
-    Sweep with every member's scenario parsed. Raises UserError naming the axis."""
+def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
+    """in: a sweep file, or a scenario with a ``sweep:`` section; a factor on the members'
+    duration (1: as written; the report's quick runs use less).  out: the validated Sweep
+    with every member's scenario parsed. Raises UserError naming the axis."""
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{p}: no such sweep file")
@@ -301,6 +302,8 @@ def load(path: str | Path) -> Sweep:
     for k, v in over.items():
         _set(base_data, str(k), v, f"overrides.{k}")
     base_data["plant"]["model"] = str(resolve(base_data["plant"]["model"], base_path.parent))
+    if duration_scale != 1.0:
+        base_data["duration"] = float(base_data["duration"]) * duration_scale
     vsel = m.get("variants", None)
     if vsel is not None:
         names = [v.get("name") for v in base_data.get("variants", [])]
@@ -342,7 +345,7 @@ def load(path: str | Path) -> Sweep:
         for v in probe:
             _validate(apply(base_data, {a.path: v}, w), base_path, f"{w} ({a.path} = {v!r})")
     sw_obj = Sweep(name, p, base_path, base_data, axes, mode, samples, seed, vsel, record,
-                   metric, heat, text=text)
+                   metric, heat, text=text + f"\n# duration × {duration_scale!r}")
     sw_obj.members = expand(sw_obj)
     for mem in sw_obj.members:
         mem.sc = _validate(mem.data, base_path, f"member {mem.index} {mem.values}")
