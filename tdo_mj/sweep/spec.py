@@ -122,16 +122,26 @@ def _split(path: str, where: str) -> list:
     return out
 
 
-def _exists(data: dict, path: str) -> bool:
+def _walk(data: dict, keys: list) -> tuple[bool, Any]:
+    """out: (found, the value at keys) in nested mappings and lists."""
     cur: Any = data
-    for k in _split(path, "path"):
+    for k in keys:
         if isinstance(k, int):
             if not isinstance(cur, list) or k >= len(cur):
-                return False
+                return False, None
         elif not isinstance(cur, dict) or k not in cur:
-            return False
+            return False, None
         cur = cur[k]
-    return True
+    return True, cur
+
+
+def _exists(data: dict, path: str) -> bool:
+    return _walk(data, _split(path, "path"))[0]
+
+
+def _parent_exists(data: dict, path: str) -> bool:
+    found, cur = _walk(data, _split(path, "path")[:-1])
+    return found and isinstance(cur, dict)
 
 
 def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
@@ -360,19 +370,6 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
             if h[k] not in [a.path for a in axes]:
                 raise UserError(f"heatmaps[{i}].{k}: {h[k]!r} is not an axis of this sweep")
     return sw_obj
-
-
-def _parent_exists(data: dict, path: str) -> bool:
-    keys = _split(path, "path")
-    cur: Any = data
-    for k in keys[:-1]:
-        if isinstance(k, int):
-            if not isinstance(cur, list) or k >= len(cur):
-                return False
-        elif not isinstance(cur, dict) or k not in cur:
-            return False
-        cur = cur[k]
-    return isinstance(cur, dict)
 
 
 def _validate(d: dict, base_path: Path, where: str) -> scenario.Scenario:
