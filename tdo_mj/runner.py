@@ -185,8 +185,6 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
     nz = 2 * b.n_deg
     tr = Trace.allocate(v.name, b.N, b.L, plant.n_state, 2, nz, 2, b.n_deg)
     tr.y_d[:] = Yd
-    tr.z_true = np.full_like(tr.z_hat, np.nan)
-    tr.d_true = np.full_like(tr.d_hat, np.nan)
     tr.meta = {"L": b.L, "n_sub": b.n_sub, "physics_dt": plant.physics_dt, "kind": sc.kind,
                "observer": v.observer.kind, "gains": v.observer.gains_label}
     X, Ym, Yt, Z, Dh, U = tr.x, tr.y_meas, tr.y_true, tr.z_hat, tr.d_hat, tr.u

@@ -1,9 +1,16 @@
 """The trace: one object with named numpy arrays, written by the loop into preallocated
 buffers and read by metrics, recordings, plots and regression tests alike."""
 
+import os
+import shutil
+import tempfile
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
+
+MEMMAP_BYTES = 512 * 2**20  # a trace above this (~25 simulated minutes of the arm at 1 kHz)
+# lives in memory-mapped files
 
 
 @dataclass
@@ -31,11 +38,26 @@ class Trace:
     @classmethod
     def allocate(cls, variant: str, N: int, L: float, n_state: int, q: int, nz: int, p: int,
                  n_deg: int) -> "Trace":
-        nan = np.nan
-        return cls(variant=variant, t=np.arange(N) * L, x=np.full((N, n_state), nan),
-                   y_true=np.full((N, q), nan), y_meas=np.full((N, q), nan),
-                   z_hat=np.full((N, nz), nan), d_hat=np.full((N, q), nan),
-                   u=np.full((N, p), nan), y_d=np.full((N, q, n_deg + 1), nan))
+        """out: a trace of N ticks, every signal NaN. A long run's buffers (over
+        :data:`MEMMAP_BYTES` in all) are memory-mapped temporary files, so its memory does
+        not grow with its duration; the files go when the trace does."""
+        shapes = {"x": (N, n_state), "y_true": (N, q), "y_meas": (N, q), "z_hat": (N, nz),
+                  "d_hat": (N, q), "u": (N, p), "y_d": (N, q, n_deg + 1), "z_true": (N, nz),
+                  "d_true": (N, q)}
+        total = 8 * sum(int(np.prod(s)) for s in shapes.values())
+        if total > MEMMAP_BYTES:
+            folder = tempfile.mkdtemp(prefix="tdo_mj-trace-")
+            arrays = {k: np.lib.format.open_memmap(os.path.join(folder, f"{k}.npy"), "w+",
+                                                   np.float64, s) for k, s in shapes.items()}
+            for a in arrays.values():
+                a[:] = np.nan
+        else:
+            folder = None
+            arrays = {k: np.full(s, np.nan) for k, s in shapes.items()}
+        tr = cls(variant=variant, t=np.arange(N) * L, **arrays)
+        if folder is not None:
+            weakref.finalize(tr, shutil.rmtree, folder, True)
+        return tr
 
     def signals(self) -> dict[str, np.ndarray]:
         """out: every array signal by name, cut to the ticks written."""

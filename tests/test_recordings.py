@@ -248,3 +248,25 @@ def test_interrupted_run_leaves_readable_files(sig, tmp_path):
     assert run_cli("diff", str(d / "actual.mcap"), str(d / "scara-tdc-paper.rrd")).returncode == 0
     doc = json.loads((d / "metrics.json").read_text())
     assert doc["complete"] is False and doc["variants"]["actual"]["status"] == "interrupted"
+
+
+def test_long_run_buffers_are_memory_mapped(tmp_path, monkeypatch):
+    """A run above trace.MEMMAP_BYTES keeps its buffers in memory-mapped files (memory
+    does not grow with duration): same values, and the files go with the trace."""
+    import gc
+
+    from tdo_mj import runner, scenario, trace
+
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.3)
+    ram = runner.run(scenario.load(p))
+    monkeypatch.setattr(trace, "MEMMAP_BYTES", 0)
+    mapped = runner.run(scenario.load(p))
+    tr = mapped["tdo-ia"]
+    assert isinstance(tr.x, np.memmap)
+    folder = os.path.dirname(tr.x.filename)
+    for v in ram:
+        for sig, arr in ram[v].signals().items():
+            _same_bits(np.asarray(mapped[v].signals()[sig]), arr, f"{v}.{sig}")
+    del tr, mapped
+    gc.collect()
+    assert not os.path.exists(folder)

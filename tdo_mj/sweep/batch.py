@@ -313,8 +313,6 @@ class BatchLoop:
             tr.x[:], tr.y_true[:], tr.y_meas[:] = X[i], Yt[i], Ym[i]
             tr.z_hat[:], tr.d_hat[:], tr.u[:] = Z[i], Dh[i], U[i]
             tr.y_d[:] = Yd[i]
-            tr.z_true = np.full_like(tr.z_hat, np.nan)
-            tr.d_true = np.full_like(tr.d_hat, np.nan)
             tr.n_written = n
             if np.isfinite(div_at[i]):
                 tr.diverged, tr.diverged_at, tr.status = True, float(div_at[i]), "diverged"
