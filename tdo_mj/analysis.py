@@ -17,7 +17,7 @@ import numpy as np
 from tdo_mj import controllers, reference
 from tdo_mj.errors import UserError
 from tdo_mj.models import flexarm
-from tdo_mj.observers import Oracle, TimeDelayObserver
+from tdo_mj.observers import TimeDelayObserver
 from tdo_mj.scenario import Scenario, Variant
 
 
@@ -129,8 +129,7 @@ class LoopMap:
         self.nx = b.plant.n_state
         self.obs, self.ctl, self.plant = b.observer, b.controller, b.plant
         self.obs.reset(b.x0[[0, 2]], x=b.x0)
-        self.no = len(self.obs.get_state()) if self.kind == "scara" or not isinstance(
-            self.obs, Oracle) else self.nx
+        self.no = len(self.obs.get_state())
         self.nc = len(self.ctl.get_state())
 
     def _split(self, s: np.ndarray):

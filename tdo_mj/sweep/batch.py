@@ -27,7 +27,8 @@ def group_key(sc, v) -> tuple:
     """out: what lanes must share to run in one batch."""
     return (str(sc.model), sc.backend, sc.physics_dt, sc.integrator,
             tuple(sc.friction_coulomb or ()), tuple(sc.friction_viscous or ()), sc.rate,
-            sc.duration, sc.kind, sc.controller, v.observer.kind, sc.delay, sc.max_abs_state)
+            sc.duration, sc.kind, sc.controller, v.observer.kind, sc.delay, sc.max_abs_state,
+            sc.torque_limit is None)
 
 
 def _stack_params(ps):
@@ -38,7 +39,7 @@ def _stack_params(ps):
 
 
 class _Sensor:
-    def __init__(self, sensors, N: int, chunk: int):
+    def __init__(self, sensors, chunk: int):
         self.q = np.array([np.full(2, np.nan) if s.q is None else s.q for s in sensors])
         self.quantised = np.isfinite(self.q).all(axis=1)
         self.std = np.array([s.noise_std for s in sensors])
@@ -255,7 +256,7 @@ class BatchLoop:
         ctls = [b.controller for b in self.built]
         n = b0.n_deg
         self.ctl = _TDE(ctls, n, bm) if sc0.controller in ("ioltdc", "tdc") else _IOLC(ctls, n)
-        self.sensor = _Sensor([b.sensor for b in self.built], self.N, runner.CHUNK)
+        self.sensor = _Sensor([b.sensor for b in self.built], runner.CHUNK)
 
     def run(self) -> list[Trace]:
         B, N, L = len(self.lanes), self.N, self.L

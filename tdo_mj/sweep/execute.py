@@ -92,24 +92,24 @@ def run_ray(sw: Sweep, todo: list[list[Lane]], on_rows, address: str | None = No
         started = True
     try:
         task = ray.remote(_ray_shard)
-        pending = {task.remote(str(sw.path), [(ln.member, ln.variant) for ln in lanes]): i
-                   for i, lanes in enumerate(todo)}
+        pending = {task.remote(str(sw.path), sw.duration_scale,
+                               [(ln.member, ln.variant) for ln in lanes]): None
+                   for lanes in todo}
         n = 0
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
-            i = pending.pop(ready[0])
+            pending.pop(ready[0])
             on_rows(ray.get(ready[0]), n, len(todo))
             n += 1
-            del i
     finally:
         if started:
             ray.shutdown()
 
 
-def _ray_shard(path: str, lanes: list[tuple[int, str]]) -> list[dict]:
+def _ray_shard(path: str, scale: float, lanes: list[tuple[int, str]]) -> list[dict]:
     from tdo_mj.sweep import spec
 
-    sw = spec.load(path)
+    sw = spec.load(path, scale)
     return run_shard(sw, [Lane(m, v) for m, v in lanes], nthread=1)
 
 

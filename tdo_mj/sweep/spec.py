@@ -71,6 +71,7 @@ class Sweep:
     heatmaps: list[dict]
     members: list[Member] = field(default_factory=list)
     text: str = ""
+    duration_scale: float = 1.0
 
     def digest(self) -> str:
         """out: a hash of what determines the rows (for resuming)."""
@@ -355,7 +356,8 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
         for v in probe:
             _validate(apply(base_data, {a.path: v}, w), base_path, f"{w} ({a.path} = {v!r})")
     sw_obj = Sweep(name, p, base_path, base_data, axes, mode, samples, seed, vsel, record,
-                   metric, heat, text=text + f"\n# duration × {duration_scale!r}")
+                   metric, heat, text=text + f"\n# duration × {duration_scale!r}",
+                   duration_scale=duration_scale)
     sw_obj.members = expand(sw_obj)
     for mem in sw_obj.members:
         mem.sc = _validate(mem.data, base_path, f"member {mem.index} {mem.values}")
