@@ -186,6 +186,8 @@ def load(path: str | Path) -> Scenario:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark else ""
         raise UserError(f"{p}{where}: not valid YAML ({getattr(e, 'problem', e)})") from None
+    if not isinstance(data, dict):
+        raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(data)}")
     return parse(data, base=p.parent, source=text, path=p)
 
 

@@ -166,7 +166,7 @@ ARM["variants"][1]["observer"]["gains"] = {"K": [[-380, -57610, -5456737, -48627
 
 MALFORMED = [
     ("not-yaml", "name: [unclosed\n  - : :", "not valid YAML"),
-    ("list-top", "- a\n- b\n", "expected a mapping"),
+    ("list-top", "- a\n- b\n", "expected a scenario (a YAML mapping)"),
     ("unknown-key", _with("colour", "red"), "colour: unknown key"),
     ("unknown-nested", _with("plant.mass", 3), "plant.mass: unknown key"),
     ("wrong-type", _with("duration", "long"), "duration: expected a number"),

@@ -296,7 +296,9 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
         sw = doc
         b = sw.get("base")
         if not isinstance(b, str):
-            raise UserError("base: required (the scenario file the sweep varies)")
+            what = ("a scenario without a sweep section" if "variants" in sw else "a sweep")
+            raise UserError(f"{p}: {what}; a sweep file needs base: (the scenario it varies) "
+                            f"and axes:, or add a sweep: section to the scenario")
         base_path = resolve(b, p.parent)
         if not base_path.is_file():
             raise UserError(f"base: no such scenario file {b!r}")
