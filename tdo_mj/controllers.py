@@ -34,11 +34,14 @@ class _Law:
         self.limit = None if torque_limit is None else np.asarray(torque_limit, float)
         self.u = np.zeros(q)
         self.v = np.zeros(q)
+        self._e = np.zeros((q, self.n))
 
     def _v(self, z_hat: np.ndarray, yd: np.ndarray) -> np.ndarray:
-        n = self.n
-        Z = z_hat.reshape(self.q, n)
-        np.sum(self.k * (yd[:, :n] - Z), axis=1, out=self.v)
+        """out: v = y_d⁽ⁿ⁾ + Σ k_j (y_d⁽ʲ⁾ − ẑ_j+1), in preallocated buffers."""
+        n, e = self.n, self._e
+        np.subtract(yd[:, :n], z_hat.reshape(self.q, n), out=e)
+        e *= self.k
+        e.sum(axis=1, out=self.v)
         self.v += yd[:, n]
         return self.v
 
@@ -97,12 +100,15 @@ class TDE(_Law):
         self.b_prev[:] = s[self.q:]
 
     def __call__(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
+        H, u = self.H, self.u
         if getattr(obs, "input_aware", False):
-            self.H[:] = obs.a_hat
+            H[:] = obs.a_hat
         else:
-            self.H[:] = obs.d_hat - self.b_prev * self.u
+            np.multiply(self.b_prev, u, out=H)
+            np.subtract(obs.d_hat, H, out=H)
         b = self.input_gain(y)
-        self.u[:] = (self._v(obs.z_hat, yd) - self.H) / b
+        np.subtract(self._v(obs.z_hat, yd), H, out=u)
+        u /= b
         self.b_prev[:] = b
         return self._clip()
 

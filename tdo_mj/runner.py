@@ -144,7 +144,7 @@ def _diag_gain(b_model):
     idx = np.array([0, 3])
 
     def gain(y):
-        np.put(buf, idx, b_model(y))
+        buf.put(idx, b_model(y))
         return buf
 
     return gain
@@ -216,7 +216,8 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
                 Dh[k] = obs.d_hat
                 U[k] = u
                 tr.n_written = k + 1
-                if not (np.isfinite(u).all() and np.abs(x).max() <= bound):
+                us = u.sum()  # non-finite u ⇒ us − us is NaN; NaN in x fails the bound
+                if not (x.max() <= bound and -x.min() <= bound and us - us == 0.0):
                     tr.diverged, tr.diverged_at = True, k * b.L
                     break
                 plant.set_torque(u)

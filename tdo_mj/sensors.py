@@ -33,12 +33,22 @@ class Sensor:
         self._head = 0
         self._primed = False
         self.y = np.zeros(n)
+        self._v = np.zeros(n)
 
     def measure(self, y_true: np.ndarray) -> np.ndarray:
-        v = y_true + self.rng.standard_normal(self.n) * self.noise_std if self._noisy \
-            else np.array(y_true, dtype=float)
-        if self.q is not None:
-            v = np.floor(v / self.q) * self.q
+        v = self._v
+        if self._noisy:
+            np.multiply(self.rng.standard_normal(self.n), self.noise_std, out=v)
+            v += y_true
+        else:
+            v[:] = y_true
+        if self.q is not None:  # floor(v / q) · q, in place
+            np.divide(v, self.q, out=v)
+            np.floor(v, out=v)
+            v *= self.q
+        if self.delay == 0:
+            self.y[:] = v
+            return self.y
         if not self._primed:
             self._buf[:] = v
             self._primed = True

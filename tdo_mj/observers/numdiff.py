@@ -65,5 +65,5 @@ class NumericalDifferentiator:
     def _emit(self) -> None:
         np.dot(self._D, self._hist, out=self._out)
         flat = self._out.reshape(-1)
-        np.take(flat, self._i_z, out=self.z_hat)
-        np.take(flat, self._i_d, out=self.d_hat)
+        flat.take(self._i_z, out=self.z_hat)
+        flat.take(self._i_d, out=self.d_hat)

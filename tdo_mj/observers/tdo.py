@@ -122,12 +122,12 @@ class TimeDelayObserver:
         if self.input_gain is not None:
             B = self.input_gain(S[self._ns:self._ns + self.q]).reshape(-1)  # at y(k−1)
             np.multiply(B, self.L, out=self._LB)
-            np.put(self._M, self._flat_top, self._LB)
-            np.put(self._M, self._flat_d, B)
+            self._M.put(self._flat_top, self._LB)
+            self._M.put(self._flat_d, B)
         S[self._ns + self.q:] = u_prev
         np.dot(self._M, S, out=O)
-        np.take(O, self._i_state, out=S[:self._ns])
+        O.take(self._i_state, out=S[:self._ns])
         S[self._ns:self._ns + self.q] = y
-        np.take(O, self._i_z, out=self.z_hat)
-        np.take(O, self._i_d, out=self.d_hat)
-        np.take(O, self._i_a, out=self.a_hat)
+        O.take(self._i_z, out=self.z_hat)
+        O.take(self._i_d, out=self.d_hat)
+        O.take(self._i_a, out=self.a_hat)

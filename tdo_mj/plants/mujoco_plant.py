@@ -84,9 +84,7 @@ class MujocoPlant:
         self.n_state = 2 * len(joints)
         self.physics_dt = float(m.opt.timestep)
         self._buf = np.empty(len(joints))
-        self._badq = int(mujoco.mjtWarning.mjWARN_BADQACC)
-        self._badv = int(mujoco.mjtWarning.mjWARN_BADQVEL)
-        self._badc = int(mujoco.mjtWarning.mjWARN_BADCTRL)
+        self._expect_from_now()
 
     @property
     def time(self) -> float:
@@ -101,18 +99,24 @@ class MujocoPlant:
         self.data.qpos[self._qadr] = x0[0::2]
         self.data.qvel[self._vadr] = x0[1::2]
         mujoco.mj_forward(self.model, self.data)
+        self._expect_from_now()
 
     def set_torque(self, u: np.ndarray) -> None:
         self.data.ctrl[self._act] = u
 
     def step(self, n: int = 1) -> None:
         mujoco.mj_step(self.model, self.data, n)
+        self._t_expected += n * self._dt
+
+    def _expect_from_now(self) -> None:
+        self._dt = float(self.model.opt.timestep)
+        self._t_expected = float(self.data.time) - 0.5 * self._dt
 
     def state(self, out: np.ndarray | None = None) -> np.ndarray:
         out = np.empty(self.n_state) if out is None else out
-        np.take(self.data.qpos, self._qadr, out=self._buf)
+        self.data.qpos.take(self._qadr, out=self._buf)
         out[0::2] = self._buf
-        np.take(self.data.qvel, self._vadr, out=self._buf)
+        self.data.qvel.take(self._vadr, out=self._buf)
         out[1::2] = self._buf
         return out
 
@@ -154,10 +158,11 @@ class MujocoPlant:
             self.model.dof_damping[dofs] = viscous
 
     def unstable(self) -> bool:
-        """out: True once MuJoCo has flagged a bad acceleration, velocity or control (it then
-        resets the state silently, so a finite state alone does not prove a sane run)."""
-        w = self.data.warning
-        return bool(w[self._badq].number or w[self._badv].number or w[self._badc].number)
+        """out: True once MuJoCo has met a bad acceleration or velocity: it then resets the
+        data silently (so a finite state alone does not prove a sane run) — time included,
+        which is what this checks: one float compare, cheap enough for every tick. The
+        warnings themselves: :meth:`warnings`."""
+        return self.data.time < self._t_expected
 
     def body_poses(self, X: np.ndarray) -> tuple[list[str], np.ndarray, np.ndarray]:
         """in: states (m, n_state) in the paper's order.  out: (body names, world positions
