@@ -33,18 +33,13 @@ def add_design_gains(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import signal
+    from tdo_mj import interrupt, run_cmd
 
-    from tdo_mj import run_cmd
-
-    def _term(signum, frame):  # SIGTERM ends the run like Ctrl-C: files closed, marked
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _term)
     if args.pose_rate < 0:
         raise UserError(f"--pose-rate: must be ≥ 0, got {args.pose_rate:g}")
-    sc, _, doc = run_cmd.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
-                                      mcap=not args.no_mcap, pose_rate=args.pose_rate)
+    with interrupt.deferred():  # Ctrl-C / SIGTERM stop between ticks: files closed, marked
+        sc, _, doc = run_cmd.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
+                                          mcap=not args.no_mcap, pose_rate=args.pose_rate)
     run_cmd.print_table(sc, doc)
     d = f"{args.out}/{sc.name}"
     files = ["metrics.json"] + ([] if args.no_rrd else [f"{sc.name}.rrd"]) + (
@@ -237,16 +232,12 @@ def add_report(sub: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    import signal
-
+    from tdo_mj import interrupt
     from tdo_mj.sweep import command
 
-    def _term(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _term)
-    res = command.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
-                            args.threads)
+    with interrupt.deferred():  # Ctrl-C / SIGTERM: the finished rows stay, resumable
+        res = command.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
+                                args.threads)
     command.print_summary(res)
     return 0
 

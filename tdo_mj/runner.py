@@ -25,7 +25,7 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
-from tdo_mj import controllers, gobcf, reference
+from tdo_mj import controllers, gobcf, interrupt, reference
 from tdo_mj.models import flexarm, scara
 from tdo_mj.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
 from tdo_mj.plants import AnalyticPlant, MujocoPlant
@@ -189,6 +189,7 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
                "observer": v.observer.kind, "gains": v.observer.gains_label}
     X, Ym, Yt, Z, Dh, U = tr.x, tr.y_meas, tr.y_true, tr.z_hat, tr.d_hat, tr.u
     bound, n_sub, kind, params = sc.max_abs_state, b.n_sub, sc.kind, b.true_params
+    stop = interrupt.STOP
     if sink is not None:
         sink.begin(tr)
     plant.reset(b.x0)
@@ -201,6 +202,8 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
     with np.errstate(all="ignore"):  # a diverging variant overflows; it is reported
         try:
             for k in range(b.N):
+                if stop.requested:  # a signal under interrupt.deferred(): stop here,
+                    interrupt.check()  # between ticks, never inside a writer
                 plant.state(out=x)
                 y_true = x[0:4:2]
                 y = sensor.measure(y_true)

@@ -150,3 +150,30 @@ def test_sweep_section_in_a_scenario_and_cli_outputs(tmp_path):
     assert set(summ["controller.pole_scale"]["tdo-ia"]) == {"0.8", "1.2"}
     recorded = list((folder / "members").glob("*/*.mcap"))
     assert recorded, "the best member's recordings"
+
+
+def test_sigint_keeps_finished_rows_and_the_rerun_resumes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    f = _sweep(tmp_path, overrides={"duration": 8.0})  # 4 observer kinds: 4 batches
+    out = tmp_path / "o"
+    rows = out / "t" / "rows.jsonl"
+    proc = subprocess.Popen([sys.executable, "-m", "tdo_mj", "sweep", f, "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (
+            not rows.exists() or len(rows.read_text().splitlines()) < 2):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    kept = len(rows.read_text().splitlines()) - 1
+    assert 0 < kept < 16, kept
+    assert not (out / "t" / "sweep.parquet").exists()
+    proc = run_cli("sweep", f, "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert f"resuming: {kept} of 16" in proc.stderr
+    assert len(rows.read_text().splitlines()) == 17

@@ -16,7 +16,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from tdo_mj import gobcf, runner
+from tdo_mj import gobcf, interrupt, runner
 from tdo_mj.controllers import IOLC, TDE
 from tdo_mj.models import scara
 from tdo_mj.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
@@ -42,6 +42,7 @@ class _Sensor:
     def __init__(self, sensors, chunk: int):
         self.q = np.array([np.full(2, np.nan) if s.q is None else s.q for s in sensors])
         self.quantised = np.isfinite(self.q).all(axis=1)
+        self.q1 = np.where(self.quantised[:, None], self.q, 1.0)
         self.std = np.array([s.noise_std for s in sensors])
         self.noisy = np.array([s._noisy for s in sensors])
         self.rngs = [s.rng for s in sensors]
@@ -58,11 +59,13 @@ class _Sensor:
         if j == 0:
             for i in np.nonzero(self.noisy)[0]:
                 self.draws[i] = self.rngs[i].standard_normal((self.chunk, 2))
-        v = y_true.copy()
-        nz = self.noisy
-        v[nz] = y_true[nz] + self.draws[nz, j] * self.std[nz]
-        qz = self.quantised
-        v[qz] = np.floor(v[qz] / self.q[qz]) * self.q[qz]
+        # a lane without noise has std 0 and draws 0: y + 0 = y exactly; a lane without
+        # quantisation keeps v (q = 1 there only to keep the arithmetic finite)
+        v = y_true + self.draws[:, j] * self.std
+        v = np.where(self.quantised[:, None], np.floor(v / self.q1) * self.q1, v)
+        if self.delay == 0:
+            self.y[:] = v
+            return self.y
         if k == 0:
             self.buf[:] = v[:, None, :]
         self.buf[:, self.head] = v
@@ -256,6 +259,9 @@ class BatchLoop:
         ctls = [b.controller for b in self.built]
         n = b0.n_deg
         self.ctl = _TDE(ctls, n, bm) if sc0.controller in ("ioltdc", "tdc") else _IOLC(ctls, n)
+        if isinstance(self.obs, _TDO) and isinstance(self.ctl, _TDE):
+            # the TDE law's b̄(y(k−1)) is the input-aware TDO's B̄ at tick k: reuse it
+            self.obs.b = lambda y_prev: self.ctl.b_prev
         self.sensor = _Sensor([b.sensor for b in self.built], runner.CHUNK)
 
     def run(self) -> list[Trace]:
@@ -282,8 +288,11 @@ class BatchLoop:
         x = np.empty((B, nx))
         obs, ctl, sensor = self.obs, self.ctl, self.sensor
         ctl.u[:] = 0.0
+        every = True
         with np.errstate(all="ignore"):
             for k in range(N):
+                if interrupt.STOP.requested:
+                    interrupt.check()
                 x[:, 0::2] = qpos[:, self.qadr]
                 x[:, 1::2] = qvel[:, self.vadr]
                 y_true = x[:, [0, 2]]
@@ -293,21 +302,33 @@ class BatchLoop:
                 else:
                     obs.update(y.copy(), u_prev, x)
                 u = ctl(obs, Yd[:, k], y)
-                ia = np.nonzero(active)[0]
-                X[ia, k], Yt[ia, k], Ym[ia, k] = x[ia], y_true[ia], y[ia]
-                Z[ia, k], Dh[ia, k], U[ia, k] = obs.z_hat[ia], obs.d_hat[ia], u[ia]
-                n_written[ia] = k + 1
+                if every:  # no lane has stopped: plain row writes
+                    X[:, k], Yt[:, k], Ym[:, k] = x, y_true, y
+                    Z[:, k], Dh[:, k], U[:, k] = obs.z_hat, obs.d_hat, u
+                    n_written[:] = k + 1
+                else:
+                    ia = np.nonzero(active)[0]
+                    X[ia, k], Yt[ia, k], Ym[ia, k] = x[ia], y_true[ia], y[ia]
+                    Z[ia, k], Dh[ia, k], U[ia, k] = obs.z_hat[ia], obs.d_hat[ia], u[ia]
+                    n_written[ia] = k + 1
                 bad = active & ~(np.isfinite(u).all(axis=1) & (np.abs(x).max(axis=1) <= self.bound))
                 div_at[bad] = k * L
                 active &= ~bad
-                ia = np.nonzero(active)[0]
-                if not len(ia):
-                    break
-                ctrl[ia[:, None], self.act[None, :]] = u[ia]
-                self.batch.step(ids=ia, nstep=self.n_sub)
+                every = bool(active.all())
+                if every:
+                    ctrl[:, self.act] = u
+                    self.batch.step(nstep=self.n_sub)
+                else:
+                    ia = np.nonzero(active)[0]
+                    if not len(ia):
+                        break
+                    ctrl[ia[:, None], self.act[None, :]] = u[ia]
+                    self.batch.step(ids=ia, nstep=self.n_sub)
                 reset = active & (simt < (k + 0.5) * L)  # MuJoCo reset it after a blow-up
-                div_at[reset] = (k + 1) * L
-                active &= ~reset
+                if reset.any():
+                    div_at[reset] = (k + 1) * L
+                    active &= ~reset
+                    every = False
                 u_prev[:] = u
         for i, tr in enumerate(traces):
             n = int(n_written[i])

@@ -6,7 +6,7 @@ which executor ran it or in which order."""
 import sys
 from dataclasses import dataclass
 
-from tdo_mj import metrics, runner
+from tdo_mj import interrupt, metrics, runner
 from tdo_mj.sweep.batch import BatchLoop, group_key
 from tdo_mj.sweep.spec import Sweep
 
@@ -73,6 +73,7 @@ def _mean(vals):
 
 def run_local(sw: Sweep, todo: list[list[Lane]], on_rows, nthread: int = 0) -> None:
     for i, lanes in enumerate(todo):
+        interrupt.check()
         on_rows(run_shard(sw, lanes, nthread), i, len(todo))
 
 
