@@ -4,6 +4,7 @@ KeyboardInterrupt there, so an interrupt never lands inside a file writer. A sec
 while one is pending interrupts at once (the user insists)."""
 
 import signal
+from collections.abc import Iterator
 from contextlib import contextmanager
 
 
@@ -22,7 +23,7 @@ def check() -> None:
 
 
 @contextmanager
-def deferred():
+def deferred() -> Iterator[None]:
     """in: the CLI's run or sweep.  Within it SIGINT/SIGTERM request a stop."""
 
     def handler(signum, frame):

@@ -56,6 +56,7 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
 
 
 def print_table(sc: scenario.Scenario, doc: dict) -> None:
+    """in: a scenario and its metrics document.  Prints one row per variant."""
     outs = metrics.OUTPUTS[sc.kind]
     zn = metrics.Z_NAMES[sc.kind]
     hdr = f"{'variant':<14}{'status':<16}" + "".join(

@@ -31,6 +31,7 @@ from tdo_mj.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
 from tdo_mj.plants import AnalyticPlant, MujocoPlant
 from tdo_mj.scenario import Scenario, Variant, _import_callback
 from tdo_mj.sensors import Sensor, quantum
+from tdo_mj.trace import Trace
 
 _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
                 "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
@@ -55,8 +56,9 @@ class Built:
     n_deg: int
 
 
-def make_plant(sc: Scenario):
-    """out: (plant, its true parameters)."""
+def make_plant(sc: Scenario) -> tuple:
+    """in: a scenario.  out: (plant, its true parameters) — MuJoCo, or the analytic plant
+    with the paper's or the model's parameters."""
     if sc.backend == "mujoco":
         plant = MujocoPlant(sc.model, physics_dt=sc.physics_dt)
         if sc.integrator:
@@ -73,7 +75,9 @@ def make_plant(sc: Scenario):
     return AnalyticPlant(sc.kind, params, dt), params
 
 
-def initial_state(sc: Scenario, params) -> np.ndarray:
+def initial_state(sc: Scenario, params: object) -> np.ndarray:
+    """in: a scenario, the true parameters.  out: x(0) in the paper's order (as printed,
+    at rest, or the scenario's numbers)."""
     if isinstance(sc.initial_state, list):
         return np.array(sc.initial_state, dtype=float)
     if sc.kind == "flexarm":
@@ -170,7 +174,8 @@ CHUNK = 1000  # ticks per truth fill and per recording flush (fixed: traces neve
 # whether recordings are on)
 
 
-def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
+def run_variant(sc: Scenario, v: Variant, progress: bool = False,
+                sink: object | None = None) -> Trace:
     """in: scenario, variant, an optional sink (``begin(tr)``, ``write(tr, k0, k1)`` for each
     block of ticks as it completes, ``end(tr)`` once, also after an interrupt or a
     divergence).  out: its Trace (true and estimated signals, control, flags).
@@ -178,8 +183,6 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False, sink=None):
     A KeyboardInterrupt (Ctrl-C, or SIGTERM turned into one by the CLI) stops the loop; the
     ticks written so far are flushed to the sink, the trace is marked ``interrupted`` and the
     interrupt propagates."""
-    from tdo_mj.trace import Trace
-
     b = build(sc, v)
     plant, sensor, obs, ctl, Yd = b.plant, b.sensor, b.observer, b.controller, b.Yd
     nz = 2 * b.n_deg
@@ -274,7 +277,7 @@ def _fill_truth(tr, kind: str, params, k0: int, k1: int) -> None:
                                                   params)[:, [1, 3]]
 
 
-def run(sc: Scenario, progress: bool = False, sink=None) -> dict:
+def run(sc: Scenario, progress: bool = False, sink: object | None = None) -> dict:
     """in: a validated scenario, an optional sink (see :func:`run_variant`).  out: {variant
     name: Trace} — every variant runs, diverged ones included. Same scenario and seed →
     bit-identical traces."""

@@ -149,7 +149,8 @@ def compare(actual: dict[str, Trace], expected: dict[str, Trace], rtol: float = 
     return out
 
 
-def assert_traces_close(actual, expected, rtol: float = 1e-9, atol: float = 1e-12,
+def assert_traces_close(actual: "Trace | dict | str | Path", expected: "Trace | dict | str | Path",
+                        rtol: float = 1e-9, atol: float = 1e-12,
                         signals: list[str] | None = None) -> None:
     """in: Traces, {variant: Trace} dicts or recording paths.  Raises AssertionError naming
     the signal, the first time and both values where they part (first difference first)."""

@@ -112,13 +112,13 @@ def schema_data(kind: str, which: str) -> bytes:
     return _pool(kind)[1][which]
 
 
-def message_class(kind: str, full_name: str):
+def message_class(kind: str, full_name: str) -> type:
     """out: a protobuf message class for ``full_name`` (e.g. ``foxglove.FrameTransforms``)."""
     pool, _ = _pool(kind)
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(full_name))
 
 
-def classes_from_schema(data: bytes, full_name: str):
+def classes_from_schema(data: bytes, full_name: str) -> type:
     """in: an MCAP schema's FileDescriptorSet, a message name.  out: its class (for reading
     files written by anyone)."""
     fds = descriptor_pb2.FileDescriptorSet.FromString(data)

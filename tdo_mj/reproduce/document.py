@@ -1,6 +1,7 @@
 """``tdo-mj report``: run everything, draw the figures, write ``REPORT.md``."""
 
 import platform
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -28,7 +29,8 @@ CLAIMS = {
 FULL_GRID = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0)
 
 
-def build(out: Path, duration_scale: float = 1.0, grid=FULL_GRID, progress=None) -> dict:
+def build(out: Path, duration_scale: float = 1.0, grid: tuple = FULL_GRID,
+          progress: Callable | None = None) -> dict:
     """in: output folder, a factor on the scenarios' durations, the stability-region grid.
     out: {"figures": [...], "report": path, "verdicts": [...]}; writes them under ``out``."""
     from tdo_mj.reproduce import figures as F

@@ -38,7 +38,7 @@ def _limits(ax, *arrays):
     ax.set_ylim(lo - pad, hi + pad)
 
 
-def arm_case(runs, out: Path, stem: str, title: str) -> Path:
+def arm_case(runs: list, out: Path, stem: str, title: str) -> Path:
     """Link 1 and link 2 step responses, one row per configuration."""
     fig, axes = plt.subplots(len(runs), 2, figsize=(11, 2.6 * len(runs)), squeeze=False,
                              sharex=True)
@@ -60,7 +60,7 @@ def arm_case(runs, out: Path, stem: str, title: str) -> Path:
     return _save(fig, out / f"arm_{stem}.png", title)
 
 
-def scara(run, shadow_est: dict, out: Path) -> Path:
+def scara(run: object, shadow_est: dict, out: Path) -> Path:
     """Joint positions of every variant; velocity and acceleration reconstructed by the TDO
     and by numerical differentiation (shadow observers on the true-state run) beside the
     true ones."""
@@ -100,7 +100,7 @@ def scara(run, shadow_est: dict, out: Path) -> Path:
     return _save(fig, out / "scara.png", "SCARA, TDC (Fig. 6)")
 
 
-def theorem1(t, errs: list[np.ndarray], bounds: list[dict], out: Path) -> Path:
+def theorem1(t: np.ndarray, errs: list[np.ndarray], bounds: list[dict], out: Path) -> Path:
     """‖e(t)‖ of each subsystem's state error with its Theorem 1 steady-state bound."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     for i, (ax, E, b) in enumerate(zip(axes, errs, bounds, strict=True)):

@@ -2,6 +2,7 @@
 (MuJoCo, and the analytic plant with the paper's printed parameters) and from both initial
 states (as printed, and at rest), each with its linearised loop (``tdo-mj analyze``)."""
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import yaml
@@ -68,7 +69,7 @@ def load_variant(case: Case, backend: str | None, init: str | None,
     return scenario.parse(d, base=path.parent, source=text, path=path)
 
 
-def run_all(duration_scale: float = 1.0, progress=None) -> list[Run]:
+def run_all(duration_scale: float = 1.0, progress: Callable | None = None) -> list[Run]:
     """in: a factor on every scenario's duration (1 for the report, less for tests).
     out: every Run, linearisations included (computed once per case and backend)."""
     out = []
@@ -90,10 +91,12 @@ def run_all(duration_scale: float = 1.0, progress=None) -> list[Run]:
 
 
 def find(runs: list[Run], stem: str, config: tuple[str, str]) -> Run:
+    """out: the run of a case (scenario stem) and configuration."""
     return next(r for r in runs if r.case.stem == stem and r.config == config)
 
 
-def stability_region(obs_scales, ctl_scales, progress=None) -> dict:
+def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
+                     progress: Callable | None = None) -> dict:
     """in: factors on the paper TDO's error poles and on the tracking poles.  out: for the
     arm under IOLTDC (Fig. 4 case, MuJoCo, linearised at the target) the spectral radius of
     each TDO form over the grid (NaN where the scaled poles admit no gains)."""

@@ -11,18 +11,20 @@ import numpy as np
 from tdo_mj import runner
 from tdo_mj.scenario import Scenario
 from tdo_mj.sensors import Sensor
+from tdo_mj.trace import Trace
 
 RESOLUTIONS = (2 ** 10, 2 ** 12, 2 ** 14, 2 ** 16, 2 ** 18, 2 ** 20)  # counts / joint rev
 NOISE_STD = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3)  # rad, Gaussian, no quantisation
 
 
-def observer_for(sc: Scenario, kind: str):
+def observer_for(sc: Scenario, kind: str) -> object:
     """out: a fresh observer of the scenario's variant whose observer kind is ``kind``."""
     v = next(v for v in sc.variants if v.observer.kind == kind)
     return runner.build(sc, v).observer
 
 
-def run_observer(obs, tr, q_step: float | None, noise: float, seed: int = 0):
+def run_observer(obs: object, tr: Trace, q_step: float | None, noise: float,
+                 seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """out: (z_hat (N, nz), d_hat (N, q)) of ``obs`` fed the trace's true output through a
     joint-side quantiser of step ``q_step`` (None: none) and Gaussian noise."""
     n = tr.n_written
@@ -42,7 +44,8 @@ def run_observer(obs, tr, q_step: float | None, noise: float, seed: int = 0):
     return Z, D
 
 
-def rms_errors(kind: str, tr, Z, D, skip: float = 0.2) -> dict[str, float]:
+def rms_errors(kind: str, tr: Trace, Z: np.ndarray, D: np.ndarray,
+               skip: float = 0.2) -> dict[str, float]:
     """out: RMS over both outputs (after ``skip`` s) of the velocity, acceleration and (arm)
     jerk estimates, and of y⁽ⁿ⁾ (d̂ against the true y⁽ⁿ⁾ at t − L)."""
     n = tr.n_written
@@ -59,7 +62,7 @@ def rms_errors(kind: str, tr, Z, D, skip: float = 0.2) -> dict[str, float]:
     return out
 
 
-def sensitivity(sc: Scenario, tr) -> dict:
+def sensitivity(sc: Scenario, tr: Trace) -> dict:
     """out: {"resolution": {counts: {observer: errors}}, "noise": {σ: {observer: errors}}}
     for the TDO (the scenario's ``tdo`` gains) and numerical differentiation."""
     res: dict = {"resolution": {}, "noise": {}}

@@ -20,10 +20,11 @@ from tdo_mj import gobcf, interrupt, runner
 from tdo_mj.controllers import IOLC, TDE
 from tdo_mj.models import scara
 from tdo_mj.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
+from tdo_mj.scenario import Scenario, Variant
 from tdo_mj.trace import Trace
 
 
-def group_key(sc, v) -> tuple:
+def group_key(sc: "Scenario", v: "Variant") -> tuple:
     """out: what lanes must share to run in one batch."""
     return (str(sc.model), sc.backend, sc.physics_dt, sc.integrator,
             tuple(sc.friction_coulomb or ()), tuple(sc.friction_viscous or ()), sc.rate,
@@ -265,6 +266,7 @@ class BatchLoop:
         self.sensor = _Sensor([b.sensor for b in self.built], runner.CHUNK)
 
     def run(self) -> list[Trace]:
+        """out: one Trace per lane, flags and truth filled as in a single run."""
         B, N, L = len(self.lanes), self.N, self.L
         b0 = self.built[0]
         nx = 2 * len(self.qadr)

@@ -64,7 +64,7 @@ def _heatmaps(sw, rows, folder: Path, variants) -> list[Path]:
     return out
 
 
-def pick(sw, rows, which, variant: str) -> int | None:
+def pick(sw: spec.Sweep, rows: list[dict], which: str | int, variant: str) -> int | None:
     """out: the member index of ``best``/``worst`` (by the sweep's metric among the
     variant's completed rows), or the index itself."""
     if isinstance(which, int):
@@ -97,6 +97,7 @@ def _record(sw, rows, folder: Path, variants) -> list[Path]:
 
 
 def print_summary(res: dict) -> None:
+    """in: :func:`run_sweep`'s result.  Prints the run count and the metric by axis level."""
     sw, rows = res["sweep"], res["rows"]
     div = sum(bool(r["diverged"]) for r in rows)
     print(f"{sw.name}: {len(sw.members)} members × {len(rows) // max(len(sw.members), 1)} "

@@ -4,11 +4,14 @@ run here or on Ray. A shard is a pure function of its lanes, so the rows do not 
 which executor ran it or in which order."""
 
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from tdo_mj import interrupt, metrics, runner
+from tdo_mj.scenario import Scenario
 from tdo_mj.sweep.batch import BatchLoop, group_key
 from tdo_mj.sweep.spec import Sweep
+from tdo_mj.trace import Trace
 
 SHARD = 64  # lanes per batch
 
@@ -50,7 +53,8 @@ def run_shard(sw: Sweep, lanes: list[Lane], nthread: int = 0) -> list[dict]:
     return [row(sw, ln, sc, tr) for ln, (sc, _), tr in zip(lanes, pairs, traces, strict=True)]
 
 
-def row(sw: Sweep, ln: Lane, sc, tr) -> dict:
+def row(sw: Sweep, ln: Lane, sc: Scenario, tr: Trace) -> dict:
+    """out: a lane's row: member, variant, axis values, status flags, flattened metrics."""
     m = metrics.metrics(tr, sc.kind, sc.reference.get("target"))
     r = {"member": ln.member, "variant": ln.variant}
     r.update({f"axis:{k}": v for k, v in sw.members[ln.member].values.items()})
@@ -71,13 +75,15 @@ def _mean(vals):
     return sum(vals) / len(vals) if vals else None
 
 
-def run_local(sw: Sweep, todo: list[list[Lane]], on_rows, nthread: int = 0) -> None:
+def run_local(sw: Sweep, todo: list[list[Lane]], on_rows: Callable, nthread: int = 0) -> None:
+    """Run the shards here, one after another, handing each one's rows to ``on_rows``."""
     for i, lanes in enumerate(todo):
         interrupt.check()
         on_rows(run_shard(sw, lanes, nthread), i, len(todo))
 
 
-def run_ray(sw: Sweep, todo: list[list[Lane]], on_rows, address: str | None = None) -> None:
+def run_ray(sw: Sweep, todo: list[list[Lane]], on_rows: Callable,
+            address: str | None = None) -> None:
     """Each shard a Ray task (the sweep file is re-read in the worker: files, not pickled
     models, cross the wire). Rows are handed over as shards finish."""
     try:
@@ -115,6 +121,7 @@ def _ray_shard(path: str, scale: float, lanes: list[tuple[int, str]]) -> list[di
 
 
 def progress(done: int, total: int) -> None:
+    """A progress bar on stderr (only on a terminal)."""
     if sys.stderr.isatty():
         w = 30
         f = int(w * done / max(total, 1))

@@ -55,6 +55,7 @@ class Rows:
 
 
 def ordered(rows: list[dict], variant_order: list[str]) -> list[dict]:
+    """out: rows in member order, variants as in the scenario (executor-independent)."""
     return sorted(rows, key=lambda r: (r["member"], variant_order.index(r["variant"])))
 
 
@@ -63,6 +64,7 @@ def _cell(v):
 
 
 def write_parquet(rows: list[dict], path: Path) -> None:
+    """in: rows.  out: ``path`` (written whole or not at all); lists become JSON text."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
