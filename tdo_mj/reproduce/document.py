@@ -243,6 +243,7 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path) -> str:
       "from rest) | agrees |")
     w("|---|---|---|---|---|---|---|")
     n_agree = n_all = 0
+    missed = {"stable": [], "unstable": []}  # predicted stable but diverged, and vice versa
     for case in R.CASES:
         mine = [r for r in runs if r.case == case]
         for backend in dict.fromkeys(r.config[0] for r in mine):
@@ -251,16 +252,35 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path) -> str:
                 p = rs[0].predicted(v)
                 sims = [r.metrics[v] for r in rs]
                 agree = all(m["diverged"] != p.stable for m in sims)
+                if not agree:
+                    missed["stable" if p.stable else "unstable"].append((case, v, p, rs[0]))
                 n_agree += agree
                 n_all += 1
                 w(f"| {case.figure} | {backend} | {v} | {p.radius:.5f} | "
                   f"{'stable' if p.stable else 'unstable'} | "
                   f"{' / '.join(_status(m) for m in sims)} | {'yes' if agree else 'no'} |")
-    w(f"\nThe prediction agrees with the simulation in {n_agree} of {n_all} rows. Where it "
-      "does not, the linear model leaves out the sensor: numerical differentiation of a "
-      "quantised output (4096 counts on the arm) feeds steps of q/Lⁿ into the control — "
-      "a large-signal effect no linearisation sees — and a loop stable at the target can "
-      "still leave the region of attraction on the way from the printed x(0).\n")
+    w(f"\nThe prediction agrees with the simulation in {n_agree} of {n_all} rows.")
+    nd = [m for m in missed["stable"] if m[1] == "numdiff"]
+    other = [m for m in missed["stable"] if m[1] != "numdiff"]
+    if nd:
+        w(f"- Predicted stable, diverged, numerical differentiation ({len(nd)} rows): the linear "
+          "model leaves out the sensor; differencing a quantised output feeds steps of q/Lⁿ "
+          "into the control — a large-signal effect no linearisation sees.")
+    if other:
+        w(f"- Predicted stable, diverged, other sources ({len(other)} rows: "
+          + ", ".join(f"{c.figure} {v} ({r.config[0]})" for c, v, _, r in other)
+          + "): stable at the target "
+          "does not mean the transient from x(0) stays in the region of attraction.")
+    if missed["unstable"]:
+        worst = max(missed["unstable"], key=lambda m: m[2].radius)
+        rate = float(np.log(worst[2].radius) / worst[3].traces[worst[1]].meta["L"])
+        dur = worst[3].sc.duration
+        w(f"- Predicted unstable, completed ({len(missed['unstable'])} rows: "
+          + ", ".join(f"{c.figure} {v} ({r.config[0]})" for c, v, _, r in missed["unstable"])
+          + f"): the radius is close to 1 (at most {worst[2].radius:.5f}, a growth rate of "
+          f"{rate:.2g}/s, ×{np.exp(rate * dur):.1e} over the {dur:g} s run): a small error "
+          "grows but stays inside the divergence bound by the end of the run.")
+    w("")
     w("![stability region](stability_region.png)\n")
     so, scl = region["obs_scales"], region["ctl_scales"]
     for form, Rm in region["radius"].items():
