@@ -177,3 +177,12 @@ def test_sigint_keeps_finished_rows_and_the_rerun_resumes(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert f"resuming: {kept} of 16" in proc.stderr
     assert len(rows.read_text().splitlines()) == 17
+
+
+def test_long_members_make_smaller_batches(tmp_path, monkeypatch):
+    from tdo_mj.sweep import execute
+
+    sw = spec.load(_sweep(tmp_path, variants=["actual"]))
+    assert [len(s) for s in execute.shards(sw)] == [4]
+    monkeypatch.setattr(execute, "BATCH_BYTES", 3 * 401 * execute.ROW_BYTES)  # 0.4 s: 401 ticks
+    assert [len(s) for s in execute.shards(sw)] == [3, 1]

@@ -270,8 +270,6 @@ class BatchLoop:
         B, N, L = len(self.lanes), self.N, self.L
         b0 = self.built[0]
         nx = 2 * len(self.qadr)
-        traces = [Trace.allocate(v.name, N, L, nx, 2, 2 * b0.n_deg, 2, b0.n_deg)
-                  for _, v in self.lanes]
         X = np.full((B, N, nx), np.nan)
         Yt, Ym, Dh, U = (np.full((B, N, 2), np.nan) for _ in range(4))
         Z = np.full((B, N, 2 * b0.n_deg), np.nan)
@@ -332,12 +330,14 @@ class BatchLoop:
                     active &= ~reset
                     every = False
                 u_prev[:] = u
-        for i, tr in enumerate(traces):
+        ZT, DT = np.full_like(Z, np.nan), np.full_like(Dh, np.nan)
+        traces = []
+        for i, (_, v) in enumerate(self.lanes):  # each lane's trace: views of the batch's rows
             n = int(n_written[i])
-            tr.x[:], tr.y_true[:], tr.y_meas[:] = X[i], Yt[i], Ym[i]
-            tr.z_hat[:], tr.d_hat[:], tr.u[:] = Z[i], Dh[i], U[i]
-            tr.y_d[:] = Yd[i]
-            tr.n_written = n
+            tr = Trace(variant=v.name, t=np.arange(N) * L, x=X[i], y_true=Yt[i], y_meas=Ym[i],
+                       z_hat=Z[i], d_hat=Dh[i], u=U[i], y_d=Yd[i].copy(), z_true=ZT[i],
+                       d_true=DT[i], n_written=n)
+            traces.append(tr)
             if np.isfinite(div_at[i]):
                 tr.diverged, tr.diverged_at, tr.status = True, float(div_at[i]), "diverged"
             for k0 in range(0, n, runner.CHUNK):

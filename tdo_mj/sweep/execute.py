@@ -13,7 +13,9 @@ from tdo_mj.sweep.batch import BatchLoop, group_key
 from tdo_mj.sweep.spec import Sweep
 from tdo_mj.trace import Trace
 
-SHARD = 64  # lanes per batch
+SHARD = 64  # lanes per batch, at most
+BATCH_BYTES = 512 * 2**20  # and no more lanes than keep a batch's traces within this
+ROW_BYTES = 8 * 50  # one tick of one lane's trace (x, outputs, estimates, u, y_d, truth)
 
 
 @dataclass(frozen=True)
@@ -34,7 +36,11 @@ def shards(sw: Sweep, done: set[Lane] = frozenset(), size: int = SHARD) -> list[
             groups.setdefault(group_key(m.sc, v), []).append(lane)
     out = []
     for lanes in groups.values():
-        out += [lanes[i:i + size] for i in range(0, len(lanes), size)]
+        sc = sw.members[lanes[0].member].sc
+        n_ticks = round(sc.duration * sc.rate) + 1
+        fit = max(1, int(BATCH_BYTES // (n_ticks * ROW_BYTES)))  # long runs: fewer lanes
+        step = min(size, fit)
+        out += [lanes[i:i + step] for i in range(0, len(lanes), step)]
     return out
 
 
