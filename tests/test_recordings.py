@@ -138,6 +138,13 @@ def test_rrd_opens_with_rrd_reader_including_its_blueprint(arm_run):
     assert kinds.count("TimeSeries") >= 8 + 2
     assert {"actual", "tdo", "tdo-ia", "numdiff"} <= set(names)
     assert "z13: true vs estimate" in names
+    # and Rerun's own command-line check loads and interprets the whole file
+    env = {**os.environ, "RERUN_ANALYTICS": "0"}
+    exe = os.path.join(os.path.dirname(sys.executable), "rerun")
+    proc = subprocess.run([exe, "rrd", "verify", str(d / f"{sc.name}.rrd")], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and "verified without error" in proc.stdout + proc.stderr, (
+        proc.stdout + proc.stderr)
     paths = {ch.entity_path for ch in r.stream().to_chunks()}
     for v in traces:
         assert f"/states/z13/{v}" in paths and f"/robot/{v}/link2" in paths
