@@ -68,7 +68,7 @@ def test_mcap_opens_with_the_mcap_reader_and_decodes_as_protobuf(arm_run):
     sc, traces, d = arm_run
     tr = traces["actual"]
     with open(d / "actual.mcap", "rb") as f:
-        r = make_reader(f)
+        r = make_reader(f, validate_crcs=True)  # chunk and summary CRCs checked
         summ = r.get_summary()
         chunks = summ.chunk_indexes
         assert chunks and all(c.compression == "zstd" for c in chunks)
