@@ -130,16 +130,21 @@ def _likely_reasons(runs, region) -> str:
             tot += 1
             same += r.metrics[v]["diverged"] == twin.metrics[v]["diverged"]
     radii = [r.predicted("tdo").radius for r in runs if r.lin]
+    n_div = sum(bool(r.metrics["tdo"]["diverged"]) for r in runs)
     so = region["obs_scales"]
     ia = region["radius"]["tdo-ia"]
     stable_rows = [so[i] for i in range(len(so)) if np.any(ia[i] < 1)]
     paper = region["radius"]["tdo"]
+    robust = (f"It diverges in {n_div} of {len(runs)} runs — both plants, both initial "
+              f"states — and is stable at none of the stability-region grid's gain scales, so "
+              f"this does not hinge on our model choices."
+              if n_div == len(runs) and not np.any(paper < 1)
+              else f"It diverges in {n_div} of {len(runs)} runs.")
     lines = ["**What differs from the paper, and the likely reasons.**\n",
              f"- *The observer in the loop.* The paper-form TDO's linearised loop has spectral "
              f"radius {min(radii):.4f} … {max(radii):.4f} (> 1) at the target in every case: "
              f"it estimates y⁽ⁿ⁾ one sample late and the controllers subtract that estimate, a "
-             f"loop SPEC section 9 shows unstable on a chain of integrators. This is the "
-             f"main reason, independent of our model choices.",
+             f"loop SPEC section 9 shows unstable on a chain of integrators. {robust}",
              f"- *Gains.* Over the stability-region grid the paper-form TDO is stable at "
              f"{int(np.sum(paper < 1))} of {int(np.sum(np.isfinite(paper)))} points; the "
              f"input-aware form at {int(np.sum(ia < 1))} of {int(np.sum(np.isfinite(ia)))}"
