@@ -183,25 +183,13 @@ class LoopMap:
         so = obs.get_state()
         for _ in range(3):
             r = f(so) - so
-            n = len(so)
-            J = np.empty((n, n))
-            for j in range(n):
-                e = np.zeros(n)
-                e[j] = h = max(1.0, abs(so[j])) * 1e-3
-                J[:, j] = (f(so + e) - f(so - e)) / (2 * h)
-            so = so - np.linalg.lstsq(J - np.eye(n), r, rcond=None)[0]
+            J = _central_jacobian(f, so, 1e-3)
+            so = so - np.linalg.lstsq(J - np.eye(len(so)), r, rcond=None)[0]
         return so
 
     def jacobian(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
-        n = len(s)
-        J = np.empty((n, n))
-        for j in range(n):
-            h = 1e-6 * max(1.0, abs(s[j]))
-            sp, sm = s.copy(), s.copy()
-            sp[j] += h
-            sm[j] -= h
-            J[:, j] = (self.tick(sp, yd) - self.tick(sm, yd)) / (2 * h)
-        return J
+        """out: ∂tick/∂s at s (central differences)."""
+        return _central_jacobian(lambda z: self.tick(z, yd), s, 1e-6)
 
     def linearise(self, y: np.ndarray, point: str) -> Linearisation:
         s, yd = self.rest(np.asarray(y, float))
@@ -222,11 +210,20 @@ class LoopMap:
                     break
             else:
                 break
-        J = self.jacobian(s, yd)
-        res = float(np.max(np.abs(self.tick(s, yd) - s) / scale))
-        ev = np.linalg.eigvals(J)
+        ev = np.linalg.eigvals(self.jacobian(s, yd))
         ev = ev[np.argsort(-np.abs(ev), kind="stable")]
-        return Linearisation(self.v.name, point, np.asarray(y, float), ev, res)
+        return Linearisation(self.v.name, point, np.asarray(y, float), ev, r0)  # r0 = res(s)
+
+
+def _central_jacobian(f, s: np.ndarray, rel: float) -> np.ndarray:
+    """out: ∂f/∂s by central differences, step ``rel · max(1, |s_j|)`` per column."""
+    n = len(s)
+    J = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h = rel * max(1.0, abs(s[j]))
+        J[:, j] = (f(s + e) - f(s - e)) / (2 * h)
+    return J
 
 
 def analyze(sc: Scenario) -> list[Linearisation]:
