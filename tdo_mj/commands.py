@@ -33,13 +33,12 @@ def add_design_gains(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from tdo_mj import interrupt, run_cmd
+    from tdo_mj import run_cmd
 
     if args.pose_rate < 0:
         raise UserError(f"--pose-rate: must be ≥ 0, got {args.pose_rate:g}")
-    with interrupt.deferred():  # Ctrl-C / SIGTERM stop between ticks: files closed, marked
-        sc, _, doc = run_cmd.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
-                                          mcap=not args.no_mcap, pose_rate=args.pose_rate)
+    sc, _, doc = run_cmd.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
+                                      mcap=not args.no_mcap, pose_rate=args.pose_rate)
     run_cmd.print_table(sc, doc)
     d = f"{args.out}/{sc.name}"
     files = ["metrics.json"] + ([] if args.no_rrd else [f"{sc.name}.rrd"]) + (
@@ -232,12 +231,10 @@ def add_report(sub: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from tdo_mj import interrupt
     from tdo_mj.sweep import command
 
-    with interrupt.deferred():  # Ctrl-C / SIGTERM: the finished rows stay, resumable
-        res = command.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
-                                args.threads)
+    res = command.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
+                            args.threads)
     command.print_summary(res)
     return 0
 

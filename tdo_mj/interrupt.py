@@ -1,9 +1,11 @@
 """A graceful stop for long runs: while :func:`deferred` is active, SIGINT and SIGTERM only
 set :data:`STOP.requested`; the loops check it at a tick boundary and raise
-KeyboardInterrupt there, so an interrupt never lands inside a file writer. A second signal
-while one is pending interrupts at once (the user insists)."""
+KeyboardInterrupt there, so an interrupt never lands inside a file writer. A request made
+after the loops ended (while files are being closed) is raised when the block ends. A
+second signal while one is pending interrupts at once (the user insists)."""
 
 import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -24,7 +26,11 @@ def check() -> None:
 
 @contextmanager
 def deferred() -> Iterator[None]:
-    """in: the CLI's run or sweep.  Within it SIGINT/SIGTERM request a stop."""
+    """in: a run or sweep that writes files.  Within it SIGINT/SIGTERM request a stop.
+    Nests; outside the main thread (where Python delivers signals) it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
 
     def handler(signum, frame):
         if STOP.requested:
@@ -32,10 +38,11 @@ def deferred() -> Iterator[None]:
         STOP.requested = True
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    STOP.requested = False
     try:
         yield
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-        STOP.requested = False
+        pending, STOP.requested = STOP.requested, False
+    if pending:  # asked for while the files were being closed: honoured now
+        raise KeyboardInterrupt

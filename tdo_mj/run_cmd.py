@@ -7,7 +7,7 @@ from pathlib import Path
 
 import mujoco
 
-from tdo_mj import __version__, metrics, runner, scenario
+from tdo_mj import __version__, interrupt, metrics, runner, scenario
 
 
 def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
@@ -21,13 +21,15 @@ def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
                          for name, tr in traces.items()}}
 
 
+@interrupt.deferred()
 def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
                  rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
                  decimate: int = 1) -> tuple[scenario.Scenario, dict, dict]:
     """in: scenario path, output folder (None: write nothing), which recordings.
     out: (scenario, traces, metrics document). Validates everything before running or
-    writing. On KeyboardInterrupt the folder still gets every tick run so far (marked
-    interrupted) before the interrupt propagates."""
+    writing. SIGINT/SIGTERM stop the run between two ticks (:mod:`tdo_mj.interrupt`): the
+    folder still gets every tick run so far (marked interrupted) before KeyboardInterrupt
+    propagates."""
     sc = scenario.load(path)
     if out is None:
         traces = runner.run(sc, progress=progress)
@@ -35,24 +37,14 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
     from tdo_mj.record.session import Recorder
 
     rec = Recorder(sc, out, rrd=rrd, mcap=mcap, pose_rate=pose_rate, decimate=decimate)
-    traces: dict = {}
-
-    class _Keep:  # keeps each trace as soon as its variant starts, for a partial metrics.json
-        def begin(self, tr):
-            traces[tr.variant] = tr
-            rec.begin(tr)
-
-        write = staticmethod(rec.write)
-        end = staticmethod(rec.end)
-
     try:
-        runner.run(sc, progress=progress, sink=_Keep())
+        runner.run(sc, progress=progress, sink=rec)
     except BaseException:
-        rec.finish(metrics_doc(sc, path, traces, complete=False))
+        rec.finish(metrics_doc(sc, path, rec.traces, complete=False))
         raise
-    doc = metrics_doc(sc, path, traces)
+    doc = metrics_doc(sc, path, rec.traces)
     rec.finish(doc)
-    return sc, traces, doc
+    return sc, rec.traces, doc
 
 
 def print_table(sc: scenario.Scenario, doc: dict) -> None:

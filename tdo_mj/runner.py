@@ -180,9 +180,9 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False,
     block of ticks as it completes, ``end(tr)`` once, also after an interrupt or a
     divergence).  out: its Trace (true and estimated signals, control, flags).
 
-    A KeyboardInterrupt (Ctrl-C, or SIGTERM turned into one by the CLI) stops the loop; the
-    ticks written so far are flushed to the sink, the trace is marked ``interrupted`` and the
-    interrupt propagates."""
+    A KeyboardInterrupt (Ctrl-C, or a stop requested under :func:`interrupt.deferred`, which
+    lands between ticks) ends the loop; the ticks written so far are flushed to the sink, the
+    trace is marked ``interrupted`` and the interrupt propagates."""
     b = build(sc, v)
     plant, sensor, obs, ctl, Yd = b.plant, b.sensor, b.observer, b.controller, b.Yd
     nz = 2 * b.n_deg
@@ -234,8 +234,8 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False,
                 u_prev[:] = u
                 if k + 1 - k0 == CHUNK:
                     _fill_truth(tr, kind, params, k0, k + 1)
-                    ka, k0 = k0, k + 1  # advanced first: an interrupt raised as the write
-                    if sink is not None:  # returns must not write this block again
+                    ka, k0 = k0, k + 1  # advanced first: a block is never written twice
+                    if sink is not None:
                         sink.write(tr, ka, k0)
                 if every and k % every == 0:
                     print(f"\r  {v.name}: {100 * k // b.N:3d}%", end="", file=sys.stderr,

@@ -3,18 +3,15 @@ replace ``DIR/<name>/`` whole.
 
 Everything is written into ``DIR/.<name>.partial-<pid>/`` first; :meth:`Recorder.finish`
 closes the files (marking what did not complete), writes ``metrics.json`` and renames the
-folder into place, with SIGINT/SIGTERM held off for those few renames. ``DIR/<name>/`` is
-therefore always one run's files, never a mixture; a process killed outright leaves only
-the hidden partial folder.
+folder into place. ``DIR/<name>/`` is therefore always one run's files, never a mixture; a
+process killed outright leaves only the hidden partial folder. The caller runs it under
+:func:`tdo_mj.interrupt.deferred`, so a Ctrl-C never lands inside a writer.
 """
 
 import json
 import os
 import platform
 import shutil
-import signal
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import mujoco
@@ -38,20 +35,10 @@ def header(sc: Scenario) -> dict[str, str]:
             "platform": platform.platform()}
 
 
-@contextmanager
-def signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait (stay pending) until the block ends."""
-    sigs = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
 class Recorder:
     """in: a scenario and an output folder.  out: ``DIR/<name>/{<name>.rrd, <variant>.mcap,
-    metrics.json}``. Is the runner's sink (``begin``/``write``/``end`` per variant)."""
+    metrics.json}``. Is the runner's sink (``begin``/``write``/``end`` per variant) and keeps
+    each variant's trace in :attr:`traces` from its first tick (for a partial metrics.json)."""
 
     def __init__(self, sc: Scenario, out: str | Path, rrd: bool = True, mcap: bool = True,
                  pose_rate: float = 50.0, decimate: int = 1):
@@ -72,51 +59,42 @@ class Recorder:
                                       [v.name for v in sc.variants], self._shapes, self._poses,
                                       self.pose_every) if rrd else None)
         self._m: McapTraceWriter | None = None
-
-    # Writers run with SIGINT/SIGTERM held: an interrupt lands between blocks, never inside
-    # a writer, so the files it leaves are consistent.
+        self.traces: dict[str, Trace] = {}
 
     def begin(self, tr: Trace) -> None:
-        with signals_held():
-            if self.mcap:
-                self._m = McapTraceWriter(self.tmp / f"{tr.variant}.mcap", self.header,
-                                          self._shapes, self._poses, self.decimate,
-                                          self.pose_every)
-                self._m.begin(tr)
-            if self.rrd:
-                self.rrd.begin(tr)
+        self.traces[tr.variant] = tr
+        if self.mcap:
+            self._m = McapTraceWriter(self.tmp / f"{tr.variant}.mcap", self.header,
+                                      self._shapes, self._poses, self.decimate, self.pose_every)
+            self._m.begin(tr)
+        if self.rrd:
+            self.rrd.begin(tr)
 
     def write(self, tr: Trace, k0: int, k1: int) -> None:
-        with signals_held():
-            if self._m:
-                self._m.write(tr, k0, k1)
-            if self.rrd:
-                self.rrd.write(tr, k0, k1)
+        if self._m:
+            self._m.write(tr, k0, k1)
+        if self.rrd:
+            self.rrd.write(tr, k0, k1)
 
     def end(self, tr: Trace) -> None:
-        with signals_held():
-            if self._m:
-                self._m.end(tr)
-                self._m = None
-            if self.rrd:
-                self.rrd.end(tr)
+        if self._m:
+            self._m.end(tr)
+            self._m = None
+        if self.rrd:
+            self.rrd.end(tr)
 
     def finish(self, doc: dict | None) -> Path:
         """Close everything, write ``metrics.json`` (when given) and move the folder into
         place.  out: the final folder."""
-        with signals_held():
-            if self.rrd:
-                self.rrd.close()
-            if doc is not None:
-                (self.tmp / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
-            old = None
-            if self.final.exists():
-                old = self.final.with_name(f".{self.final.name}.old-{os.getpid()}")
-                os.rename(self.final, old)
-            os.rename(self.tmp, self.final)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+        if self.rrd:
+            self.rrd.close()
+        if doc is not None:
+            (self.tmp / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+        old = None
+        if self.final.exists():
+            old = self.final.with_name(f".{self.final.name}.old-{os.getpid()}")
+            os.rename(self.final, old)
+        os.rename(self.tmp, self.final)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
         return self.final
-
-    def files(self) -> list[Path]:
-        return sorted(self.final.iterdir()) if self.final.exists() else []

@@ -6,15 +6,18 @@ from pathlib import Path
 
 import yaml
 
+from tdo_mj import interrupt
 from tdo_mj.sweep import execute, output, spec
 
 
+@interrupt.deferred()
 def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
               address: str | None = None, fresh: bool = False, nthread: int = 0,
               quiet: bool = False, duration_scale: float = 1.0, record: bool = True) -> dict:
     """in: a sweep file, an output folder.  out: {"folder", "rows", "files", "resumed"};
     writes ``DIR/<name>/`` (rows.jsonl, sweep.parquet, summary.json, heat maps, recordings
-    of the members the file names). Resumes from rows.jsonl unless ``fresh``."""
+    of the members the file names). Resumes from rows.jsonl unless ``fresh``. SIGINT/SIGTERM
+    stop it between batches (:mod:`tdo_mj.interrupt`), the finished rows kept."""
     sw = spec.load(path, duration_scale)
     folder = Path(out) / sw.name
     rows = output.Rows(folder, sw.digest(), fresh)
