@@ -170,6 +170,12 @@ class _Callback:
         return self.u
 
 
+def trace_meta(sc: Scenario, v: Variant, b: Built) -> dict:
+    """out: what a trace records about how it was run (read by recordings and metrics)."""
+    return {"L": b.L, "n_sub": b.n_sub, "physics_dt": b.plant.physics_dt, "kind": sc.kind,
+            "observer": v.observer.kind, "gains": v.observer.gains_label}
+
+
 CHUNK = 1000  # ticks per truth fill and per recording flush (fixed: traces never depend on
 # whether recordings are on)
 
@@ -188,8 +194,7 @@ def run_variant(sc: Scenario, v: Variant, progress: bool = False,
     nz = 2 * b.n_deg
     tr = Trace.allocate(v.name, b.N, b.L, plant.n_state, 2, nz, 2, b.n_deg)
     tr.y_d[:] = Yd
-    tr.meta = {"L": b.L, "n_sub": b.n_sub, "physics_dt": plant.physics_dt, "kind": sc.kind,
-               "observer": v.observer.kind, "gains": v.observer.gains_label}
+    tr.meta = trace_meta(sc, v, b)
     X, Ym, Yt, Z, Dh, U = tr.x, tr.y_meas, tr.y_true, tr.z_hat, tr.d_hat, tr.u
     bound, n_sub, kind, params = sc.max_abs_state, b.n_sub, sc.kind, b.true_params
     stop = interrupt.STOP

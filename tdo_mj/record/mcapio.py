@@ -30,6 +30,11 @@ def tick_times_ns(ks: np.ndarray, L: float) -> np.ndarray:
     return np.rint(ks * (L * 1e9)).astype(np.int64)
 
 
+def multiples(k0: int, k1: int, step: int) -> np.ndarray:
+    """out: the ticks in [k0, k1) that are multiples of ``step`` (decimation, pose rate)."""
+    return np.arange(-(-k0 // step) * step, k1, step)
+
+
 def error_rows(tr: Trace, idx: np.ndarray) -> np.ndarray:
     """out: (m, …) tracking errors y − y_d, then estimation errors ẑ − z and d̂ − d."""
     return np.concatenate([tr.y_true[idx] - tr.y_d[idx, :, 0], tr.z_hat[idx] - tr.z_true[idx],
@@ -76,7 +81,7 @@ class McapTraceWriter:
 
     def write(self, tr: Trace, k0: int, k1: int) -> None:
         d = self.decimate
-        idx = np.arange(-(-k0 // d) * d, k1, d)
+        idx = multiples(k0, k1, d)
         if len(idx):
             times = tick_times_ns(np.rint(tr.t[idx] / self.L), self.L).tolist()
             m = len(idx)
@@ -85,7 +90,7 @@ class McapTraceWriter:
             with np.errstate(all="ignore"):
                 self._emit(self._ch["errors"], error_rows(tr, idx), times)
         pe = self.pose_every
-        ip = np.arange(-(-k0 // pe) * pe, k1, pe) if self.poses else ()
+        ip = multiples(k0, k1, pe) if self.poses else ()
         if len(ip):
             self._transforms(tr.x[ip], tick_times_ns(np.rint(tr.t[ip] / self.L), self.L))
 
@@ -209,19 +214,20 @@ def _assemble(p: Path, head: dict, status: dict | None, got: dict) -> Trace:
         elif not np.array_equal(ts, times):
             raise UserError(f"{p}: channel /{g} has different times from the others")
         arrays[g] = _decode(p, g, cols[g], schema, channel, ds)
-    if times is not None and len(times) > 1 and not (np.diff(times) > 0).all():
-        raise UserError(f"{p}: tick times are not strictly increasing (a damaged file)")
-    tr = trace_from_arrays(head["variant"], kind, L,
+    tr = trace_from_arrays(p, head["variant"], kind, L,
                            np.zeros(0, np.int64) if times is None else times, arrays)
     apply_status(tr, status, head)
     return tr
 
 
-def trace_from_arrays(variant: str, kind: str, L: float, times_ns: np.ndarray,
+def trace_from_arrays(p: Path, variant: str, kind: str, L: float, times_ns: np.ndarray,
                       arrays: dict[str, np.ndarray]) -> Trace:
-    """in: tick times (ns) and each group's (n, columns) array, as a recording holds them.
-    out: the Trace (t = k·L, y_d reshaped to (n, q, n + 1))."""
+    """in: the file, tick times (ns) and each group's (n, columns) array, as a recording
+    holds them.  out: the Trace (t = k·L, y_d reshaped to (n, q, n + 1)); UserError when
+    the times do not increase (a damaged file)."""
     n = len(times_ns)
+    if n > 1 and not (np.diff(times_ns) > 0).all():
+        raise UserError(f"{p}: tick times are not strictly increasing (a damaged file)")
     k = np.rint(times_ns / (L * 1e9)).astype(np.int64)
     q = len(columns(kind)["y_true"])
     yd = arrays["y_d"].reshape(n, q, ORDER[kind] + 1)

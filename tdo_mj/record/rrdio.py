@@ -149,7 +149,7 @@ class RrdScenarioWriter:
         for j, path in enumerate(_error_paths(self.kind, v)):
             send(path, indexes=idx, columns=rr.Scalars.columns(scalars=err[:, j]))
         pe = self.pose_every
-        ip = np.arange(-(-k0 // pe) * pe, k1, pe)
+        ip = mcapio.multiples(k0, k1, pe)
         if len(ip):
             names, pos, quat = self.poses(tr.x[ip])
             pidx = [rr.TimeColumn(TIMELINE, duration=mcapio.tick_times_ns(ip, self.L)
@@ -278,9 +278,7 @@ def _assemble(p: Path, head: dict, v: str, status: dict | None, data: dict) -> T
             if arrays[g] is None:
                 arrays[g] = np.full((len(t), len(cols[g])), np.nan)
             arrays[g][:, c] = vals[:, j]
-    if times is not None and len(times) > 1 and not (np.diff(times) > 0).all():
-        raise UserError(f"{p}: tick times are not strictly increasing (a damaged file)")
-    tr = mcapio.trace_from_arrays(v, kind, L, times, arrays)
+    tr = mcapio.trace_from_arrays(p, v, kind, L, times, arrays)
     mcapio.apply_status(tr, status, {**head, "variant": v})
     if status:
         tr.meta.update(observer=status.get("observer"), gains=status.get("gains"))

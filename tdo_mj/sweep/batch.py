@@ -76,7 +76,7 @@ class _Sensor:
 
 
 class _TDO:
-    def __init__(self, obs: list[TimeDelayObserver], b_models, kind: str):
+    def __init__(self, obs: list[TimeDelayObserver], b_models):
         o = obs[0]
         self.o = o
         self.M = np.stack([x._M for x in obs])
@@ -256,7 +256,7 @@ class BatchLoop:
         obs = [b.observer for b in self.built]
         ok = v0.observer.kind
         self.obs = (_Oracle(obs) if ok == "oracle" else _NumDiff(obs) if ok == "numdiff"
-                    else _TDO(obs, bm, self.kind))
+                    else _TDO(obs, bm))
         ctls = [b.controller for b in self.built]
         n = b0.n_deg
         self.ctl = _TDE(ctls, n, bm) if sc0.controller in ("ioltdc", "tdc") else _IOLC(ctls, n)
@@ -332,18 +332,14 @@ class BatchLoop:
                 u_prev[:] = u
         ZT, DT = np.full_like(Z, np.nan), np.full_like(Dh, np.nan)
         traces = []
-        for i, (_, v) in enumerate(self.lanes):  # each lane's trace: views of the batch's rows
+        for i, (sc, v) in enumerate(self.lanes):  # each lane's trace: views of the batch's rows
             n = int(n_written[i])
             tr = Trace(variant=v.name, t=np.arange(N) * L, x=X[i], y_true=Yt[i], y_meas=Ym[i],
-                       z_hat=Z[i], d_hat=Dh[i], u=U[i], y_d=Yd[i].copy(), z_true=ZT[i],
-                       d_true=DT[i], n_written=n)
+                       z_hat=Z[i], d_hat=Dh[i], u=U[i], y_d=Yd[i], z_true=ZT[i],
+                       d_true=DT[i], n_written=n, meta=runner.trace_meta(sc, v, self.built[i]))
             traces.append(tr)
             if np.isfinite(div_at[i]):
                 tr.diverged, tr.diverged_at, tr.status = True, float(div_at[i]), "diverged"
             for k0 in range(0, n, runner.CHUNK):
                 runner._fill_truth(tr, self.kind, self.true_params, k0, min(k0 + runner.CHUNK, n))
-            b = self.built[i]
-            tr.meta = {"L": L, "n_sub": self.n_sub, "physics_dt": b.plant.physics_dt,
-                       "kind": self.kind, "observer": self.lanes[i][1].observer.kind,
-                       "gains": self.lanes[i][1].observer.gains_label}
         return traces
