@@ -103,30 +103,22 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
     import numpy as np
 
     from tdo_mj.errors import UserError
-    from tdo_mj.observers import design
-    from tdo_mj.observers import gains as G
+    from tdo_mj.sweep import spec
 
     case = CASES[2]
     base = SCENARIOS / f"{case.stem}.yaml"
     d0 = yaml.load(base.read_text(), Loader=scenario.YamlLoader)
-    poles = [design.error_poles(G.K1_PAPER, G.ALPHA_PAPER, G.L_PAPER),
-             design.error_poles(G.K2_PAPER, G.ALPHA_PAPER, G.L_PAPER)]
     target = np.array(d0["reference"]["target"])
     out = {}
     for form in ("tdo", "tdo-ia"):
+        d0["variants"] = [{"name": form, "observer": {"kind": form, "gains": "paper"}}]
         R = np.full((len(obs_scales), len(ctl_scales)), np.nan)
         for i, so in enumerate(obs_scales):
-            try:
-                sols = [design.design(list(p * so), G.L_PAPER) for p in poles]
-            except UserError:
-                continue
-            K = [list(s[0].K) for s in sols]
-            alpha = [s[0].alpha for s in sols]
             for j, scl in enumerate(ctl_scales):
-                d = yaml.load(base.read_text(), Loader=scenario.YamlLoader)
-                d["controller"]["poles"] = [p * scl for p in d0["controller"]["poles"]]
-                d["variants"] = [{"name": form, "observer": {
-                    "kind": form, "gains": {"K": K, "alpha": alpha}}}]
+                try:  # the sweep's derived axes: gains redesigned at the α nearest the paper's
+                    d = spec.apply(d0, {"observer.pole_scale": so, "controller.pole_scale": scl})
+                except UserError:  # the scaled poles admit no gains
+                    break
                 sc = scenario.parse(d, base=base.parent, path=base)
                 lm = analysis.LoopMap(sc, sc.variants[0])
                 R[i, j] = lm.linearise(target, "target").radius
