@@ -183,25 +183,20 @@ def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
 
 
 def _gains(o: dict, L: float, where: str):
-    """out: (K per subsystem, α per subsystem) of a TDO observer entry."""
-    from tdo_mj.observers import design
-    from tdo_mj.observers import gains as G
-
+    """out: (K per subsystem, α per subsystem) of a TDO observer entry, read by the
+    scenario schema's own observer parser (paper, {K, alpha} or {poles})."""
     g = o.get("gains")
     if g == "paper":
-        return ([[float(k) for k in G.K1_PAPER], [float(k) for k in G.K2_PAPER]],
-                [G.ALPHA_PAPER, G.ALPHA_PAPER])
-    if isinstance(g, dict) and "K" in g:
-        return [list(map(float, k)) for k in g["K"]], [float(a) for a in g["alpha"]]
-    if isinstance(g, dict) and "poles" in g:
-        pick = int(g.get("pick", 0))
-        K, A = [], []
-        for pp in g["poles"]:
-            sol = design.design([design.parse_pole(str(p)) for p in pp], L)[pick]
-            K.append([float(k) for k in sol.K])
-            A.append(float(sol.alpha))
-        return K, A
-    raise UserError(f"{where}: the observer's gains must be paper, {{K, alpha}} or {{poles}}")
+        n_deg = 4
+    elif isinstance(g, dict) and isinstance(g.get("K"), list) and g["K"]:
+        n_deg = len(g["K"][0])
+    elif isinstance(g, dict) and isinstance(g.get("poles"), list) and g["poles"]:
+        n_deg = len(g["poles"][0]) - 1
+    else:
+        raise UserError(f"{where}: the observer's gains must be paper, {{K, alpha}} or "
+                        f"{{poles}}")
+    ob = scenario._observer(scenario._Map(copy.deepcopy(o), "observer"), where, n_deg, L)
+    return [[float(k) for k in K] for K in ob.K], [float(x) for x in ob.alpha]
 
 
 def _axis(a: Any, i: int) -> Axis:
