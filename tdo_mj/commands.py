@@ -98,17 +98,14 @@ def _view(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
-    from tdo_mj.record.compare import MCAP_MAGIC, RRD_MAGIC
+    from tdo_mj.record.compare import recording_format
 
     p = Path(args.path)
     files = sorted(p.glob("*.rrd")) or sorted(p.glob("*.mcap")) if p.is_dir() else [p]
     if not files or not all(f.is_file() for f in files):
         raise UserError(f"{p}: no such recording")
     for f in files:
-        with open(f, "rb") as fh:
-            head = fh.read(8)
-        if head != MCAP_MAGIC and head[:4] != RRD_MAGIC:
-            raise UserError(f"{f}: not a recording (expected an MCAP or Rerun .rrd file)")
+        recording_format(f)  # UserError when it is not one
     exe = shutil.which("rerun") or shutil.which("rerun", path=str(Path(sys.executable).parent))
     cmd = [exe] if exe else [sys.executable, "-m", "rerun"]
     cmd += [str(f) for f in files]

@@ -34,13 +34,20 @@ def load(path: str | Path) -> dict[str, Trace]:
         return out
     if not p.is_file():
         raise UserError(f"{p}: no such file")
+    if recording_format(p) == "mcap":
+        tr = mcapio.read(p)
+        return {tr.variant: tr}
+    return rrdio.read(p)
+
+
+def recording_format(p: Path) -> str:
+    """in: a file.  out: ``mcap`` or ``rrd`` by its magic bytes; UserError otherwise."""
     with open(p, "rb") as f:
         magic = f.read(8)
     if magic == MCAP_MAGIC:
-        tr = mcapio.read(p)
-        return {tr.variant: tr}
+        return "mcap"
     if magic[:4] == RRD_MAGIC:
-        return rrdio.read(p)
+        return "rrd"
     raise UserError(f"{p}: not a recording (expected an MCAP or Rerun .rrd file)")
 
 
