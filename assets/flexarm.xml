@@ -1,4 +1,4 @@
-<!-- Two-link flexible-joint arm of Lee & Chang eq. 25 (SPEC section 2).
+<!-- Two-link flexible-joint arm of Lee & Chang eq. 25 (docs/theory.md §2).
      Every number and where it comes from: assets/README.md. -->
 <mujoco model="flexarm">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>

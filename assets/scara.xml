@@ -1,4 +1,4 @@
-<!-- Horizontal two-link SCARA of Lee & Chang section IV (SPEC section 7).
+<!-- Horizontal two-link SCARA of Lee & Chang section IV (docs/theory.md §7).
      Every number and where it comes from: assets/README.md. -->
 <mujoco model="scara">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>

@@ -1,8 +1,8 @@
-# The paper's Fig. 5 case (SPEC section 8): IOLTDC on the flexible arm,
+# The paper's Fig. 5 case (docs/theory.md §8): IOLTDC on the flexible arm,
 # 30 % modelling error: every h of the controller's model × 0.7.
 name: flexarm-ioltdc-error30
 description: IOLTDC, model scale 0.7; true states vs the paper's TDO (gains as printed, K23 sign
-  corrected) vs the input-aware TDO (SPEC section 9) vs numerical differentiation.
+  corrected) vs the input-aware TDO (docs/theory.md §9) vs numerical differentiation.
 plant: {model: ../assets/flexarm.xml, backend: mujoco, physics_dt: 0.0001}
 initial_state: paper          # x = [0, 0, π/2, 0, 0, 0, 0, 0] (section III.2), as printed
 duration: 3.0

@@ -1,4 +1,4 @@
-# The paper's Fig. 6 experiment (SPEC section 8, 5): TDC on the SCARA, 60° steps on both
+# The paper's Fig. 6 experiment (docs/theory.md §8, §5): TDC on the SCARA, 60° steps on both
 # joints, motor-side 4096-count resolvers through the 100:1 and 80:1 harmonic drives.
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
@@ -15,7 +15,7 @@ controller: {kind: tdc, poles: [-15, -15], model_scale: 1.0}
 variants:
   - {name: actual, observer: {kind: oracle}}
   # TDO gains (not printed for the SCARA): error poles {−300, −30, −40} through the gain
-  # design (SPEC section 9's middle set); the first admissible solution.
+  # design (docs/theory.md §9's middle set); the first admissible solution.
   - {name: tdo, observer: {kind: tdo, gains: {poles: [[-300, -30, -40], [-300, -30, -40]]}}}
   - {name: tdo-ia, observer: {kind: tdo-ia, gains: {poles: [[-300, -30, -40], [-300, -30, -40]]}}}
   - {name: numdiff, observer: {kind: numdiff}}

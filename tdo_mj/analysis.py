@@ -1,7 +1,7 @@
 """Linearised sampled closed loops: the one-tick map of the loop built from the project's
 own observer and controller classes, as a matrix, and its eigenvalues.
 
-- :func:`chain_ioltdc_map` (SPEC section 9): every part is linear (chain-of-integrators
+- :func:`chain_ioltdc_map` (docs/theory.md §9): every part is linear (chain-of-integrators
   plant, TDO, TDE law at a zero reference), so column j is the tick applied to the j-th
   unit state.
 - :class:`LoopMap` / :func:`analyze` (``tdo-mj analyze``): a scenario's real loop (the
@@ -16,8 +16,8 @@ import numpy as np
 
 from tdo_mj import controllers, reference
 from tdo_mj.errors import UserError
-from tdo_mj.models import flexarm
 from tdo_mj.observers import TimeDelayObserver
+from tdo_mj.parts import Linearisable
 from tdo_mj.scenario import Scenario, Variant
 
 
@@ -30,15 +30,18 @@ def zoh(A: np.ndarray, B: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]
 
 class _Mixed:
     """An observer whose state feedback (z_hat) and TDE signal (d_hat) come from the TDO or
-    from the true chain state, as SPEC section 9's table mixes them."""
+    from the true chain state, as docs/theory.md §9's table mixes them (one lane)."""
+
+    needs_state = True
+    x_hat = None
 
     def __init__(self, tdo: TimeDelayObserver, z_true: bool, d_true: bool, b: float,
                  input_aware: bool):
         self.tdo, self.z_true, self.d_true, self.b = tdo, z_true, d_true, b
         self.input_aware = input_aware and not d_true
-        self.z_hat = np.zeros(4)
-        self.d_hat = np.zeros(1)
-        self.a_hat = np.zeros(1)
+        self.z_hat = np.zeros((1, 4))
+        self.d_hat = np.zeros((1, 1))
+        self.a_hat = np.zeros((1, 1))
 
     def update(self, y, u_prev, x):
         self.tdo.update(y, u_prev)
@@ -52,7 +55,7 @@ def chain_ioltdc_map(lam: float, K: np.ndarray, alpha: float, L: float, *, z_tru
                      b_bar: float = 1.0, spring: float = 0.0) -> np.ndarray:
     """in: tracking poles all at −λ, TDO gains, which signals are true.  out: the 11×11
     one-tick map of ``y⁽⁴⁾ = b u − spring·y`` under IOLTDC (state: plant z, the TDO's
-    [ẑ, â, y(k−1)], u(k−1))."""
+    [ẑ, â, y(k−1)], u(k−1)) — docs/theory.md §9."""
     A = np.diag(np.ones(3), 1)
     A[3, 0] = -spring
     Bc = np.array([[0.0], [0.0], [0.0], [b]])
@@ -60,21 +63,21 @@ def chain_ioltdc_map(lam: float, K: np.ndarray, alpha: float, L: float, *, z_tru
     ig = (lambda y: np.array([[b_bar]])) if input_aware else None
     tdo = TimeDelayObserver([K], [alpha], L, 1, input_gain=ig)
     obs = _Mixed(tdo, z_true, d_true, b, input_aware)
-    ctl = controllers.TDE([-lam] * 4, 1, lambda y: np.array([b_bar]))
+    ctl = controllers.TDE([-lam] * 4, 1, lambda y: np.array([[b_bar]]))
     ctl.b_prev[:] = b_bar
-    yd = np.zeros((1, 5))
+    yd = np.zeros((1, 1, 5))
     J = np.zeros((11, 11))
     for j in range(11):
         s = np.zeros(11)
         s[j] = 1.0
-        x = s[:4]
-        tdo._S[:6] = s[4:10]
+        x = s[None, :4]
+        tdo.set_state(s[None, 4:10])
         ctl.u[:] = s[10]
-        u_prev = s[10:11].copy()
-        obs.update(x[:1], u_prev, x)
-        u = ctl(obs, yd, x[:1]).copy()
-        J[:4, j] = Ad @ x + Bd @ u
-        J[4:10, j] = tdo._S[:6]
+        u_prev = s[None, 10:11].copy()
+        obs.update(x[:, :1], u_prev, x)
+        u = ctl(obs, yd, x[:, :1])[0].copy()
+        J[:4, j] = Ad @ x[0] + Bd @ u
+        J[4:10, j] = tdo.get_state()[0]
         J[10, j] = u[0]
     return J
 
@@ -111,26 +114,31 @@ class Linearisation:
 
 
 class LoopMap:
-    """in: a scenario variant.  out: its one-tick map s(k) → s(k+1) built from the runner's
-    own parts (plant over L, observer, controller), with the loop state
+    """in: a scenario variant.  out: its one-tick map s(k) → s(k+1) — the loop's own tick
+    (:meth:`tdo_mj.loop.Loop.tick`) on its own parts, one lane, with the loop state
     ``s = [x, observer state, controller state, u(k−1)]``. The sensor is taken as exact
     (quantisation, noise and delay are not part of the linear model)."""
 
     def __init__(self, sc: Scenario, v: Variant):
         from tdo_mj import runner
+        from tdo_mj.loop import Loop
+        from tdo_mj.sensors import ExactSensor
 
-        b = runner.build(sc, v)
-        for part, what in ((b.observer, "observer"), (b.controller, "controller")):
-            if not hasattr(part, "get_state"):
-                raise UserError(f"{v.name}: a {what} of type {type(part).__name__} cannot be "
-                                f"linearised (callback controllers keep unknown state)")
-        self.sc, self.v, self.b = sc, v, b
-        self.kind = sc.kind
-        self.nx = b.plant.n_state
-        self.obs, self.ctl, self.plant = b.observer, b.controller, b.plant
-        self.obs.reset(b.x0[[0, 2]], x=b.x0)
-        self.no = len(self.obs.get_state())
-        self.nc = len(self.ctl.get_state())
+        p = runner.build([(sc, v)])
+        for part, what in ((p.observer, "observer"), (p.controller, "controller")):
+            if not isinstance(part, Linearisable):
+                raise UserError(f"{v.name}: the {what} ({type(part).__name__}) cannot be "
+                                f"linearised: it exposes no get_state/set_state")
+        p.sensor, p.N, p.bound = ExactSensor(), 2, np.inf
+        p.Yd = [np.zeros((2, sc.robot.q, sc.robot.order + 1))]
+        self.sc, self.v, self.parts = sc, v, p
+        self.loop = Loop(p, [v.name])
+        self.robot = sc.robot
+        self.nx = sc.robot.n_state
+        self.obs, self.ctl = p.observer, p.controller
+        self.obs.reset(self.robot.outputs_of(p.x0), p.x0)
+        self.no = self.obs.get_state().shape[1]
+        self.nc = self.ctl.get_state().shape[1]
 
     def _split(self, s: np.ndarray):
         nx, no, nc = self.nx, self.no, self.nc
@@ -138,49 +146,43 @@ class LoopMap:
 
     def tick(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
         x, so, scl, u_prev = self._split(s)
-        self.plant.reset(x)
-        self.obs.set_state(so)
-        self.ctl.set_state(scl)
-        y = x[[0, 2]].copy()
-        self.obs.update(y, u_prev, x)
-        u = self.ctl(self.obs, yd, y).copy()
-        self.plant.set_torque(u)
-        self.plant.step(self.b.n_sub)
-        return np.concatenate([self.plant.state(), self.obs.get_state(), self.ctl.get_state(),
-                               u])
+        lp = self.loop
+        self.parts.plant.reset(x[None])
+        self.obs.set_state(so[None])
+        self.ctl.set_state(scl[None])
+        lp.u_prev[0] = u_prev
+        lp._Y[0, 1] = yd
+        lp.active[:], lp.all_active = True, True
+        lp.tick(1)
+        return np.concatenate([self.parts.plant.state(lp.x)[0], self.obs.get_state()[0],
+                               self.ctl.get_state()[0], lp.u_prev[0]])
 
     def rest(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """out: (a first guess of the loop's rest state at output y, the constant reference
         row) — the plant at static rest, the observer run to its fixed point."""
-        p = self.b.true_params
-        if self.kind == "flexarm":
-            x = flexarm.static_rest_state(float(y[1]), p)
-            x[0] = x[4] = y[0]
-            u = flexarm.static_torque(float(y[1]), p)
-        else:
-            x = np.array([y[0], 0.0, y[1], 0.0])
-            u = np.zeros(2)
-        yd = np.zeros((2, self.b.n_deg + 1))
+        p = self.parts.true_params
+        x = self.robot.rest_state(y, p)
+        u = self.robot.rest_torque(y, p)
+        yd = np.zeros((self.robot.q, self.robot.order + 1))
         yd[:, 0] = y
-        self.obs.reset(y, x=x)
-        self.obs.set_state(self._observer_rest(y, u, x))
-        cs = self.ctl.get_state()
-        if len(cs):
-            b = self.ctl.input_gain(y)
-            cs = np.concatenate([u, b])
-        return np.concatenate([x, self.obs.get_state(), cs, u]), yd
+        self.obs.reset(y[None], x[None])
+        self.obs.set_state(self._observer_rest(y, u, x)[None])
+        rest = getattr(self.ctl, "rest_state", None)
+        cs = rest(u[None], y[None])[0] if rest else self.ctl.get_state()[0]
+        return np.concatenate([x, self.obs.get_state()[0], cs, u]), yd
 
     def _observer_rest(self, y, u, x) -> np.ndarray:
         """out: the observer's fixed point for constant y, u (its update is affine in its
         state there, so Newton's method lands in one or two steps)."""
         obs = self.obs
+        xs = x[None] if obs.needs_state else None
 
         def f(so):
-            obs.set_state(so)
-            obs.update(y, u, x)
-            return obs.get_state()
+            obs.set_state(so[None])
+            obs.update(y[None], u[None], xs)
+            return obs.get_state()[0]
 
-        so = obs.get_state()
+        so = obs.get_state()[0]
         for _ in range(3):
             r = f(so) - so
             J = _central_jacobian(f, so, 1e-3)
@@ -234,7 +236,7 @@ def analyze(sc: Scenario) -> list[Linearisation]:
     out = []
     for v in sc.variants:
         lm = LoopMap(sc, v)
-        y0 = runner.initial_state(sc, lm.b.true_params)[[0, 2]]
+        y0 = sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))
         r = sc.reference
         target = np.array(r["target"]) if r["kind"] == "step" else (
             np.array(r["offset"]) if r.get("offset") is not None else y0)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tdo_mj import checks, gobcf
+from tdo_mj import checks
 from tdo_mj.plants.mujoco_plant import MujocoPlant, load_model
 
 
@@ -23,22 +23,24 @@ def run(path: str | Path, n_states: int = 200, seed: int = 0) -> int:
         rel = (val - ref) / ref if ref else float("nan")
         print(f"{name:<10}{val:>16.8g}{ref:>16.8g}{rel:>+12.2e}")
     ok = True
-    if plant.kind == "flexarm":
-        t = gobcf.transformability(own, n_samples=100, seed=seed)
-        good = t["min_rank"] == 8
+    robot = plant.robot
+    if robot.observability is not None:
+        t = robot.observability(own, seed)
+        good = t["min_rank"] == t["need"]
         ok &= good
-        print(f"\ntransformability: observability matrix rank {t['min_rank']} (need 8) at "
-              f"{t['samples']} random states, worst condition {t['max_condition']:.2e}: "
-              f"{'ok' if good else 'FAIL'}")
+        print(f"\ntransformability: observability matrix rank {t['min_rank']} (need "
+              f"{t['need']}) at {t['samples']} random states, worst condition "
+              f"{t['max_condition']:.2e}: {'ok' if good else 'FAIL'}")
     else:
-        print("\ntransformability: phase-variable form (z = [q, q̇]), rank 4 by construction")
+        print(f"\ntransformability: phase-variable form (z = x), rank {robot.n_state} by "
+              f"construction")
     s = checks.compare_structure(plant, own, n=n_states, seed=seed)
     ok &= s.ok
     print(f"\nMuJoCo vs analytic at {s.samples} random states (limit "
           f"{checks.STRUCTURE_RTOL:g} relative):")
     print(f"  mass matrix (mj_fullM)      {s.mass_rel_err:.2e}")
     print(f"  bias − passive forces        {s.force_rel_err:.2e}")
-    if plant.kind == "flexarm":
+    if robot.decoupled_rotors:
         print(f"  rotor–link cross terms      {s.cross_max:.2e} "
               f"(limit {checks.CROSS_ATOL_REL:g} × max|M|)")
     print(f"\nopen-loop trajectories, 1 s of steps + sinusoids (limit "

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tdo_mj.models import flexarm, scara
+from tdo_mj.models import ROBOTS
 from tdo_mj.plants.analytic import AnalyticPlant
 from tdo_mj.plants.mujoco_plant import MujocoPlant, custom_numeric
 
@@ -26,30 +26,24 @@ CROSS_ATOL_REL = 1e-15
 
 
 def identified(plant: MujocoPlant) -> object:
-    """out: the model's own parameters (flexarm: FlexArmParams; scara: ScaraCoefficients)."""
+    """out: the model's own parameters, read back from its MJCF (the robot's identify)."""
     return plant.robot.identify(plant.model)
 
 
 def paper_parameters(kind: str) -> object:
-    return flexarm.PAPER if kind == "flexarm" else scara.PAPER.coefficients()
+    """out: the robot's printed parameter set."""
+    return ROBOTS[kind].paper
 
 
 def random_states(kind: str, n: int, rng: np.random.Generator) -> np.ndarray:
-    """out: n states spread over angles ±π and rates ±5 rad/s (motors near their links)."""
-    if kind == "flexarm":
-        x = rng.uniform(-1, 1, (n, 8)) * np.array([np.pi, 5, np.pi, 5, 0, 5, 0, 5])
-        x[:, 4] = x[:, 0] + rng.uniform(-0.1, 0.1, n)
-        x[:, 6] = x[:, 2] + rng.uniform(-0.1, 0.1, n)
-        return x
-    return rng.uniform(-1, 1, (n, 4)) * np.array([np.pi, 5, np.pi, 5])
+    """out: n states spread over the robot's working range (its descriptor says how)."""
+    return ROBOTS[kind].random_states(n, rng)
 
 
 def analytic_structure(kind: str, x: np.ndarray, params: object) -> tuple[np.ndarray, np.ndarray]:
     """in: state.  out: (M, c) from the analytic equations, in link-then-motor order,
     with M ẍ = B u − c."""
-    if kind == "flexarm":
-        return flexarm.mass_matrix(x[2], params), flexarm.bias_minus_passive(x, params)
-    return scara.mass_matrix(x[2], params), scara.coriolis(x, params)
+    return ROBOTS[kind].structure(x, params)
 
 
 @dataclass
@@ -57,7 +51,7 @@ class StructureReport:
     samples: int
     mass_rel_err: float  # max |M_mj − M| / |M| over samples
     force_rel_err: float  # max |c_mj − c| / max(|c|, 1)
-    cross_max: float  # max |M_mj[rotor, link]| / max|M| (flexarm); 0 for the scara
+    cross_max: float  # max |M_mj[rotor, link]| / max|M| (robots with decoupled rotors)
 
     @property
     def ok(self) -> bool:
@@ -71,14 +65,14 @@ def compare_structure(plant: MujocoPlant, params: object, n: int = 200,
     mass matrix (``mj_fullM``) and bias − passive forces over n random states."""
     rng = np.random.default_rng(seed)
     em = ef = cross = 0.0
-    nl = len(plant.robot.LINKS)
+    nl = plant.robot.q
     for x in random_states(plant.kind, n, rng):
         plant.reset(x)
         M, c = plant.mass_matrix(), plant.generalized_forces()
         Ma, ca = analytic_structure(plant.kind, x, params)
         em = max(em, float(np.abs(M - Ma).max() / np.abs(Ma).max()))
         ef = max(ef, float(np.abs(c - ca).max() / max(np.abs(ca).max(), 1.0)))
-        if plant.kind == "flexarm":
+        if plant.robot.decoupled_rotors:
             cross = max(cross, float(np.abs(M[nl:, :nl]).max() / np.abs(M).max()))
     return StructureReport(n, em, ef, cross)
 
@@ -119,7 +113,4 @@ def compare_trajectory(plant: MujocoPlant, params: object, x0: np.ndarray,
 
 def initial_states(kind: str, params: object) -> dict[str, np.ndarray]:
     """out: the named initial states a model is checked from."""
-    if kind == "flexarm":
-        return {"paper": flexarm.PAPER_INITIAL_STATE.copy(),
-                "rest": flexarm.static_rest_state(0.0, params)}
-    return {"rest": np.zeros(4), "moving": np.array([0.2, 1.0, -0.4, -1.5])}
+    return ROBOTS[kind].check_states(params)

@@ -1,24 +1,23 @@
-"""Controllers (SPEC section 6). Each: ``in: k, observer, Yd[k], u_prev  out: u (motor torques)``.
+"""Controllers (docs/theory.md §6), lane-shaped (:class:`tdo_mj.parts.Controller`):
+``in: observer, yd (B, q, n + 1), y (B, q)  out: u (B, q)`` motor torques.
 
-* :class:`IOLC` — input-output linearisation on the arm: ``u = (v − a(x̂)) / b(x̂)``, x̂ from ẑ
-  through the model's inverse transform (or the true x for the oracle).
+* :class:`IOLC` — input-output linearisation: ``u = (v − a(x̂)) / b(x̂)``, x̂ the observer's
+  own state estimate if it has one (the oracle's true x), else ẑ through the model's inverse
+  canonical map.
 * :class:`TDE` — time delay estimation: ``u = (v − Ĥ) / b̄`` with
-  ``Ĥ = ŷ⁽ⁿ⁾(t − L) − b̄ u(t − L)`` from the observer's d_hat (or its a_hat, for the
-  input-aware TDO). On the arm this is IOLTDC (b̄ from the model at the measured y); on the
-  SCARA it is TDC, ``τ = M̄ (q̈_d + K_D ė + K_P e) + τ(t − L) − M̄ q̈̂(t − L)``, b̄ = N/M̄.
+  ``Ĥ = ŷ⁽ⁿ⁾(t − L) − b̄ u(t − L)`` from the observer's d_hat (or its a_hat, for an
+  input-aware observer). On the arm this is IOLTDC (b̄ from the model at the measured y); on
+  the SCARA it is TDC, ``τ = M̄ (q̈_d + K_D ė + K_P e) + τ(t − L) − M̄ q̈̂(t − L)``, b̄ = N/M̄.
 
 ``v = y_d⁽ⁿ⁾ + Σ_j k_j (y_d⁽ʲ⁾ − ẑ_(j+1))`` places the tracking poles. All act on the
 controller's model only (the modelling-error scale never touches the plant).
 """
 
-import math
 from collections.abc import Callable
-from functools import lru_cache
 
 import numpy as np
 
-from tdo_mj import gobcf
-from tdo_mj.models import scara
+from tdo_mj.models.robot import Params, Robot, rows
 
 
 def tracking_gains(poles: list[float]) -> np.ndarray:
@@ -27,22 +26,30 @@ def tracking_gains(poles: list[float]) -> np.ndarray:
 
 
 class _Law:
-    def __init__(self, poles: list[float], q: int, torque_limit: np.ndarray | None):
-        self.k = tracking_gains(poles)
-        self.n = len(poles)
+    """The tracking law v shared by IOLC and TDE. ``poles`` (n,) shared or (B, n) per lane;
+    ``torque_limit`` (q,) or (B, q) (inf: none), or None for no lane."""
+
+    def __init__(self, poles, q: int, torque_limit, lanes: int | None = None):
+        P = np.atleast_2d(np.asarray(poles, float))
+        B = max(P.shape[0], lanes or 1)
+        self.k = np.stack([tracking_gains(list(p)) for p in np.broadcast_to(P, (B, P.shape[1]))])
+        self.n = P.shape[1]
         self.q = q
-        self.limit = None if torque_limit is None else np.asarray(torque_limit, float)
-        self.u = np.zeros(q)
-        self.v = np.zeros(q)
-        self._e = np.zeros((q, self.n))
+        self.lanes = B
+        self.limit = None if torque_limit is None else np.broadcast_to(
+            np.asarray(torque_limit, float), (B, q)).copy()
+        self.u = np.zeros((B, q))
+        self.v = np.zeros((B, q))
+        self._e = np.zeros((B, q, self.n))
+        self._k = self.k[:, None, :]
 
     def _v(self, z_hat: np.ndarray, yd: np.ndarray) -> np.ndarray:
         """out: v = y_d⁽ⁿ⁾ + Σ k_j (y_d⁽ʲ⁾ − ẑ_j+1), in preallocated buffers."""
         n, e = self.n, self._e
-        np.subtract(yd[:, :n], z_hat.reshape(self.q, n), out=e)
-        e *= self.k
-        e.sum(axis=1, out=self.v)
-        self.v += yd[:, n]
+        np.subtract(yd[:, :, :n], z_hat.reshape(self.lanes, self.q, n), out=e)
+        e *= self._k
+        e.sum(axis=2, out=self.v)
+        self.v += yd[:, :, n]
         return self.v
 
     def _clip(self) -> np.ndarray:
@@ -52,56 +59,63 @@ class _Law:
 
 
 class IOLC(_Law):
-    """in: observer (z_hat, or x_true), Yd[k]  out: u = (v − a(x̂)) / b(x̂). Arm only."""
+    """in: observer (z_hat, or x_hat), yd, y  out: u = (v − a(x̂)) / b(x̂), from the robot's
+    ``a_b`` and ``canonical_inv`` with the controller's model ``P`` (stacked over lanes)."""
 
-    def __init__(self, poles, model_params, torque_limit=None):
-        super().__init__(poles, 2, torque_limit)
-        self.p = model_params
+    def __init__(self, poles, robot: Robot, P: Params, torque_limit=None,
+                 lanes: int | None = None):
+        super().__init__(poles, robot.q, torque_limit, lanes)
+        self.robot, self.p = robot, P
 
     def reset(self) -> None:
         self.u[:] = 0.0
 
     def get_state(self) -> np.ndarray:
         """out: nothing: IOLC keeps no state between ticks."""
-        return np.zeros(0)
+        return np.zeros((self.lanes, 0))
 
     def set_state(self, s: np.ndarray) -> None:
         pass
 
     def __call__(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
-        x_hat = obs.x_true if getattr(obs, "x_true", None) is not None \
-            else gobcf.v_inv(obs.z_hat, self.p)
-        a, b = gobcf.a_b(x_hat, self.p)
-        self.u[:] = (self._v(obs.z_hat, yd) - a) / b
+        z = rows(obs.z_hat)
+        x_hat = rows(obs.x_hat) if obs.x_hat is not None else self.robot.canonical_inv(z, self.p)
+        a, b = self.robot.a_b(x_hat, self.p)
+        np.subtract(self._v(obs.z_hat, yd), a, out=self.u)
+        self.u /= b
         return self._clip()
 
 
 class TDE(_Law):
-    """in: observer (z_hat, d_hat | a_hat), Yd[k], y  out: u = (v − Ĥ) / b̄.
-    ``input_gain(y)`` gives b̄ (q,) from the controller's model."""
+    """in: observer (z_hat, d_hat | a_hat), yd, y  out: u = (v − Ĥ) / b̄.
+    ``input_gain(y)`` gives b̄ (B, q) from the controller's model."""
 
     def __init__(self, poles, q: int, input_gain: Callable[[np.ndarray], np.ndarray],
-                 torque_limit=None):
-        super().__init__(poles, q, torque_limit)
+                 torque_limit=None, lanes: int | None = None):
+        super().__init__(poles, q, torque_limit, lanes)
         self.input_gain = input_gain
-        self.b_prev = np.ones(q)
-        self.H = np.zeros(q)
+        self.b_prev = np.ones((self.lanes, q))
+        self.H = np.zeros((self.lanes, q))
 
     def reset(self) -> None:
         self.u[:] = 0.0
         self.H[:] = 0.0
 
     def get_state(self) -> np.ndarray:
-        """out: [u(k−1), b̄(k−1)], what the next time-delay estimate uses."""
-        return np.concatenate([self.u, self.b_prev])
+        """out: (B, 2q) [u(k−1), b̄(k−1)], what the next time-delay estimate uses."""
+        return np.concatenate([self.u, self.b_prev], axis=1)
 
     def set_state(self, s: np.ndarray) -> None:
-        self.u[:] = s[:self.q]
-        self.b_prev[:] = s[self.q:]
+        self.u[:] = s[:, :self.q]
+        self.b_prev[:] = s[:, self.q:]
+
+    def rest_state(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """out: the state at rest under torque u (B, q) at output y (B, q)."""
+        return np.concatenate([u, self.input_gain(y)], axis=1)
 
     def __call__(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
         H, u = self.H, self.u
-        if getattr(obs, "input_aware", False):
+        if obs.input_aware:
             H[:] = obs.a_hat
         else:
             np.multiply(self.b_prev, u, out=H)
@@ -113,40 +127,44 @@ class TDE(_Law):
         return self._clip()
 
 
-def arm_input_gain(model_params) -> Callable[[np.ndarray], np.ndarray]:
-    """out: y ↦ b̄(y) = [k1/(h3 M(x2)), h1 k2/h4] of the controller's model (IOLTDC) —
-    ``gobcf.input_gain`` for one sample, in scalars (it runs twice per tick). The returned
-    array is reused: copy it to keep it."""
-    p = model_params
-    out = np.array([0.0, p.h1 * p.k2 / p.h4])
-    num, h5, h2 = p.k1 / p.h3, p.h5, p.h2
+# --- The scenario kinds ------------------------------------------------------------------
 
-    def b(y: np.ndarray) -> np.ndarray:
-        c = math.cos(y[1])
-        out[0] = num / (h5 + h2 * c * c)
-        return out
-
-    return b
+def _pole_scale_axis(entry: dict, value, where) -> dict:
+    """``controller.pole_scale``: every tracking pole × s."""
+    return {**entry, "poles": [float(p) * float(value) for p in entry["poles"]]}
 
 
-@lru_cache(maxsize=16)
-def tdc_mbar(coeffs: scara.ScaraCoefficients) -> tuple[np.ndarray, float]:
-    """out: (M̄, worst ρ) — the constant diagonal M̄ = s·diag(p1, p4) of TDC, s chosen to
-    minimise the worst spectral radius of I − M̄ M⁻¹(q2) over q2 (the time-delay-estimation
-    loop gain; TDC needs it < 1). s = 1 gives 1.79 on the paper's SCARA — the coupling
-    M12 makes the full diagonal unstable — the chosen s ≈ 0.6 gives 0.70."""
-    q2 = np.linspace(-np.pi, np.pi, 73)
-    Minv = np.linalg.inv(scara.mass_matrix(q2, coeffs))
-    best = (np.inf, 1.0)
-    for s in np.linspace(0.05, 1.5, 146):
-        Mb = s * np.diag([coeffs.p1, coeffs.p4])
-        rho = np.abs(np.linalg.eigvals(np.eye(2) - Mb @ Minv)).max()
-        best = min(best, (float(rho), float(s)))
-    return best[1] * np.diag([coeffs.p1, coeffs.p4]), best[0]
+def _limit(params: list[dict], ctx):
+    lims = [ctx.extra["torque_limit"][i] for i in range(ctx.lanes)]
+    if all(lim is None for lim in lims):
+        return None
+    return np.array([[np.inf] * ctx.q if lim is None else lim for lim in lims])
 
 
-def scara_input_gain(coeffs: scara.ScaraCoefficients) -> Callable[[np.ndarray], np.ndarray]:
-    """out: y ↦ b̄ = N / diag(M̄) of the controller's model (TDC, see :func:`tdc_mbar`)."""
-    Mb, _ = tdc_mbar(coeffs)
-    b = np.array([coeffs.N1 / Mb[0, 0], coeffs.N2 / Mb[1, 1]])
-    return lambda y: b
+def _build_iolc(params: list[dict], ctx) -> IOLC:
+    return IOLC(np.array([p["poles"] for p in params]), ctx.robot, ctx.model,
+                _limit(params, ctx))
+
+
+def _build_tde(params: list[dict], ctx) -> TDE:
+    return TDE(np.array([p["poles"] for p in params]), ctx.q, ctx.robot.input_gain(ctx.model),
+               _limit(params, ctx))
+
+
+def _register() -> None:
+    from tdo_mj.registry import Kind, Param, register
+
+    poles = Param("poles", "tracking poles: the error obeys Π(s − p_i) e = 0 (one per "
+                  "derivative, n of them)", type="numbers", length="n", hi=0, hi_open=True)
+    axes = {"controller.pole_scale": _pole_scale_axis}
+    for name, build, doc in (
+            ("iolc", _build_iolc, "input-output linearisation u = (v − a(x̂)) / b(x̂) on the "
+                                  "controller's model (docs/theory.md §6.1)"),
+            ("ioltdc", _build_tde, "IOLC with time delay estimation of a: u = (v − Ĥ) / b̄(y) "
+                                   "(docs/theory.md §6.2)"),
+            ("tdc", _build_tde, "time delay control with a constant M̄ (docs/theory.md §7)")):
+        register(Kind("controller", name, doc, (poles,), build, axes=axes,
+                      for_robot=lambda r, name=name: name in r.controllers))
+
+
+_register()

@@ -3,11 +3,8 @@ rise time of each output's step), estimation RMS per canonical state, peak torqu
 
 import numpy as np
 
+from tdo_mj.models import ROBOTS
 from tdo_mj.trace import Trace
-
-Z_NAMES = {"flexarm": ("z11", "z12", "z13", "z14", "z21", "z22", "z23", "z24"),
-           "scara": ("q1", "q1_dot", "q2", "q2_dot")}
-OUTPUTS = {"flexarm": ("link1", "link2"), "scara": ("joint1", "joint2")}
 
 
 def _f(v) -> float | None:
@@ -37,19 +34,19 @@ def metrics(tr: Trace, kind: str, target: list[float] | None) -> dict:
     n = tr.n_written
     t, y, yd = tr.t[:n], tr.y_true[:n], tr.y_d[:n, :, 0]
     tracking = {}
-    for i, name in enumerate(OUTPUTS[kind]):
+    robot = ROBOTS[kind]
+    for i, name in enumerate(robot.outputs):
         m = {"rms": _f(np.sqrt(np.mean((y[:, i] - yd[:, i]) ** 2)))}
         if target is not None:
             m.update(step_metrics(t, y[:, i], float(tr.y_true[0, i]), target[i]))
         tracking[name] = m
     est = {}
     with np.errstate(all="ignore"):
-        for j, name in enumerate(Z_NAMES[kind]):
+        for j, name in enumerate(robot.z_names):
             est[name] = _f(np.sqrt(np.mean((tr.z_hat[:n, j] - tr.z_true[:n, j]) ** 2)))
         d_err = tr.d_hat[1:n] - tr.d_true[1:n]
-        order = 4 if kind == "flexarm" else 2
-        for i in range(2):
-            est[f"y{i + 1}_d{order}"] = _f(np.sqrt(np.mean(d_err[:, i] ** 2)))
+        for i in range(robot.q):
+            est[f"y{i + 1}_d{robot.order}"] = _f(np.sqrt(np.mean(d_err[:, i] ** 2)))
     sim_s = float(t[-1]) if n else 0.0
     return {"diverged": tr.diverged, "diverged_at": tr.diverged_at, "tracking": tracking,
             "estimation_rms": est, "u_peak": [_f(v) for v in np.nanmax(np.abs(tr.u[:n]), 0)],

@@ -49,8 +49,8 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
 
 def print_table(sc: scenario.Scenario, doc: dict) -> None:
     """in: a scenario and its metrics document.  Prints one row per variant."""
-    outs = metrics.OUTPUTS[sc.kind]
-    zn = metrics.Z_NAMES[sc.kind]
+    outs = sc.robot.outputs
+    zn = sc.robot.z_names
     hdr = f"{'variant':<14}{'status':<16}" + "".join(
         f"{o + ' rms':>12}{'ovs %':>9}{'settle s':>9}" for o in outs) + "".join(
         f"{'e(' + z + ')':>11}" for z in zn[1::2]) + f"{'u peak':>20}"

@@ -5,7 +5,6 @@ e.g. ``observer.alpha[1]: must be in (0, 1), got 1.2``; all checks run before an
 runs or is written.
 """
 
-import importlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,8 +12,14 @@ from typing import Any
 
 import yaml
 
+from tdo_mj import registry
 from tdo_mj.errors import UserError
+from tdo_mj.models import ROBOTS, Robot
 from tdo_mj.paths import resolve
+from tdo_mj.schema import num as _num
+from tdo_mj.schema import nums as _nums
+from tdo_mj.schema import short, unknown_key
+from tdo_mj.schema import tname as _tname
 
 
 class YamlLoader(yaml.SafeLoader):
@@ -36,10 +41,10 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 @dataclass
 class ObserverSpec:
-    kind: str  # oracle | tdo | tdo-ia | numdiff
-    K: list[list[float]] | None = None  # per subsystem (tdo, tdo-ia)
-    alpha: list[float] | None = None
+    kind: str  # a registered observer kind (tdo_mj.registry)
+    params: dict[str, Any] = field(default_factory=dict)  # its validated parameters
     gains_label: str = ""  # "paper" or "design poles …" (for reports)
+    entry: dict[str, Any] = field(default_factory=dict)  # the YAML entry as given
 
 
 @dataclass
@@ -70,15 +75,37 @@ class Scenario:
     noise_std: list[float]
     delay: int
     seed: int
-    controller: str  # iolc | ioltdc | tdc | callback
-    poles: list[float]
+    controller: str  # a registered controller kind (tdo_mj.registry)
+    controller_params: dict[str, Any]
     model_scale: float
-    callback: str | None
     max_abs_state: float
     variants: list[Variant]
     source: str = ""  # the YAML text as given
     path: Path | None = None
-    kind: str = field(default="")  # flexarm | scara, from the model
+    kind: str = field(default="")  # the robot, from the model (a key of models.ROBOTS)
+
+    @property
+    def robot(self) -> "Robot":
+        return ROBOTS[self.kind]
+
+    @property
+    def poles(self) -> list[float] | None:
+        """out: the controller's tracking poles, where its kind has them."""
+        return self.controller_params.get("poles")
+
+    @property
+    def L(self) -> float:
+        """out: the control period, s."""
+        return 1.0 / self.rate
+
+    @property
+    def N(self) -> int:
+        """out: the number of ticks (t = 0 … duration)."""
+        return round(self.duration / self.L) + 1
+
+    def n_sub(self, physics_dt: float) -> int:
+        """out: physics steps per control period (validated to be whole at load)."""
+        return round(self.L / physics_dt)
 
 
 class _Map:
@@ -121,7 +148,8 @@ class _Map:
         if v is default and default is not ...:
             return v
         if v not in options:
-            raise UserError(f"{self._p(key)}: expected one of {', '.join(options)}, got {v!r}")
+            raise UserError(f"{self._p(key)}: expected one of {', '.join(options)}, got "
+                            f"{short(v)}")
         return v
 
     def sub(self, key: str, default: Any = ...) -> "_Map | None":
@@ -133,44 +161,9 @@ class _Map:
     def done(self) -> None:
         extra = [k for k in self.d if k not in self.seen]
         if extra:
-            raise UserError(f"{self._p(str(extra[0]))}: unknown key")
+            raise UserError(unknown_key(self.path, extra[0], list(self.seen)))
 
 
-def _tname(v: Any) -> str:
-    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean",
-            type(None): "nothing"}.get(type(v), type(v).__name__)
-
-
-def _num(v: Any, path: str, *, lo=None, hi=None, lo_open=False, hi_open=False,
-         integer=False) -> float | int:
-    if isinstance(v, bool) or not isinstance(v, int | float) or (integer and
-                                                                  not isinstance(v, int)):
-        raise UserError(f"{path}: expected {'an integer' if integer else 'a number'}, got "
-                        f"{_tname(v)} {v!r}")
-    if v != v or v in (float("inf"), float("-inf")):
-        raise UserError(f"{path}: must be finite, got {v}")
-    bad_lo = lo is not None and (v < lo or (lo_open and v == lo))
-    bad_hi = hi is not None and (v > hi or (hi_open and v == hi))
-    if bad_lo or bad_hi:
-        if lo is not None and hi is not None:
-            want = f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-        elif lo is not None:
-            want = f"{'>' if lo_open else '≥'} {lo:g}"
-        else:
-            want = f"{'<' if hi_open else '≤'} {hi:g}"
-        raise UserError(f"{path}: must be {want}, got {v}")
-    return v
-
-
-def _nums(v: Any, path: str, *, length=None, **kw) -> list[float]:
-    if not isinstance(v, list):
-        raise UserError(f"{path}: expected a list of numbers, got {_tname(v)}")
-    if length is not None and len(v) != length:
-        raise UserError(f"{path}: expected {length} values, got {len(v)}")
-    return [float(_num(x, f"{path}[{i}]", **kw)) for i, x in enumerate(v)]
-
-
-N_OUT = 2  # both robots have two outputs
 
 
 def load(path: str | Path) -> Scenario:
@@ -198,7 +191,7 @@ def parse(data: Any, base: Path | None = None, source: str = "",
 
     top = _Map(data, "")
     name = top.get("name", required=True)
-    if not isinstance(name, str) or not _NAME.match(name):
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
         raise UserError(f"name: expected letters, digits, '_', '-', '.', got {name!r}")
     desc = top.get("description", "")
     if not isinstance(desc, str):
@@ -216,6 +209,8 @@ def parse(data: Any, base: Path | None = None, source: str = "",
     except UserError as e:
         raise UserError(f"plant.model: {e}") from None
     kind = model_kind(model, "plant.model")
+    robot = ROBOTS[kind]
+    N_OUT = robot.q
     backend = pl.choice("backend", ("mujoco", "analytic"), "mujoco")
     params = pl.choice("params", ("paper", "model"), "paper" if backend == "analytic" else "model")
     if backend == "mujoco" and params != "model":
@@ -229,18 +224,17 @@ def parse(data: Any, base: Path | None = None, source: str = "",
         coul = fr.nums("coulomb", None, length=N_OUT, lo=0)
         visc = fr.nums("viscous", None, length=N_OUT, lo=0)
         fr.done()
-        if kind != "scara" and backend == "analytic":
+        if backend == "analytic":
             raise UserError("plant.friction: only the mujoco backend models friction")
     pl.done()
 
     init = top.get("initial_state", "rest")
-    n_state = 8 if kind == "flexarm" else 4
+    n_state = robot.n_state
     if isinstance(init, str):
-        if init not in ("paper", "rest"):
-            raise UserError(f"initial_state: expected paper, rest or {n_state} numbers, "
-                            f"got {init!r}")
-        if init == "paper" and kind != "flexarm":
-            raise UserError("initial_state: 'paper' is the arm's (section III.2); use rest")
+        named = list(robot.initial_states)
+        if init not in named:
+            raise UserError(f"initial_state: expected {', '.join(named)} or {n_state} numbers "
+                            f"(for the {kind}), got {short(init)}")
     else:
         init = _nums(init, "initial_state", length=n_state)
 
@@ -259,8 +253,8 @@ def parse(data: Any, base: Path | None = None, source: str = "",
         raise UserError(f"duration: must be at least one control period ({L:g} s), "
                         f"got {duration}")
 
-    n_deg = 4 if kind == "flexarm" else 2
-    ref = _reference(top.sub("reference"), n_deg)
+    n_deg = robot.order
+    ref = _reference(top.sub("reference"), n_deg, N_OUT)
 
     sen = top.sub("sensor", {})
     res = sen.sub("resolver", None)
@@ -275,24 +269,16 @@ def parse(data: Any, base: Path | None = None, source: str = "",
     seed = sen.num("seed", 0, lo=0, integer=True)
     sen.done()
 
-    c = top.sub("controller")
-    ckind = c.choice("kind", ("iolc", "ioltdc", "tdc", "callback"))
-    allowed = {"flexarm": ("iolc", "ioltdc", "callback"), "scara": ("tdc", "callback")}[kind]
-    if ckind not in allowed:
-        raise UserError(f"controller.kind: {ckind} is not for the {kind}; expected one of "
-                        f"{', '.join(allowed)}")
-    poles = c.nums("poles", None, length=n_deg, hi=0, hi_open=True)
-    if poles is None:
-        raise UserError(f"controller.poles: required ({n_deg} negative numbers)")
-    scale = c.num("model_scale", 1.0, lo=0, lo_open=True)
-    cb = c.get("callback", None)
-    if ckind == "callback":
-        if not isinstance(cb, str):
-            raise UserError("controller.callback: expected 'module:function'")
-        _import_callback(cb, base)
-    elif cb is not None:
-        raise UserError("controller.callback: only with kind: callback")
-    c.done()
+    where = registry.Where(robot, L, base)
+    cdata = top.get("controller", required=True)
+    if not isinstance(cdata, dict):
+        raise UserError(f"controller: expected a mapping, got {_tname(cdata)}")
+    ckind = registry.lookup("controller", cdata.get("kind"), "controller.kind", robot).name
+    scale = _num(cdata.get("model_scale", 1.0), "controller.model_scale", lo=0, lo_open=True)
+    cparams = registry.parse_params(
+        registry.kinds("controller")[ckind],
+        {k: v for k, v in cdata.items() if k not in ("kind", "model_scale")}, "controller",
+        where)
 
     dv = top.sub("divergence", {})
     bound = dv.num("max_abs_state", 1e6, lo=0, lo_open=True)
@@ -305,13 +291,13 @@ def parse(data: Any, base: Path | None = None, source: str = "",
     for i, v in enumerate(vs):
         vm = _Map(v, f"variants[{i}]")
         vname = vm.get("name", required=True)
-        if not isinstance(vname, str) or not _NAME.match(vname):
+        if not isinstance(vname, str) or not _NAME.fullmatch(vname):
             raise UserError(f"variants[{i}].name: expected letters, digits, '_', '-', got "
                             f"{vname!r}")
         if vname in names:
             raise UserError(f"variants[{i}].name: {vname!r} appears twice")
         names.add(vname)
-        obs = _observer(vm.sub("observer"), f"variants[{i}].observer", n_deg, L)
+        obs = _observer(vm.get("observer", required=True), f"variants[{i}].observer", where)
         vm.done()
         variants.append(Variant(vname, obs))
     top.get("sweep", None)  # read by tdo-mj sweep (tdo_mj/sweep/spec.py); run ignores it
@@ -321,12 +307,12 @@ def parse(data: Any, base: Path | None = None, source: str = "",
                     friction_coulomb=coul, friction_viscous=visc, initial_state=init,
                     duration=float(duration), rate=float(rate), torque_limit=tl, reference=ref,
                     counts_per_rev=counts, gear=gear, side=side, noise_std=noise, delay=delay,
-                    seed=seed, controller=ckind, poles=poles, model_scale=float(scale),
-                    callback=cb, max_abs_state=float(bound), variants=variants, source=source,
-                    path=path, kind=kind)
+                    seed=seed, controller=ckind, controller_params=cparams,
+                    model_scale=float(scale), max_abs_state=float(bound), variants=variants,
+                    source=source, path=path, kind=kind)
 
 
-def _reference(r: _Map, n_deg: int) -> dict[str, Any]:
+def _reference(r: _Map, n_deg: int, N_OUT: int) -> dict[str, Any]:
     kind = r.choice("kind", ("step", "sine"))
     out: dict[str, Any] = {"kind": kind}
     if kind == "step":
@@ -343,77 +329,11 @@ def _reference(r: _Map, n_deg: int) -> dict[str, Any]:
     return out
 
 
-def _observer(o: _Map, path: str, n_deg: int, L: float) -> ObserverSpec:
-    from tdo_mj.observers import design
-    from tdo_mj.observers import gains as G
-
-    kind = o.choice("kind", ("oracle", "tdo", "tdo-ia", "numdiff"))
-    spec = ObserverSpec(kind)
-    if kind in ("tdo", "tdo-ia"):
-        g = o.get("gains", required=True)
-        if g == "paper":
-            if n_deg != 4:
-                raise UserError(f"{path}.gains: 'paper' gains are the arm's (n = 4); give "
-                                f"poles or K and alpha")
-            spec.K = [list(G.K1_PAPER), list(G.K2_PAPER)]
-            spec.alpha = [G.ALPHA_PAPER, G.ALPHA_PAPER]
-            spec.gains_label = "paper"
-        else:
-            gm = _Map(g, f"{path}.gains")
-            if "poles" in g:
-                P = gm.get("poles")
-                if not isinstance(P, list) or len(P) != N_OUT:
-                    raise UserError(f"{path}.gains.poles: expected {N_OUT} lists of "
-                                    f"{n_deg + 1} poles")
-                pick = gm.num("pick", 0, lo=0, integer=True)
-                spec.K, spec.alpha = [], []
-                for i, pp in enumerate(P):
-                    pp = _nums(pp, f"{path}.gains.poles[{i}]", length=n_deg + 1, hi=0,
-                               hi_open=True)
-                    try:
-                        sols = design.design(pp, L)
-                    except UserError as e:
-                        raise UserError(f"{path}.gains.poles[{i}]: {e}") from None
-                    if pick >= len(sols):
-                        raise UserError(f"{path}.gains.pick: {pick} but only {len(sols)} "
-                                        f"solutions")
-                    spec.K.append(list(sols[pick].K))
-                    spec.alpha.append(sols[pick].alpha)
-                spec.gains_label = f"designed from poles {P}"
-            else:
-                K = gm.get("K", required=True)
-                if not isinstance(K, list) or len(K) != N_OUT:
-                    raise UserError(f"{path}.gains.K: expected {N_OUT} lists of {n_deg} gains")
-                spec.K = [_nums(k, f"{path}.gains.K[{i}]", length=n_deg)
-                          for i, k in enumerate(K)]
-                spec.alpha = _nums(gm.get("alpha", required=True), f"{path}.gains.alpha",
-                                   length=N_OUT, lo=0, lo_open=True, hi=1, hi_open=True)
-                spec.gains_label = "explicit"
-            gm.done()
-    o.done()
-    return spec
-
-
-def _import_callback(spec: str, base: Path | None):
-    """in: 'module:function'.  out: the callable; UserError when it does not import."""
-    import sys
-
-    if spec.count(":") != 1:
-        raise UserError(f"controller.callback: expected 'module:function', got {spec!r}")
-    mod, fn = spec.split(":")
-    added = False
-    if base is not None and str(base) not in sys.path:
-        sys.path.insert(0, str(base))
-        added = True
-    try:
-        m = importlib.import_module(mod)
-    except Exception as e:  # any import failure is the user's file
-        raise UserError(f"controller.callback: cannot import {mod!r} "
-                        f"({type(e).__name__}: {e})") from None
-    finally:
-        if added:
-            sys.path.remove(str(base))
-    f = getattr(m, fn, None)
-    if not callable(f):
-        raise UserError(f"controller.callback: {mod!r} has no function {fn!r}")
-    return f
+def _observer(o: Any, path: str, where: registry.Where) -> ObserverSpec:
+    """in: a variant's observer entry.  out: its kind and validated parameters."""
+    if not isinstance(o, dict):
+        raise UserError(f"{path}: expected a mapping, got {_tname(o)}")
+    kind = registry.lookup("observer", o.get("kind"), f"{path}.kind", where.robot)
+    params = registry.parse_params(kind, {k: v for k, v in o.items() if k != "kind"}, path,
+                                   where)
+    return ObserverSpec(kind.name, params, kind.label(params), dict(o))

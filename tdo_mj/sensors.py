@@ -1,9 +1,12 @@
-"""Sensors: resolver quantisation, Gaussian noise and a whole-sample delay (SPEC section 7).
-
-The true value and the measurement are both kept by the loop's trace.
+"""Sensors: resolver quantisation, Gaussian noise and a whole-sample delay (docs/theory.md
+§7). Lane-shaped (:mod:`tdo_mj.parts`): one object measures B lanes, each with its own
+quantum, noise level and random stream. The true value and the measurement are both kept
+by the loop's trace.
 """
 
 import numpy as np
+
+CHUNK = 1000  # noise draws per lane drawn at once (the same stream as one draw per tick)
 
 
 def quantum(counts_per_rev: int, gear: np.ndarray, side: str) -> np.ndarray:
@@ -14,45 +17,67 @@ def quantum(counts_per_rev: int, gear: np.ndarray, side: str) -> np.ndarray:
 
 
 class Sensor:
-    """in: true output y(k)  out: measured y(k − delay): ``floor((y + noise)/q)·q``.
+    """in: y_true (B, q) at tick k.  out: y (B, q), the measurement of tick k − delay:
+    ``floor((y + noise)/q)·q``.
 
-    ``q`` None means no quantisation. One ``numpy`` Generator per sensor, from the scenario's
-    seed (``SeedSequence``), so runs are reproducible and variants see independent noise
-    when asked to.
+    ``q`` is (B, q) with NaN rows for lanes without quantisation (or None: no lane
+    quantises); ``noise_std`` (B, q); ``rngs`` one ``numpy`` Generator per lane, from the
+    scenario's seed (``SeedSequence``), so runs are reproducible. A lane without noise adds
+    exactly 0; a lane without quantisation keeps the value. ``delay`` is shared by the
+    lanes. Before ``delay`` samples exist the first one is repeated.
     """
 
-    def __init__(self, n: int, q: np.ndarray | None, noise_std: np.ndarray, delay: int,
-                 rng: np.random.Generator):
-        self.n = n
-        self.q = None if q is None else np.asarray(q, float)
-        self.noise_std = np.asarray(noise_std, float)
+    def __init__(self, q: np.ndarray | None, noise_std: np.ndarray, delay: int,
+                 rngs: list[np.random.Generator]):
+        self.noise_std = np.atleast_2d(np.asarray(noise_std, float))
+        B, n = self.noise_std.shape
+        self.lanes, self.n = B, n
+        q = None if q is None else np.atleast_2d(np.asarray(q, float))
+        self.quantised = (np.zeros(B, bool) if q is None
+                          else np.isfinite(q).all(axis=1))
+        self.q = np.where(self.quantised[:, None], q, 1.0) if self.quantised.any() else None
+        self._all_q = bool(self.quantised.all())
         self.delay = int(delay)
-        self.rng = rng
-        self._noisy = bool(np.any(self.noise_std > 0))
-        self._buf = np.zeros((self.delay + 1, n))
+        self.rngs = rngs
+        self.noisy = np.array([bool(np.any(s > 0)) for s in self.noise_std])
+        self._noisy_lanes = np.nonzero(self.noisy)[0]
+        self._draws = np.zeros((B, CHUNK, n))
+        self._buf = np.zeros((B, self.delay + 1, n))
         self._head = 0
-        self._primed = False
-        self.y = np.zeros(n)
-        self._v = np.zeros(n)
+        self.y = np.zeros((B, n))
+        self._v = np.zeros((B, n))
 
-    def measure(self, y_true: np.ndarray) -> np.ndarray:
+    def measure(self, y_true: np.ndarray, k: int) -> np.ndarray:
         v = self._v
-        if self._noisy:
-            np.multiply(self.rng.standard_normal(self.n), self.noise_std, out=v)
+        if len(self._noisy_lanes):
+            j = k % CHUNK
+            if j == 0:
+                for i in self._noisy_lanes:
+                    self._draws[i] = self.rngs[i].standard_normal((CHUNK, self.n))
+            np.multiply(self._draws[:, j], self.noise_std, out=v)
             v += y_true
         else:
             v[:] = y_true
         if self.q is not None:  # floor(v / q) · q, in place
-            np.divide(v, self.q, out=v)
-            np.floor(v, out=v)
-            v *= self.q
+            if self._all_q:
+                np.divide(v, self.q, out=v)
+                np.floor(v, out=v)
+                v *= self.q
+            else:
+                v[:] = np.where(self.quantised[:, None], np.floor(v / self.q) * self.q, v)
         if self.delay == 0:
             self.y[:] = v
             return self.y
-        if not self._primed:
-            self._buf[:] = v
-            self._primed = True
-        self._buf[self._head] = v
+        if k == 0:
+            self._buf[:] = v[:, None, :]
+        self._buf[:, self._head] = v
         self._head = (self._head + 1) % (self.delay + 1)
-        self.y[:] = self._buf[self._head]  # the oldest: delay samples ago
+        self.y[:] = self._buf[:, self._head]  # the oldest: delay samples ago
         return self.y
+
+
+class ExactSensor:
+    """in: y_true (B, q).  out: y_true itself — the sensor of the linearised loop."""
+
+    def measure(self, y_true: np.ndarray, k: int) -> np.ndarray:
+        return y_true

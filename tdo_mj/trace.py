@@ -34,30 +34,13 @@ class Trace:
     status: str = "complete"  # complete | diverged | interrupted
     wall_s: float = 0.0
     meta: dict = field(default_factory=dict)
+    keep: object = field(default=None, repr=False, compare=False)  # what its buffers need
 
     @classmethod
     def allocate(cls, variant: str, N: int, L: float, n_state: int, q: int, nz: int, p: int,
                  n_deg: int) -> "Trace":
-        """out: a trace of N ticks, every signal NaN. A long run's buffers (over
-        :data:`MEMMAP_BYTES` in all) are memory-mapped temporary files, so its memory does
-        not grow with its duration; the files go when the trace does."""
-        shapes = {"x": (N, n_state), "y_true": (N, q), "y_meas": (N, q), "z_hat": (N, nz),
-                  "d_hat": (N, q), "u": (N, p), "y_d": (N, q, n_deg + 1), "z_true": (N, nz),
-                  "d_true": (N, q)}
-        total = 8 * sum(int(np.prod(s)) for s in shapes.values())
-        if total > MEMMAP_BYTES:
-            folder = tempfile.mkdtemp(prefix="tdo_mj-trace-")
-            arrays = {k: np.lib.format.open_memmap(os.path.join(folder, f"{k}.npy"), "w+",
-                                                   np.float64, s) for k, s in shapes.items()}
-            for a in arrays.values():
-                a[:] = np.nan
-        else:
-            folder = None
-            arrays = {k: np.full(s, np.nan) for k, s in shapes.items()}
-        tr = cls(variant=variant, t=np.arange(N) * L, **arrays)
-        if folder is not None:
-            weakref.finalize(tr, shutil.rmtree, folder, True)
-        return tr
+        """out: a trace of N ticks, every signal NaN (:func:`allocate_lanes` for one)."""
+        return allocate_lanes([variant], N, L, n_state, q, nz, p, n_deg)[0]
 
     def signals(self) -> dict[str, np.ndarray]:
         """out: every array signal by name, cut to the ticks written."""
@@ -68,3 +51,44 @@ class Trace:
             if getattr(self, k) is not None:
                 out[k] = getattr(self, k)[:n]
         return out
+
+
+SIGNALS = ("x", "y_true", "y_meas", "z_hat", "d_hat", "u", "z_true", "d_true")  # per lane
+
+
+def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, nz: int,
+                   p: int, n_deg: int, y_d: list[np.ndarray] | None = None
+                   ) -> tuple[list[Trace], dict[str, np.ndarray]]:
+    """in: one variant name per lane, ticks, shapes, optionally each lane's (read-only)
+    reference (N, q, n + 1).  out: (one Trace per lane, the lane-shaped buffers {signal:
+    (B, N, …)} whose rows the traces view), every signal NaN. Buffers over
+    :data:`MEMMAP_BYTES` in all are memory-mapped temporary files, so a long run's memory
+    does not grow with its duration; the files go when the last trace does."""
+    B = len(variants)
+    shapes = {"x": n_state, "y_true": q, "y_meas": q, "z_hat": nz, "d_hat": q, "u": p,
+              "z_true": nz, "d_true": q}
+    if y_d is None:
+        shapes["y_d"] = (q, n_deg + 1)
+    full = {k: (B, N, *np.atleast_1d(s)) for k, s in shapes.items()}
+    total = 8 * sum(int(np.prod(s)) for s in full.values())
+    folder = tempfile.mkdtemp(prefix="tdo_mj-trace-") if total > MEMMAP_BYTES else None
+    if folder is None:
+        bufs = {k: np.full(s, np.nan) for k, s in full.items()}
+    else:
+        bufs = {k: np.lib.format.open_memmap(os.path.join(folder, f"{k}.npy"), "w+",
+                                             np.float64, s) for k, s in full.items()}
+        for a in bufs.values():
+            a[:] = np.nan
+    t = np.arange(N) * L
+    traces = [Trace(variant=v, t=t, **{k: bufs[k][i] for k in shapes},
+                    **({} if y_d is None else {"y_d": y_d[i]})) for i, v in enumerate(variants)]
+    if folder is not None:
+        anchor = _Folder(folder)
+        for tr in traces:
+            tr.keep = anchor  # the folder lives as long as any trace does
+    return traces, bufs
+
+
+class _Folder:
+    def __init__(self, path: str):
+        weakref.finalize(self, shutil.rmtree, path, True)

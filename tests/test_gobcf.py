@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from tdo_mj import gobcf
-from tdo_mj.models import flexarm
+from tdo_mj.models import flexarm, gobcf
 from tdo_mj.plants import AnalyticPlant
 
 P = flexarm.PAPER

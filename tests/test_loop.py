@@ -22,10 +22,10 @@ _short = short_scenario
 def test_quantiser_gives_exact_staircase_on_a_ramp():
     q = quantum(4096, [100.0, 1.0], "motor")
     assert q[0] == 2 * np.pi / 409600 and q[1] == 2 * np.pi / 4096
-    s = Sensor(2, q, [0, 0], 0, np.random.default_rng(0))
+    s = Sensor(q[None], [[0, 0]], 0, [np.random.default_rng(0)])
     for k in range(2000):
         y = np.array([k * 1e-6, -k * 1e-4])
-        m = s.measure(y).copy()
+        m = s.measure(y[None], k)[0].copy()
         np.testing.assert_array_equal(m, np.floor(y / q) * q)
         assert np.all(m <= y) and np.all(y - m < q)
 
@@ -33,18 +33,18 @@ def test_quantiser_gives_exact_staircase_on_a_ramp():
 def test_delay_shifts_by_exactly_the_given_samples():
     rng = np.random.default_rng(0)
     ys = rng.normal(size=(50, 2))
-    s0 = Sensor(2, None, [0, 0], 0, np.random.default_rng(0))
-    s3 = Sensor(2, None, [0, 0], 3, np.random.default_rng(0))
-    a = np.array([s0.measure(y).copy() for y in ys])
-    b = np.array([s3.measure(y).copy() for y in ys])
+    s0 = Sensor(None, [[0, 0]], 0, [np.random.default_rng(0)])
+    s3 = Sensor(None, [[0, 0]], 3, [np.random.default_rng(0)])
+    a = np.array([s0.measure(y[None], k)[0].copy() for k, y in enumerate(ys)])
+    b = np.array([s3.measure(y[None], k)[0].copy() for k, y in enumerate(ys)])
     np.testing.assert_array_equal(b[3:], a[:-3])
     np.testing.assert_array_equal(b[:3], np.repeat(a[:1], 3, axis=0))
 
 
 def test_noise_is_seeded():
     def draw(seed):
-        s = Sensor(2, None, [0.01, 0.02], 0, np.random.default_rng(seed))
-        return np.array([s.measure(np.zeros(2)).copy() for _ in range(100)])
+        s = Sensor(None, [[0.01, 0.02]], 0, [np.random.default_rng(seed)])
+        return np.array([s.measure(np.zeros((1, 2)), k)[0].copy() for k in range(100)])
 
     np.testing.assert_array_equal(draw(1), draw(1))
     assert not np.array_equal(draw(1), draw(2))
@@ -208,11 +208,10 @@ def test_missing_scenario_file(tmp_path):
 
 
 def test_fast_arm_input_gain_equals_gobcf():
-    from tdo_mj import controllers, gobcf
-    from tdo_mj.models import flexarm
+    from tdo_mj.models import flexarm, gobcf
 
     p = flexarm.PAPER.scaled_h(0.7)
-    b = controllers.arm_input_gain(p)
+    b = lambda y: flexarm.input_gain(p)(y[None])[0]  # noqa: E731
     rng = np.random.default_rng(0)
     for y in rng.uniform(-3, 3, (50, 2)):
         np.testing.assert_allclose(b(y), gobcf.input_gain(y, p), rtol=1e-14)

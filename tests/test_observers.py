@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from conftest import assert_one_line_error, run_cli
 
-from tdo_mj import gobcf
 from tdo_mj.errors import UserError
-from tdo_mj.models import flexarm
+from tdo_mj.models import flexarm, gobcf
 from tdo_mj.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
 from tdo_mj.observers import design as D
 from tdo_mj.observers import gains as G
@@ -57,14 +56,14 @@ def test_infeasible_pole_set_is_refused_with_reason():
 def _drive(obs, f, T, warm=False):
     """Feed y = f(t)[0]; out: t, error ẑ − z (z from f's derivatives), d − y⁽ⁿ⁾."""
     z0 = np.array(f(0.0)[:4])
-    obs.reset(np.array([z0[0]]), z0=z0 if warm else None)
+    obs.reset(np.array([[z0[0]]]), z0=z0[None] if warm else None)  # one lane
     ts, E, Ed = [], [], []
     for k in range(1, round(T / L) + 1):
         t = k * L
-        obs.update(np.array([f(t)[0]]), np.zeros(1))
+        obs.update(np.array([[f(t)[0]]]), np.zeros((1, 1)))
         ts.append(t)
-        E.append(obs.z_hat - np.array(f(t)[:4]))
-        Ed.append(obs.d_hat[0] - f(t - L)[4])
+        E.append(obs.z_hat[0] - np.array(f(t)[:4]))
+        Ed.append(obs.d_hat[0, 0] - f(t - L)[4])
     return np.array(ts), np.array(E), np.array(Ed)
 
 
@@ -96,8 +95,9 @@ def test_error_decays_at_slowest_design_pole(signal):
 
 
 def test_steady_error_for_constant_fourth_derivative():
-    """y = a t⁴/24: e1 → (1−α) a / K_n (SPEC: −4.1129e-5 for a = 1000). The forward-Euler
-    update adds a lag of about jL/2 to state j+1; the derived discrete values are checked."""
+    """y = a t⁴/24: e1 → (1−α) a / K_n (docs/theory.md §4: −4.1129e-5 for a = 1000). The
+    forward-Euler update adds a lag of about jL/2 to state j+1; the derived discrete values
+    are checked."""
     a = 1000.0
 
     def f(t):
@@ -108,12 +108,12 @@ def test_steady_error_for_constant_fourth_derivative():
     assert ss[0] == pytest.approx(-4.1129e-5, rel=1e-4)
     assert E[-1, 0] == pytest.approx(ss[0], rel=1e-3)
     tf = t[-1]
-    # discrete lags (SPEC section 4): ẑ2 + (L/2) ÿ, ẑ3 + L y⁽³⁾ + ss, ẑ4 + (3/2) L a + ss
+    # discrete lags (docs/theory.md §4): ẑ2 + (L/2) ÿ, ẑ3 + L y⁽³⁾ + ss, ẑ4 + (3/2) L a + ss
     assert E[-1, 1] == pytest.approx(L / 2 * a * tf**2 / 2, rel=1e-3)
     assert E[-1, 2] == pytest.approx(L * a * tf + ss[2], rel=1e-3)
     assert E[-1, 3] == pytest.approx(ss[3] + 1.5 * L * a, rel=1e-2)
     # top-state quasi-static error = (Σ 1/p) a over the error poles (exactly: the s¹ over the
-    # s⁰ coefficient). SPEC writes −(Σ 1/|p|) a, equal only for real poles: 0.2244 vs 0.2312.
+    # s⁰ coefficient). The cruder −(Σ 1/|p|) a is equal only for real poles: 0.2244 vs 0.2312.
     assert ss[3] == pytest.approx(np.sum(1 / D.error_poles(G.K1_PAPER, 0.8, L)).real * a,
                                   rel=1e-9)
 
@@ -160,10 +160,10 @@ def test_backward_differences_exact_on_polynomials():
         c = rng.normal(size=deg + 1)
         poly = np.polynomial.Polynomial(c)
         t0 = 0.37
-        nd.reset(np.array([poly(t0 - n * L)]))
+        nd.reset(np.array([[poly(t0 - n * L)]]))
         for k in range(n, -1, -1):
-            nd.update(np.array([poly(t0 - k * L)]), np.zeros(1))
-        got = np.concatenate([nd.z_hat, nd.d_hat])
+            nd.update(np.array([[poly(t0 - k * L)]]), np.zeros((1, 1)))
+        got = np.concatenate([nd.z_hat[0], nd.d_hat[0]])
         for j in range(n + 1):
             if j >= deg:  # ∇ʲ/Lʲ is exact for degree ≤ j
                 assert got[j] == pytest.approx(poly.deriv(j)(t0), abs=1e-7 * 10 ** (2 * j))
@@ -179,16 +179,16 @@ def _quantised_sine_rms(freq, amp=0.5, counts=4096, gear=100, T=4.0):
     w = 2 * np.pi * freq
     obs = [TimeDelayObserver([G.K1_PAPER], [0.8], L, 1), NumericalDifferentiator((4,), L)]
     for o in obs:
-        o.reset(np.array([0.0]))
+        o.reset(np.array([[0.0]]))
     err = [[], []]
     for k in range(1, round(T / L) + 1):
         t = k * L
-        y = np.array([np.round(amp * np.sin(w * t) / q) * q])
+        y = np.array([[np.round(amp * np.sin(w * t) / q) * q]])
         acc = -amp * w**2 * np.sin(w * t)
         for i, o in enumerate(obs):
-            o.update(y, np.zeros(1))
+            o.update(y, np.zeros((1, 1)))
             if t > 1.5:  # after the TDO's slowest transient (−4.8/s) has died
-                err[i].append(o.z_hat[2] - acc)
+                err[i].append(o.z_hat[0, 2] - acc)
     return [float(np.sqrt(np.mean(np.square(e)))) for e in err]
 
 
@@ -210,10 +210,10 @@ def test_tdo_on_analytic_arm_within_theorem1_bound():
     x0 = flexarm.static_rest_state(0.3, P)
     plant.reset(x0)
     tdo = TimeDelayObserver([G.K1_PAPER, G.K2_PAPER], [0.8, 0.8], L, 2)
-    oracle = Oracle("flexarm", P)
-    y = plant.link_angles()
+    oracle = Oracle(flexarm.ROBOT, P)
+    y = plant.link_angles()[None]
     tdo.reset(y)
-    oracle.reset(y, x0)
+    oracle.reset(y, x0[None])
     u_hold = flexarm.static_torque(0.3, P)
     Z, Zt, D4 = [], [], []
     u_prev = np.zeros(2)
@@ -221,12 +221,12 @@ def test_tdo_on_analytic_arm_within_theorem1_bound():
         t = k * L
         u = u_hold + np.array([3 * np.sin(2 * t), 4 * np.sin(3 * t + 1)])
         if k > 0:
-            x = plant.state()
-            tdo.update(plant.link_angles(), u_prev)
-            oracle.update(plant.link_angles(), u_prev, x)
-            Z.append(tdo.z_hat.copy())
-            Zt.append(oracle.z_hat.copy())
-            D4.append(oracle.d_hat.copy())
+            x = plant.state()[None]
+            tdo.update(plant.link_angles()[None], u_prev[None])
+            oracle.update(plant.link_angles()[None], u_prev[None], x)
+            Z.append(tdo.z_hat[0].copy())
+            Zt.append(oracle.z_hat[0].copy())
+            D4.append(oracle.d_hat[0].copy())
         plant.set_torque(u)
         plant.step(10)
         u_prev = u
@@ -240,9 +240,9 @@ def test_tdo_on_analytic_arm_within_theorem1_bound():
 def test_oracle_matches_canonical_form():
     P = flexarm.PAPER
     x = flexarm.static_rest_state(0.2, P) + 0.01
-    o = Oracle("flexarm", P)
-    o.reset(x[[0, 2]], x)
-    np.testing.assert_array_equal(o.z_hat, gobcf.v(x, P))
+    o = Oracle(flexarm.ROBOT, P)
+    o.reset(x[None, [0, 2]], x[None])
+    np.testing.assert_array_equal(o.z_hat[0], gobcf.v(x, P))
 
 
 # --- input-aware form ------------------------------------------------------------------------
@@ -252,9 +252,9 @@ def test_input_aware_tdo_with_zero_gain_is_the_paper_form():
     b = TimeDelayObserver([G.K1_PAPER], [0.8], L, 1, input_gain=lambda y: np.zeros((1, 1)))
     rng = np.random.default_rng(1)
     for o in (a, b):
-        o.reset(np.array([0.1]))
+        o.reset(np.array([[0.1]]))
     for _ in range(200):
-        y, u = rng.normal(size=1), rng.normal(size=1)
+        y, u = rng.normal(size=(1, 1)), rng.normal(size=(1, 1))
         a.update(y, u)
         b.update(y, u)
     np.testing.assert_array_equal(a.z_hat, b.z_hat)
@@ -265,10 +265,10 @@ def test_input_aware_tdo_follows_input_within_one_sample():
     """y⁽ⁿ⁾ = b u on a chain of integrators: the IA form's d answers a step of u at once."""
     b = 3.0
     obs = TimeDelayObserver([G.K1_PAPER], [0.8], L, 1, input_gain=lambda y: np.array([[b]]))
-    obs.reset(np.array([0.0]))
-    obs.update(np.array([0.0]), np.array([2.0]))
-    assert obs.d_hat[0] == pytest.approx(b * 2.0)
-    assert obs.a_hat[0] == pytest.approx(0.0)
+    obs.reset(np.array([[0.0]]))
+    obs.update(np.array([[0.0]]), np.array([[2.0]]))
+    assert obs.d_hat[0, 0] == pytest.approx(b * 2.0)
+    assert obs.a_hat[0, 0] == pytest.approx(0.0)
 
 
 def test_alpha_out_of_range_is_refused():
@@ -309,7 +309,7 @@ def test_paper_form_update_allocates_no_arrays():
     import tracemalloc
 
     obs = TimeDelayObserver([G.K1_PAPER, G.K2_PAPER], [0.8, 0.8], L, 2)
-    y, u = np.array([0.1, 0.2]), np.array([1.0, 2.0])
+    y, u = np.array([[0.1, 0.2]]), np.array([[1.0, 2.0]])
     obs.reset(y)
     for _ in range(10):
         obs.update(y, u)

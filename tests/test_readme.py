@@ -19,3 +19,19 @@ def test_readme_opens_with_install_and_test_commands():
 def test_ci_runs_the_readme_test_command():
     _, test = _commands()
     assert test in (ROOT / ".ci" / "run").read_text()
+
+
+def _python_snippets() -> list[str]:
+    return re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+
+
+def test_every_python_snippet_in_the_readme_runs():
+    import subprocess
+    import sys
+
+    snippets = _python_snippets()
+    assert len(snippets) >= 2
+    for code in snippets:
+        proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                              text=True, timeout=600)
+        assert proc.returncode == 0, (code, proc.stderr[-2000:])

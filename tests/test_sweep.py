@@ -30,11 +30,18 @@ def _sweep(tmp_path, base="scara-tdc-paper", **kw) -> str:
 # --- Show 1: batched = single run, member by member ---------------------------------------
 
 @pytest.mark.parametrize("base,over,rtol", [
-    # SCARA: the batched arithmetic is the single path's, to the bit
+    # SCARA TDC: each lane's arithmetic is its single run's, to the bit
     ("scara-tdc-paper", {}, 0.0),
-    # arm from rest, IOLTDC: vectorised sums and np.cos for math.cos differ in the last
-    # bit; the loop carries that round-off (measured: ≤ 4e-9 of each signal's range)
+    # arm IOLTDC from rest: the TDE and TDO lanes are bit-exact too; the oracle lane's model
+    # functions round v**3 differently on arrays than on one row (models/robot.rows): ~1 ulp
+    # per tick, carried by the loop (measured ≤ 4e-9 of each signal's range)
     ("flexarm-ioltdc-paper", {"initial_state": "rest"}, 1e-7),
+    # arm IOLC lanes (inverse canonical map and a(x), b(x) on arrays, as the oracle's)
+    ("flexarm-iolc-paper", {"initial_state": "rest"}, 1e-7),
+    # a two-sample sensor delay, torque limits (lane-wise clip) and unmodelled friction
+    ("scara-tdc-paper", {"sensor.delay": 2, "control.torque_limit": [2.0, 1.5],
+                         "plant.friction": {"coulomb": [0.5, 0.2], "viscous": [1.0, 0.5]}},
+     0.0),
 ])
 def test_batched_equals_single_runs(base, over, rtol, tmp_path):
     axes = [{"path": "controller.model_scale", "values": [0.9, 1.0, 1.1]},
@@ -53,11 +60,16 @@ def test_batched_equals_single_runs(base, over, rtol, tmp_path):
             s = runner.run_variant(sc, v)
             assert (b.n_written, b.diverged, b.diverged_at) == (s.n_written, s.diverged,
                                                                s.diverged_at), vname
+            exact = rtol == 0.0 or (v.observer.kind != "oracle" and sc.controller != "iolc")
             if s.diverged:  # an unstable loop amplifies round-off: compare the first half
                 n = s.n_written // 2
             else:
                 n = s.n_written
             for sig, arr in s.signals().items():
+                if exact:
+                    np.testing.assert_array_equal(b.signals()[sig][:n], arr[:n],
+                                                  err_msg=f"{vname}.{sig}")
+                    continue
                 a = arr[:n]
                 scale = np.nanmax(np.abs(a)) if np.isfinite(a).any() else 0.0
                 np.testing.assert_allclose(b.signals()[sig][:n], a, rtol=rtol,

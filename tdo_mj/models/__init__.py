@@ -1,12 +1,10 @@
-"""The two robots of the paper: equations, parameters and the MJCF names they use.
+"""The robots: each module holds one robot's equations, parameters, MJCF names and its
+:class:`~tdo_mj.models.robot.Robot` descriptor (``ROBOT``), which is all the rest of the
+package knows of it. :data:`ROBOTS` maps the MJCF's ``tdo_mj.kind`` to the descriptor."""
 
-Each module holds one robot's contract with its MJCF (joint, actuator and tendon names),
-its parameter set (paper values, with their equation numbers), its equations of motion
-``f(x, u, p)`` and ``identify(model)`` that reads the parameters back from a compiled MJCF.
-"""
+from tdo_mj.models import flexarm, flexjoint, scara
+from tdo_mj.models.robot import Robot
 
-from tdo_mj.models import flexarm, scara
+ROBOTS: dict[str, Robot] = {r.name: r for r in (flexarm.ROBOT, scara.ROBOT, flexjoint.ROBOT)}
 
-ROBOTS = {"flexarm": flexarm, "scara": scara}
-
-__all__ = ["ROBOTS", "flexarm", "scara"]
+__all__ = ["ROBOTS", "Robot", "flexarm", "flexjoint", "scara"]

@@ -1,4 +1,4 @@
-"""Two-link flexible-joint arm, paper eq. 25 (SPEC section 2).
+"""Two-link flexible-joint arm, paper eq. 25 (docs/theory.md §2).
 
 State ``x = [x1, ẋ1, x2, ẋ2, x3, ẋ3, x4, ẋ4]`` (x1, x2 link angles; x3, x4 motor
 angles), output ``y = [x1, x2]``, input ``u = [u1, u2]`` motor torques.
@@ -19,7 +19,7 @@ MOTORS = ("motor1", "motor2")
 ACTUATORS = ("u1", "u2")
 SPRINGS = ("spring1", "spring2")
 OUTPUTS = ("link1", "link2")
-# Canonical (GOBCF) state names, SPEC section 3.
+# Canonical (GOBCF) state names, docs/theory.md §3.
 Z_NAMES = ("z11", "z12", "z13", "z14", "z21", "z22", "z23", "z24")
 STATE_NAMES = ("x1", "x1_dot", "x2", "x2_dot", "x3", "x3_dot", "x4", "x4_dot")
 
@@ -156,3 +156,81 @@ def _tendon_coefs(model: mujoco.MjModel, tid: int) -> dict[str, float]:
     for w in range(adr, adr + num):
         out[model.joint(int(model.wrap_objid[w])).name] = float(model.wrap_prm[w])
     return out
+
+
+# --- The descriptor the loop reads (tdo_mj/models/robot.py) --------------------------------
+
+def input_gain(p: FlexArmParams):
+    """in: the controller's model (fields floats, or (B,) arrays for B lanes).  out: y (B, 2)
+    ↦ b̄(y) (B, 2) = [k1/(h3 M(x2)), h1 k2/h4] — what IOLTDC divides by and the input-aware
+    TDO multiplies u by (docs/theory.md §3, §6). Written into one reused buffer: copy to keep.
+    The arithmetic is ``(k1/h3) / (h5 + (h2·c)·c)`` with ``c = cos x2``, in this order for
+    every lane count, so a batched lane equals its single run to the bit."""
+    num = np.asarray(p.k1 / p.h3, float)
+    h5, h2 = np.asarray(p.h5, float), np.asarray(p.h2, float)
+    b2 = np.asarray(p.h1 * p.k2 / p.h4, float)
+    out: dict[int, np.ndarray] = {}
+
+    def b(y: np.ndarray) -> np.ndarray:
+        buf = out.get(len(y))
+        if buf is None:
+            buf = out[len(y)] = np.zeros((len(y), 2))
+            buf[:, 1] = b2
+        c = np.cos(y[:, 1])
+        t = h2 * c
+        t *= c
+        t += h5
+        np.divide(num, t, out=buf[:, 0])
+        return buf
+
+    return b
+
+
+def _rest(y: np.ndarray, p: FlexArmParams) -> np.ndarray:
+    x = static_rest_state(float(y[1]), p)
+    x[0] = x[4] = y[0]
+    return x
+
+
+def _structure(x: np.ndarray, p: FlexArmParams) -> tuple[np.ndarray, np.ndarray]:
+    return mass_matrix(x[2], p), bias_minus_passive(x, p)
+
+
+def _random_states(n: int, rng: np.random.Generator) -> np.ndarray:
+    """out: n states over angles ±π and rates ±5 rad/s, motors within 0.1 rad of links."""
+    x = rng.uniform(-1, 1, (n, 8)) * np.array([np.pi, 5, np.pi, 5, 0, 5, 0, 5])
+    x[:, 4] = x[:, 0] + rng.uniform(-0.1, 0.1, n)
+    x[:, 6] = x[:, 2] + rng.uniform(-0.1, 0.1, n)
+    return x
+
+
+def _observability(p: FlexArmParams, seed: int) -> dict:
+    from tdo_mj.models import gobcf
+
+    return {**gobcf.transformability(p, n_samples=100, seed=seed), "need": 8}
+
+
+def _robot():
+    from tdo_mj.models import gobcf
+    from tdo_mj.models.robot import Robot
+
+    def y4(x, u, p):  # true y⁽⁴⁾ = a(x) + b(x) u (docs/theory.md §3)
+        a, b = gobcf.a_b(x, p)
+        return a + b * u
+
+    return Robot(
+        name="flexarm", title="two-link flexible-joint arm (paper eq. 25)",
+        links=LINKS, motors=MOTORS, actuators=ACTUATORS, outputs=OUTPUTS, z_names=Z_NAMES,
+        state_names=STATE_NAMES, degrees=(4, 4), paper=PAPER, identify=identify,
+        dynamics=dynamics, canonical=gobcf.v, canonical_inv=gobcf.v_inv, a_b=gobcf.a_b,
+        highest_derivative=y4, input_gain=input_gain, scale=lambda p, s: p.scaled_h(s),
+        rest_state=_rest, rest_torque=lambda y, p: static_torque(float(y[1]), p),
+        initial_states={"paper": lambda p: PAPER_INITIAL_STATE.copy(),
+                        "rest": lambda p: static_rest_state(np.pi / 2, p)},
+        controllers=("iolc", "ioltdc"), structure=_structure, random_states=_random_states,
+        check_states=lambda p: {"paper": PAPER_INITIAL_STATE.copy(),
+                                "rest": static_rest_state(0.0, p)},
+        observability=_observability, decoupled_rotors=True)
+
+
+ROBOT = _robot()

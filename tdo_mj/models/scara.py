@@ -1,4 +1,4 @@
-"""Horizontal two-link SCARA of the paper's section IV (SPEC section 7).
+"""Horizontal two-link SCARA of the paper's section IV (docs/theory.md §7).
 
 State ``x = [q1, q̇1, q2, q̇2]`` (joint angles), output ``y = [q1, q2]``, input
 ``u = [u1, u2]`` motor torques, amplified by the harmonic drives: joint torque ``N u``.
@@ -6,6 +6,7 @@ No gravity acts on the vertical joint axes.
 """
 
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 
 import mujoco
 import numpy as np
@@ -122,3 +123,65 @@ def identify(model: mujoco.MjModel) -> ScaraCoefficients:
     gear = [float(model.actuator(n).gear[0]) for n in ACTUATORS]
     return ScaraCoefficients(p1=m11_0 - 2 * p2, p2=p2, p3=p3, p4=p3 + arm2, N1=gear[0],
                              N2=gear[1])
+
+
+# --- The descriptor the loop reads (tdo_mj/models/robot.py) --------------------------------
+
+@lru_cache(maxsize=16)
+def tdc_mbar(coeffs: ScaraCoefficients) -> tuple[np.ndarray, float]:
+    """out: (M̄, worst ρ) — the constant diagonal M̄ = s·diag(p1, p4) of TDC, s chosen to
+    minimise the worst spectral radius of I − M̄ M⁻¹(q2) over q2 (the time-delay-estimation
+    loop gain; TDC needs it < 1; docs/theory.md §7). s = 1 gives 1.79 on the paper's SCARA
+    — the coupling M12 makes the full diagonal unstable — the chosen s ≈ 0.6 gives 0.70."""
+    q2 = np.linspace(-np.pi, np.pi, 73)
+    Minv = np.linalg.inv(mass_matrix(q2, coeffs))
+    best = (np.inf, 1.0)
+    for s in np.linspace(0.05, 1.5, 146):
+        Mb = s * np.diag([coeffs.p1, coeffs.p4])
+        rho = np.abs(np.linalg.eigvals(np.eye(2) - Mb @ Minv)).max()
+        best = min(best, (float(rho), float(s)))
+    return best[1] * np.diag([coeffs.p1, coeffs.p4]), best[0]
+
+
+def input_gain(c: ScaraCoefficients):
+    """in: the controller's model (floats, or (B,) arrays for B lanes).  out: y (B, 2) ↦
+    b̄ = N / diag(M̄) (B, 2), constant (see :func:`tdc_mbar`)."""
+    from tdo_mj.models.robot import lane_params
+
+    B = np.atleast_1d(np.asarray(c.p1)).shape[0]
+    lanes = [lane_params(c, i) for i in range(B)] if np.ndim(c.p1) else [c]
+    b = np.array([[ci.N1 / tdc_mbar(ci)[0][0, 0], ci.N2 / tdc_mbar(ci)[0][1, 1]]
+                  for ci in lanes])
+    return lambda y: b
+
+
+def _structure(x: np.ndarray, c: ScaraCoefficients) -> tuple[np.ndarray, np.ndarray]:
+    return mass_matrix(x[2], c), coriolis(x, c)
+
+
+def _robot():
+    from tdo_mj.models.robot import Robot
+
+    def ident(x, c):
+        return np.asarray(x)
+
+    def no_a_b(x, c):
+        raise NotImplementedError("the SCARA's inputs couple through M⁻¹: no a(x) + b u form")
+
+    return Robot(
+        name="scara", title="two-link SCARA (paper section IV)",
+        links=LINKS, motors=MOTORS, actuators=ACTUATORS, outputs=OUTPUTS,
+        z_names=("q1", "q1_dot", "q2", "q2_dot"), state_names=STATE_NAMES, degrees=(2, 2),
+        paper=PAPER.coefficients(), identify=identify, dynamics=dynamics, canonical=ident,
+        canonical_inv=ident, a_b=no_a_b,
+        highest_derivative=lambda x, u, c: dynamics(x, u, c)[..., [1, 3]],
+        input_gain=input_gain, scale=lambda c, s: c.scaled(s),
+        rest_state=lambda y, c: np.array([y[0], 0.0, y[1], 0.0]),
+        rest_torque=lambda y, c: np.zeros(2),
+        initial_states={"rest": lambda c: np.zeros(4)}, controllers=("tdc",),
+        structure=_structure,
+        random_states=lambda n, rng: rng.uniform(-1, 1, (n, 4)) * np.array([np.pi, 5, np.pi, 5]),
+        check_states=lambda c: {"rest": np.zeros(4), "moving": np.array([0.2, 1.0, -0.4, -1.5])})
+
+
+ROBOT = _robot()

@@ -1,4 +1,4 @@
-"""TDO gain design and error analysis (paper eqs. 15-24 as corrected in SPEC section 4).
+"""TDO gain design and error analysis (paper eqs. 15-24 as corrected in docs/theory.md §4).
 
 Pure functions. Sign convention: K multiplies ``ẑ1 − y`` (eq. 13), gains are negative.
 Error characteristic polynomial with ``c = (1 − α)/(αL)``::

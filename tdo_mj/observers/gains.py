@@ -9,7 +9,7 @@ ALPHA_PAPER = 0.8  # α1 = α2, section III.2
 K1_PAPER = np.array([-380.0, -57610.0, -5456737.0, -4862789.0])
 # Subsystem 2 (link 2): the paper prints K23 = +682100. With that sign the error dynamics are
 # unstable (poles at +24.4 and +3.9); with −682100 they are −344, −249.5, −16.3±39.3j, −3.9
-# (SPEC section 4). We use the minus sign: a typesetting erratum, like the others in eq. 21.
+# (docs/theory.md §4). We use the minus sign: a typesetting erratum, like the others in eq. 21.
 K2_PAPER = np.array([-380.0, -14423.0, -682100.0, -486278.0])
 K2_AS_PRINTED = np.array([-380.0, -14423.0, +682100.0, -486278.0])
 

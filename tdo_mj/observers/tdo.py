@@ -1,22 +1,22 @@
-"""The time delay observer for MIMO plants (paper eqs. 13-14, SPEC sections 4 and 9).
+"""The time delay observer for MIMO plants (paper eqs. 13-14, docs/theory.md §4 and §9).
 
 One update per sample ``update(y(k), u(k−1))``, per subsystem i (degree n, gains K, α):
 
     e(k−1) = ẑ1(k−1) − y(k−1)
     d_j    = ẑ_(j+1)(k−1) + K_j e(k−1)                       j = 1 .. n−1
-    d_n    = α â(k−2) + B̄_i u(k−1) + K_n e(k−1)
-    ẑ(k)   = ẑ(k−1) + L d,     â(k−1) = d_n − B̄_i u(k−1)
+    d_n    = α â(k−2) + b̄_i u_i(k−1) + K_n e(k−1)
+    ẑ(k)   = ẑ(k−1) + L d,     â(k−1) = d_n − b̄_i u_i(k−1)
 
-With ``B̄ = 0`` this is the paper's TDO as printed (``d_n = α d_n(k−1) + K_n e``, no plant
-model); with B̄ from the controller's model it is the input-aware form of SPEC section 9.
-The update is linear, so it is one matrix-vector product: :func:`tdo_matrix` builds it.
+With ``b̄ = 0`` this is the paper's TDO as printed (``d_n = α d_n(k−1) + K_n e``, no plant
+model); with b̄ from the controller's model it is the input-aware form (docs/theory.md §9).
+The update is linear, so it is one matrix-vector product per lane: :func:`tdo_matrix`.
 """
 
 from collections.abc import Callable
 
 import numpy as np
 
-from tdo_mj.observers.base import offsets
+from tdo_mj.observers.base import lane_gains, offsets
 
 
 def tdo_matrix(Ks: list[np.ndarray], alphas: list[float], L: float,
@@ -49,30 +49,39 @@ def tdo_matrix(Ks: list[np.ndarray], alphas: list[float], L: float,
 
 
 class TimeDelayObserver:
-    """in: y(k), u(k−1)  out: z_hat (ẑ(k)), d_hat (d_n, estimate of y⁽ⁿ⁾ at t − L), a_hat.
+    """in: y(k) (B, q), u(k−1) (B, q)  out: z_hat (B, nz) = ẑ(k), d_hat (B, q) = d_n (the
+    estimate of y⁽ⁿ⁾ at t − L), a_hat (B, q) = â(k−1) (:mod:`tdo_mj.parts`).
 
-    ``input_gain`` (optional) maps the output y to B̄ (q × p); given, the observer is the
-    input-aware TDO, evaluated at y(k−1), the output u(k−1) was computed from. Without it,
-    the paper's form: no plant model enters. The paper-form update allocates nothing.
+    ``Ks``: per subsystem, gains (n_i,) shared by the lanes or (B, n_i) one row per lane;
+    ``alphas``: per subsystem, α shared or (B,). ``input_gain`` (optional) maps y (B, q) to
+    the diagonal b̄ (B, q); given, the observer is the input-aware TDO, b̄ evaluated at
+    y(k−1), the output u(k−1) was computed from. Without it, the paper's form: no plant
+    model enters, and an update allocates nothing.
     """
 
-    def __init__(self, Ks: list[np.ndarray], alphas: list[float], L: float, n_inputs: int,
-                 input_gain: Callable[[np.ndarray], np.ndarray] | None = None):
-        self.Ks = [np.asarray(K, float) for K in Ks]
-        self.alphas = [float(a) for a in alphas]
-        for i, a in enumerate(self.alphas):
-            if not 0.0 < a < 1.0:
-                raise ValueError(f"alpha[{i}]: must be in (0, 1), got {a}")
+    needs_state = False
+    x_hat = None
+
+    def __init__(self, Ks: list[np.ndarray], alphas: list, L: float, n_inputs: int | None = None,
+                 input_gain: Callable[[np.ndarray], np.ndarray] | None = None,
+                 lanes: int | None = None):
+        Kl, al = lane_gains(Ks, alphas, lanes)
+        self.lanes = B = len(al)
+        for lane in al:
+            for i, a in enumerate(lane):
+                if not 0.0 < a < 1.0:
+                    raise ValueError(f"alpha[{i}]: must be in (0, 1), got {a}")
         self.L = float(L)
-        self.degrees = tuple(len(K) for K in self.Ks)
-        self.q = len(self.Ks)
-        self.p = int(n_inputs)
+        self.degrees = tuple(len(K) for K in Kl[0])
+        self.q = q = len(self.degrees)
+        self.p = p = q if n_inputs is None else int(n_inputs)
         self.input_gain = input_gain
         self.input_aware = input_gain is not None
-        self._M = tdo_matrix(self.Ks, self.alphas, self.L, np.zeros((self.q, self.p)))
-        self._ns = sum(n + 1 for n in self.degrees)
-        self._S = np.zeros(self._ns + self.q + self.p)
-        self._O = np.zeros(self._ns + self.q)
+        self._M = np.stack([tdo_matrix(Kl[b], al[b], self.L, np.zeros((q, p)))
+                            for b in range(B)])
+        self._ns = ns = sum(n + 1 for n in self.degrees)
+        self._S = np.zeros((B, ns + q + p))
+        self._O = np.zeros((B, ns + q))
         blocks = np.concatenate([[0], np.cumsum([n + 2 for n in self.degrees])])
         self._i_state = np.concatenate([np.arange(b, b + n + 1)
                                         for b, n in zip(blocks, self.degrees, strict=False)])
@@ -83,51 +92,166 @@ class TimeDelayObserver:
         s0 = np.concatenate([[0], np.cumsum([n + 1 for n in self.degrees])[:-1]])
         self._i_szs = np.concatenate([np.arange(b, b + n)
                                       for b, n in zip(s0, self.degrees, strict=False)])
-        self._rows_top = np.array([b + n - 1 for b, n in zip(blocks, self.degrees, strict=False)])
-        self._ucols = np.arange(self._ns + self.q, self._ns + self.q + self.p)
-        shape = self._M.shape
-        self._flat_top = np.ravel_multi_index(np.ix_(self._rows_top, self._ucols), shape).ravel()
-        self._flat_d = np.ravel_multi_index(np.ix_(self._i_d, self._ucols), shape).ravel()
-        self._LB = np.zeros(self.q * self.p)
-        self.z_hat = np.zeros(sum(self.degrees))
-        self.d_hat = np.zeros(self.q)
-        self.a_hat = np.zeros(self.q)
         self._z0 = offsets(self.degrees)
+        self._rows_top = np.array([b + n - 1 for b, n in zip(blocks, self.degrees, strict=False)])
+        self._ucols = np.arange(ns + q, ns + q + p)  # b̄ is diagonal: input i on subsystem i
+        self._ys = slice(ns, ns + q)
+        self._Sv = self._S[:, :, None]
+        self._Ov = self._O[:, :, None]
+        self._LB = np.zeros((B, q))
+        self.z_hat = np.zeros((B, sum(self.degrees)))
+        self.d_hat = np.zeros((B, q))
+        self.a_hat = np.zeros((B, q))
 
     def reset(self, y0: np.ndarray, x: np.ndarray | None = None, *,
               z0: np.ndarray | None = None) -> None:
-        """ẑ(0) = [y(0), 0, …] (or a known ``z0``, flat like z_hat), â = 0, e(0) = 0.
-        ``x`` (the true state) is part of the contract and not used."""
+        """ẑ(0) = [y(0), 0, …] (or a known ``z0`` (B, nz)), â = 0, e(0) = 0. ``x`` (the true
+        state) is part of the contract and not used."""
         self._S[:] = 0.0
-        self._S[self._ns:self._ns + self.q] = y0
+        self._S[:, self._ys] = y0
         if z0 is None:
             self.z_hat[:] = 0.0
-            self.z_hat[self._z0] = y0
+            self.z_hat[:, self._z0] = y0
         else:
             self.z_hat[:] = z0
-        self._S[self._i_szs] = self.z_hat
+        self._S[:, self._i_szs] = self.z_hat
         self.d_hat[:] = 0.0
         self.a_hat[:] = 0.0
 
     def get_state(self) -> np.ndarray:
-        """out: the internal state carried from tick to tick ([ẑ, â] per subsystem, y(k−1)),
+        """out: (B, m) the state carried from tick to tick ([ẑ, â] per subsystem, y(k−1)),
         for linearising the loop (:mod:`tdo_mj.analysis`)."""
-        return self._S[:self._ns + self.q].copy()
+        return self._S[:, :self._ns + self.q].copy()
 
     def set_state(self, s: np.ndarray) -> None:
-        self._S[:self._ns + self.q] = s
+        self._S[:, :self._ns + self.q] = s
 
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         S, O = self._S, self._O
         if self.input_gain is not None:
-            B = self.input_gain(S[self._ns:self._ns + self.q]).reshape(-1)  # at y(k−1)
-            np.multiply(B, self.L, out=self._LB)
-            self._M.put(self._flat_top, self._LB)
-            self._M.put(self._flat_d, B)
-        S[self._ns + self.q:] = u_prev
-        np.dot(self._M, S, out=O)
-        O.take(self._i_state, out=S[:self._ns])
-        S[self._ns:self._ns + self.q] = y
-        O.take(self._i_z, out=self.z_hat)
-        O.take(self._i_d, out=self.d_hat)
-        O.take(self._i_a, out=self.a_hat)
+            b = self.input_gain(S[:, self._ys])  # at y(k−1), (B, q)
+            np.multiply(b, self.L, out=self._LB)
+            self._M[:, self._rows_top, self._ucols] = self._LB
+            self._M[:, self._i_d, self._ucols] = b
+        S[:, self._ns + self.q:] = u_prev
+        if self.lanes == 1:
+            np.dot(self._M[0], S[0], out=O[0])
+        else:
+            np.matmul(self._M, self._Sv, out=self._Ov)
+        O.take(self._i_state, axis=1, out=S[:, :self._ns])
+        S[:, self._ys] = y
+        O.take(self._i_z, axis=1, out=self.z_hat)
+        O.take(self._i_d, axis=1, out=self.d_hat)
+        O.take(self._i_a, axis=1, out=self.a_hat)
+
+
+# --- The scenario kinds 'tdo' (the paper's form) and 'tdo-ia' (input-aware) ----------------
+
+def parse_gains(v, path: str, where) -> dict:
+    """in: a ``gains`` entry — ``paper``, ``{K, alpha}`` or ``{poles, pick}`` (through the
+    gain design, docs/theory.md §4.3).  out: ``{"K": [[…] per output], "alpha": [… per
+    output], "label": …}``."""
+    from tdo_mj.errors import UserError
+    from tdo_mj.observers import design
+    from tdo_mj.observers import gains as G
+    from tdo_mj.schema import nums, tname, unknown_key
+
+    q, n = where.q, where.n
+    if v == "paper":
+        if (q, n) != (2, 4):
+            raise UserError(f"{path}: 'paper' gains are the two-link arm's (q = 2, n = 4); "
+                            f"give poles or K and alpha")
+        return {"K": [list(map(float, G.K1_PAPER)), list(map(float, G.K2_PAPER))],
+                "alpha": [G.ALPHA_PAPER] * 2, "label": "paper"}
+    if not isinstance(v, dict):
+        raise UserError(f"{path}: expected paper, {{K, alpha}} or {{poles}}, got {tname(v)}")
+    allowed = ("poles", "pick") if "poles" in v else ("K", "alpha")
+    for key in v:
+        if key not in allowed:
+            raise UserError(unknown_key(path, key, list(allowed)))
+    if "poles" in v:
+        P = v["poles"]
+        if not isinstance(P, list) or len(P) != q:
+            raise UserError(f"{path}.poles: expected {q} lists of {n + 1} poles")
+        pick = v.get("pick", 0)
+        if isinstance(pick, bool) or not isinstance(pick, int) or pick < 0:
+            raise UserError(f"{path}.pick: expected an integer ≥ 0, got {pick!r}")
+        K, alpha = [], []
+        for i, pp in enumerate(P):
+            pp = nums(pp, f"{path}.poles[{i}]", length=n + 1, hi=0, hi_open=True)
+            try:
+                sols = design.design(pp, where.L)
+            except UserError as e:
+                raise UserError(f"{path}.poles[{i}]: {e}") from None
+            if pick >= len(sols):
+                raise UserError(f"{path}.pick: {pick} but only {len(sols)} solutions")
+            K.append(list(sols[pick].K))
+            alpha.append(sols[pick].alpha)
+        return {"K": K, "alpha": alpha, "label": f"designed from poles {P}"}
+    for key in ("K", "alpha"):
+        if key not in v:
+            raise UserError(f"{path}.{key}: required")
+    K = v["K"]
+    if not isinstance(K, list) or len(K) != q:
+        raise UserError(f"{path}.K: expected {q} lists of {n} gains")
+    return {"K": [nums(k, f"{path}.K[{i}]", length=n) for i, k in enumerate(K)],
+            "alpha": nums(v["alpha"], f"{path}.alpha", length=q, lo=0, lo_open=True, hi=1,
+                          hi_open=True),
+            "label": "explicit"}
+
+
+def _alpha_axis(entry: dict, value, where) -> dict:
+    """``observer.alpha``: the gains K kept, α set (a number for every output, or a list)."""
+    g = parse_gains(entry.get("gains"), "observer.gains", where)
+    a = [float(value)] * where.q if isinstance(value, int | float) else list(value)
+    return {**entry, "gains": {"K": g["K"], "alpha": a}}
+
+
+def _pole_scale_axis(entry: dict, value, where) -> dict:
+    """``observer.pole_scale``: every error pole × s, gains redesigned; of several
+    solutions, the one whose α is nearest the current."""
+    from tdo_mj.errors import UserError
+    from tdo_mj.observers import design
+
+    g = parse_gains(entry.get("gains"), "observer.gains", where)
+    K2, A2 = [], []
+    for k, al in zip(g["K"], g["alpha"], strict=True):
+        ps = design.error_poles(np.array(k), al, where.L) * float(value)
+        try:
+            sols = design.design(list(ps), where.L)
+        except UserError as e:
+            raise UserError(f"observer.pole_scale = {value!r}: {e}") from None
+        best = min(sols, key=lambda s_: abs(s_.alpha - al))
+        K2.append([float(x) for x in best.K])
+        A2.append(float(best.alpha))
+    return {**entry, "gains": {"K": K2, "alpha": A2}}
+
+
+def _build(input_aware: bool):
+    def build(params: list[dict], ctx) -> TimeDelayObserver:
+        q = ctx.q
+        Ks = [np.array([p["gains"]["K"][i] for p in params]) for i in range(q)]
+        alphas = [np.array([p["gains"]["alpha"][i] for p in params]) for i in range(q)]
+        ig = ctx.robot.input_gain(ctx.model) if input_aware else None
+        return TimeDelayObserver(Ks, alphas, ctx.L, q, input_gain=ig)
+
+    return build
+
+
+def _register() -> None:
+    from tdo_mj.registry import Kind, Param, register
+
+    gains = Param("gains", "`paper` (the two-link arm's printed gains), `{K: [[…] per output], "
+                  "alpha: [… per output]}`, or `{poles: [[n + 1 poles] per output], pick: i}` "
+                  "designed by docs/theory.md §4.3 (solution i, default 0)", type="custom",
+                  parse=parse_gains, type_doc="paper \\| {K, alpha} \\| {poles, pick}")
+    axes = {"observer.alpha": _alpha_axis, "observer.pole_scale": _pole_scale_axis}
+    for name, ia, doc in (
+            ("tdo", False, "the time delay observer as printed (paper eqs. 13-14, no model)"),
+            ("tdo-ia", True, "the input-aware TDO: b̄u from the controller's model enters the "
+                             "top estimate (docs/theory.md §9)")):
+        register(Kind("observer", name, doc, (gains,), _build(ia), axes=axes,
+                      label=lambda p: p["gains"]["label"]))
+
+
+_register()

@@ -10,8 +10,8 @@ from tdo_mj.models import ROBOTS
 class AnalyticPlant:
     """in: motor torques u (held)  out: state x in the paper's order, as :class:`Plant`.
 
-    ``kind`` names the robot (``flexarm``: eq. 25 with any :class:`FlexArmParams`, the
-    paper's printed set included; ``scara``: :class:`ScaraCoefficients`).
+    ``kind`` names the robot (a key of :data:`tdo_mj.models.ROBOTS`); ``params`` are its
+    parameters (the paper's printed set, or any other).
     """
 
     def __init__(self, kind: str, params: object, physics_dt: float):
@@ -21,9 +21,9 @@ class AnalyticPlant:
         self.physics_dt = float(physics_dt)
         self._f: Callable[[np.ndarray, np.ndarray], np.ndarray] = (
             lambda x, u: self.robot.dynamics(x, u, params))
-        self._nl = len(self.robot.LINKS)
-        self.n_inputs = len(self.robot.ACTUATORS)
-        self.n_state = 2 * (len(self.robot.LINKS) + len(self.robot.MOTORS))
+        self._nl = len(self.robot.links)
+        self.n_inputs = len(self.robot.actuators)
+        self.n_state = self.robot.n_state
         self._x = np.zeros(self.n_state)
         self._u = np.zeros(self.n_inputs)
         self._steps = 0

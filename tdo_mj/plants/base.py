@@ -13,7 +13,7 @@ class Plant(Protocol):
     for the SCARA ``[q1, q̇1, q2, q̇2]``. The output y is the link angles.
     """
 
-    kind: str  # "flexarm" | "scara"
+    kind: str  # a key of tdo_mj.models.ROBOTS
     physics_dt: float
     n_inputs: int
     n_state: int

@@ -52,8 +52,8 @@ def model_kind(model: mujoco.MjModel, where: str = "model") -> str:
     """out: which robot the MJCF declares (``<text name="tdo_mj.kind">``)."""
     kind = custom_text(model, "tdo_mj.kind")
     if kind not in ROBOTS:
-        raise UserError(f"{where}: expected <custom><text name=\"tdo_mj.kind\" data=\"flexarm|"
-                        f"scara\"/>, got {kind!r}")
+        raise UserError(f"{where}: expected <custom><text name=\"tdo_mj.kind\" "
+                        f"data=\"{'|'.join(ROBOTS)}\"/>, got {kind!r}")
     return kind
 
 
@@ -73,14 +73,14 @@ class MujocoPlant:
         robot = ROBOTS[self.kind]
         self.robot = robot
         m = self.model
-        self._links = robot.LINKS
-        self._motors = robot.MOTORS
-        joints = [*robot.LINKS, *robot.MOTORS]
+        self._links = robot.links
+        self._motors = robot.motors
+        joints = [*robot.links, *robot.motors]
         self._qadr = np.array([m.joint(n).qposadr[0] for n in joints], dtype=np.intp)
         self._vadr = np.array([m.joint(n).dofadr[0] for n in joints], dtype=np.intp)
-        self._act = np.array([m.actuator(n).id for n in robot.ACTUATORS], dtype=np.intp)
-        self._nl = len(robot.LINKS)
-        self.n_inputs = len(robot.ACTUATORS)
+        self._act = np.array([m.actuator(n).id for n in robot.actuators], dtype=np.intp)
+        self._nl = len(robot.links)
+        self.n_inputs = len(robot.actuators)
         self.n_state = 2 * len(joints)
         self.physics_dt = float(m.opt.timestep)
         self._buf = np.empty(len(joints))

@@ -19,7 +19,7 @@ from mcap.writer import CompressionType, Writer
 from tdo_mj.errors import UserError
 from tdo_mj.record import protoschema as P
 from tdo_mj.record.geometry import Shape
-from tdo_mj.record.layout import GROUPS, ORDER, columns
+from tdo_mj.record.layout import GROUPS, columns, order
 from tdo_mj.trace import Trace
 
 FORMAT = "tdo_mj.trace/1"
@@ -230,7 +230,7 @@ def trace_from_arrays(p: Path, variant: str, kind: str, L: float, times_ns: np.n
         raise UserError(f"{p}: tick times are not strictly increasing (a damaged file)")
     k = np.rint(times_ns / (L * 1e9)).astype(np.int64)
     q = len(columns(kind)["y_true"])
-    yd = arrays["y_d"].reshape(n, q, ORDER[kind] + 1)
+    yd = arrays["y_d"].reshape(n, q, order(kind) + 1)
     return Trace(variant=variant, t=k * L, x=arrays["x"], y_true=arrays["y_true"],
                  y_meas=arrays["y_meas"], z_hat=arrays["z_hat"], d_hat=arrays["d_hat"],
                  u=arrays["u"], y_d=yd, z_true=arrays["z_true"], d_true=arrays["d_true"],

@@ -26,7 +26,7 @@ import rerun.blueprint as rrb
 from tdo_mj.errors import UserError
 from tdo_mj.record import mcapio
 from tdo_mj.record.geometry import Shape
-from tdo_mj.record.layout import GROUPS, ORDER, columns
+from tdo_mj.record.layout import GROUPS, columns, order
 from tdo_mj.trace import Trace
 
 PALETTE = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148, 103, 189),
@@ -38,7 +38,7 @@ def series(kind: str, v: str) -> list[tuple[str, list[tuple[str, int]], list[str
     """out: (entity path, [(group, flat column)], series names) of every stored series of
     variant ``v`` — the one map the writer and the reader share."""
     c = columns(kind)
-    n = ORDER[kind]
+    n = order(kind)
     out = []
     for i, o in enumerate(c["y_true"]):
         b = i * (n + 1)
@@ -71,7 +71,7 @@ def _shade(rgb, f: float) -> list[int]:
 def blueprint(kind: str, variants: list[str]) -> rrb.Blueprint:
     """out: the stored layout: signal tabs on the left, one 3D view per variant right."""
     c = columns(kind)
-    n = ORDER[kind]
+    n = order(kind)
 
     def ts(origin: str, name: str) -> rrb.TimeSeriesView:
         return rrb.TimeSeriesView(origin=origin, name=name)

@@ -144,7 +144,7 @@ def _likely_reasons(runs, region) -> str:
              f"- *The observer in the loop.* The paper-form TDO's linearised loop has spectral "
              f"radius {min(radii):.4f} … {max(radii):.4f} (> 1) at the target in every case: "
              f"it estimates y⁽ⁿ⁾ one sample late and the controllers subtract that estimate, a "
-             f"loop SPEC section 9 shows unstable on a chain of integrators. {robust}",
+             f"loop docs/theory.md §9 shows unstable on a chain of integrators. {robust}",
              f"- *Gains.* Over the stability-region grid the paper-form TDO is stable at "
              f"{int(np.sum(paper < 1))} of {int(np.sum(np.isfinite(paper)))} points; the "
              f"input-aware form at {int(np.sum(ia < 1))} of {int(np.sum(np.isfinite(ia)))}"

@@ -14,7 +14,7 @@ from tdo_mj.paths import SCENARIOS
 @dataclass(frozen=True)
 class Case:
     stem: str  # scenario file stem
-    claim: int  # the claim of SPEC section 8 it tests
+    claim: int  # the claim of docs/theory.md §8 it tests
     figure: str
     title: str
 

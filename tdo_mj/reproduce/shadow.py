@@ -18,30 +18,69 @@ NOISE_STD = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3)  # rad, Gaussian, no quantisation
 
 
 def observer_for(sc: Scenario, kind: str) -> object:
-    """out: a fresh observer of the scenario's variant whose observer kind is ``kind``."""
+    """out: a fresh observer (one lane) of the scenario's variant whose kind is ``kind``."""
     v = next(v for v in sc.variants if v.observer.kind == kind)
-    return runner.build(sc, v).observer
+    return runner.build([(sc, v)]).observer
+
+
+class _Recorded:
+    """A plant that plays a recorded trajectory back (one lane): x(k) at tick k."""
+
+    lanes = 1
+
+    def __init__(self, tr: Trace):
+        self.tr, self.k = tr, 0
+        self.n_state = tr.x.shape[1]
+        self.physics_dt = float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else 1.0
+        self._bad = np.zeros(1, bool)
+
+    def reset(self, x0: np.ndarray) -> None:
+        self.k = 0
+
+    def state(self, out: np.ndarray) -> np.ndarray:
+        out[0] = self.tr.x[self.k]
+        return out
+
+    def apply(self, u: np.ndarray, n_sub: int, lanes=None) -> None:
+        self.k += 1
+
+    def unstable(self) -> np.ndarray:
+        return self._bad
+
+
+class _Replay:
+    """A controller that replays the recorded torques u(k) (one lane)."""
+
+    def __init__(self, tr: Trace):
+        self.tr, self.k = tr, 0
+        self.u = np.zeros((1, tr.u.shape[1]))
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def __call__(self, obs, yd, y) -> np.ndarray:
+        self.u[0] = self.tr.u[self.k]
+        self.k += 1
+        return self.u
 
 
 def run_observer(obs: object, tr: Trace, q_step: float | None, noise: float,
                  seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """out: (z_hat (N, nz), d_hat (N, q)) of ``obs`` fed the trace's true output through a
-    joint-side quantiser of step ``q_step`` (None: none) and Gaussian noise."""
-    n = tr.n_written
-    q = None if q_step is None else np.full(2, q_step)
+    joint-side quantiser of step ``q_step`` (None: none) and Gaussian noise — the loop's own
+    tick on the recorded plant, the recorded torques replayed."""
+    from tdo_mj.loop import Loop, Parts
+    from tdo_mj.models import ROBOTS
+
+    n, q = tr.n_written, tr.y_true.shape[1]
+    robot = ROBOTS[tr.meta["kind"]]
+    Q = None if q_step is None else np.full((1, q), q_step)
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 1])))
-    sensor = Sensor(2, q, np.full(2, noise), 0, rng)
-    Z = np.empty((n, tr.z_hat.shape[1]))
-    D = np.empty((n, 2))
-    for k in range(n):
-        y = sensor.measure(tr.y_true[k])
-        if k == 0:
-            obs.reset(y, x=tr.x[0])
-        else:
-            obs.update(y, tr.u[k - 1], tr.x[k])
-        Z[k] = obs.z_hat
-        D[k] = obs.d_hat
-    return Z, D
+    sensor = Sensor(Q, np.full((1, q), noise), 0, [rng])
+    parts = Parts(robot, _Recorded(tr), sensor, obs, _Replay(tr), float(tr.meta["L"]), 1, n,
+                  tr.x[:1], [tr.y_d[:n]], None, np.inf, fill_truth=False)
+    out = Loop(parts, [tr.variant]).run()[0]
+    return out.z_hat[:n].copy(), out.d_hat[:n].copy()
 
 
 def rms_errors(kind: str, tr: Trace, Z: np.ndarray, D: np.ndarray,
@@ -53,12 +92,14 @@ def rms_errors(kind: str, tr: Trace, Z: np.ndarray, D: np.ndarray,
     E = Z[k0:n] - tr.z_true[k0:n]
     r = lambda cols: float(np.sqrt(np.mean(E[:, cols] ** 2)))  # noqa: E731
     dd = D[k0 + 1:n] - tr.d_true[k0 + 1:n]
-    out = {}
-    if kind == "flexarm":
-        out = {"velocity": r([1, 5]), "acceleration": r([2, 6]), "jerk": r([3, 7])}
-        out["y4"] = float(np.sqrt(np.mean(dd ** 2)))
-    else:
-        out = {"velocity": r([1, 3]), "acceleration": float(np.sqrt(np.mean(dd ** 2)))}
+    from tdo_mj.models import ROBOTS
+
+    robot = ROBOTS[kind]
+    names = ("velocity", "acceleration", "jerk", "snap")
+    z0 = np.concatenate([[0], np.cumsum(robot.degrees)[:-1]])
+    out = {names[j - 1]: r(list(z0 + j)) for j in range(1, robot.order)}
+    dname = names[robot.order - 1] if robot.order == 2 else f"y{robot.order}"
+    out[dname] = float(np.sqrt(np.mean(dd ** 2)))
     return out
 
 

@@ -1,9 +1,9 @@
-"""A verdict for each of the paper's five claims (SPEC section 8), computed from the
+"""A verdict for each of the paper's five claims (docs/theory.md §8), computed from the
 measured metrics by the criteria below — the same text goes into REPORT.md.
 
 Each claim splits into a primary part (a), about the TDO, and secondary parts (b, c). A
 part is checked in every configuration of its case (backend × initial state) and for
-each TDO form ("tdo": the paper's; "tdo-ia": the input-aware form of SPEC section 9).
+each TDO form ("tdo": the paper's; "tdo-ia": the input-aware form of docs/theory.md §9).
 
 - **reproduced**: every part holds in every configuration with the paper's TDO;
 - **partly**: (a) holds with the paper's TDO in some configurations only, or only with the
@@ -221,6 +221,6 @@ def _reason(runs: list[Run], head: str, checks: list[Check]) -> str:
         notes.append(f"the paper-form TDO diverges in {len(div)} of {len(runs)} runs (first at "
                      f"{min(t for _, t in div):.3g} s); its linearised loop has spectral radius "
                      f"up to {max(pred):.4f} > 1 at the target, so the loop is unstable there "
-                     f"(SPEC section 9 finds the same for time delay control on a chain of "
+                     f"(docs/theory.md §9 finds the same for time delay control on a chain of "
                      f"integrators)")
     return "; ".join(notes)

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from tdo_mj import interrupt, metrics, runner
+from tdo_mj import interrupt, metrics
 from tdo_mj.scenario import Scenario
 from tdo_mj.sweep.batch import BatchLoop, group_key
 from tdo_mj.sweep.spec import Sweep
@@ -51,11 +51,7 @@ def run_shard(sw: Sweep, lanes: list[Lane], nthread: int = 0) -> list[dict]:
     for ln in lanes:
         sc = sw.members[ln.member].sc
         pairs.append((sc, next(v for v in sc.variants if v.name == ln.variant)))
-    sc0, _v0 = pairs[0]
-    if sc0.backend == "mujoco" and sc0.controller != "callback":
-        traces = BatchLoop(pairs, nthread).run()
-    else:
-        traces = [runner.run_variant(sc, v) for sc, v in pairs]
+    traces = BatchLoop(pairs, nthread).run()
     return [row(sw, ln, sc, tr) for ln, (sc, _), tr in zip(lanes, pairs, traces, strict=True)]
 
 

@@ -28,11 +28,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from tdo_mj import scenario
+from tdo_mj import registry, scenario
 from tdo_mj.errors import UserError
 from tdo_mj.paths import resolve
 
-DERIVED = ("observer.alpha", "observer.pole_scale", "controller.pole_scale")
 DISTS = ("uniform", "loguniform", "normal", "integers")
 
 
@@ -145,58 +144,60 @@ def _parent_exists(data: dict, path: str) -> bool:
     return found and isinstance(cur, dict)
 
 
-def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
-    """in: a scenario document, {axis path: value}.  out: a new document with them set."""
-    from tdo_mj.observers import design
+def derived_axes() -> dict[str, str]:
+    """out: {derived axis path: its kinds} — every axis a registered kind derives
+    (``observer.alpha``, ``observer.pole_scale``, ``controller.pole_scale``, …)."""
+    out: dict[str, list[str]] = {}
+    for role in ("observer", "controller"):
+        for k in registry.kinds(role).values():
+            for ax in k.axes:
+                out.setdefault(ax, []).append(k.name)
+    return {ax: ", ".join(ks) for ax, ks in out.items()}
 
+
+def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
+    """in: a scenario document, {axis path: value}.  out: a new document with them set; a
+    derived axis is applied by every entry whose kind derives it (the others are kept)."""
     d = copy.deepcopy(base)
+    derived = derived_axes()
     for path, v in values.items():
         w = f"{where} ({path} = {v!r})"
-        if path == "controller.pole_scale":
-            d["controller"]["poles"] = [p * float(v) for p in d["controller"]["poles"]]
-        elif path in ("observer.alpha", "observer.pole_scale"):
-            L = 1.0 / float(d.get("control", {}).get("rate", 1000.0))
-            for var in d["variants"]:
-                o = var.get("observer", {})
-                if o.get("kind") not in ("tdo", "tdo-ia"):
-                    continue
-                K, alpha = _gains(o, L, w)
-                if path == "observer.alpha":
-                    a = [float(v)] * 2 if isinstance(v, int | float) else list(v)
-                    o["gains"] = {"K": K, "alpha": a}
-                else:  # redesign from the scaled poles; of several solutions, the one
-                    # whose α is nearest the current
-                    K2, A2 = [], []
-                    for k, al in zip(K, alpha, strict=True):
-                        ps = design.error_poles(np.array(k), al, L) * float(v)
-                        try:
-                            sols = design.design(list(ps), L)
-                        except UserError as e:
-                            raise UserError(f"{w}: {e}") from None
-                        best = min(sols, key=lambda s_: abs(s_.alpha - al))
-                        K2.append([float(x) for x in best.K])
-                        A2.append(float(best.alpha))
-                    o["gains"] = {"K": K2, "alpha": A2}
-        else:
+        if path not in derived:
             _set(d, path, v, w)
+            continue
+        role = path.split(".")[0]
+        entries = ([d.get("controller", {})] if role == "controller" else
+                   [var.get("observer", {}) for var in d.get("variants", [])])
+        for e in entries:
+            kind = registry.kinds(role).get(e.get("kind")) if isinstance(e, dict) else None
+            if kind is None or path not in kind.axes:
+                continue
+            try:
+                new = kind.axes[path](e, v, _where_of(d))
+            except UserError as err:
+                raise UserError(f"{w}: {err}") from None
+            e.clear()
+            e.update(new)
     return d
 
 
-def _gains(o: dict, L: float, where: str):
-    """out: (K per subsystem, α per subsystem) of a TDO observer entry, read by the
-    scenario schema's own observer parser (paper, {K, alpha} or {poles})."""
-    g = o.get("gains")
-    if g == "paper":
-        n_deg = 4
-    elif isinstance(g, dict) and isinstance(g.get("K"), list) and g["K"]:
-        n_deg = len(g["K"][0])
-    elif isinstance(g, dict) and isinstance(g.get("poles"), list) and g["poles"]:
-        n_deg = len(g["poles"][0]) - 1
-    else:
-        raise UserError(f"{where}: the observer's gains must be paper, {{K, alpha}} or "
-                        f"{{poles}}")
-    ob = scenario._observer(scenario._Map(copy.deepcopy(o), "observer"), where, n_deg, L)
-    return [[float(k) for k in K] for K in ob.K], [float(x) for x in ob.alpha]
+def _where_of(d: dict) -> registry.Where:
+    """out: the robot and control period a document's derived axes need."""
+    from tdo_mj.models import ROBOTS
+    from tdo_mj.plants.mujoco_plant import load_model, model_kind
+
+    model = d.get("plant", {}).get("model")
+    if not isinstance(model, str):
+        raise UserError("plant.model: expected a file path")
+    kind = _KINDS.get(model) or model_kind(load_model(model), "plant.model")
+    _KINDS[model] = kind
+    rate = d.get("control", {}).get("rate", 1000.0)
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or rate <= 0:
+        raise UserError(f"control.rate: must be > 0, got {rate!r}")
+    return registry.Where(ROBOTS[kind], 1.0 / float(rate))
+
+
+_KINDS: dict[str, str] = {}
 
 
 def _axis(a: Any, i: int) -> Axis:
@@ -301,7 +302,7 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
         base_data = {k: v for k, v in base_data.items() if k != "sweep"}
     m = scenario._Map(sw, "sweep" if "sweep" in doc else "")
     name = m.get("name", required=True)
-    if not isinstance(name, str) or not scenario._NAME.match(name):
+    if not isinstance(name, str) or not scenario._NAME.fullmatch(name):
         raise UserError(f"name: expected letters, digits, '_', '-', '.', got {name!r}")
     m.get("base", None)
     over = m.get("overrides", {}) or {}
@@ -346,7 +347,7 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
     m.done()
     for i, a in enumerate(axes):  # each axis alone, on the base: errors name the axis
         w = f"sweep.axes[{i}]"
-        if a.path not in DERIVED and not _exists(base_data, a.path) and not _parent_exists(
+        if a.path not in derived_axes() and not _exists(base_data, a.path) and not _parent_exists(
                 base_data, a.path):
             raise UserError(f"{w}.path: unknown path {a.path!r} in the base scenario")
         probe = a.values if a.values is not None else [a.random["low"], a.random["high"]]

@@ -1,4 +1,4 @@
-"""Generalised observability canonical form (GOBCF) of the flexible arm, SPEC section 3.
+"""Generalised observability canonical form (GOBCF) of the flexible arm, docs/theory.md §3.
 
 ``z = v(x)`` with ``z1 = [x1, ẋ1, ẍ1, x1⁽³⁾]``, ``z2 = [x2, ẋ2, ẍ2, x2⁽³⁾]`` (order
 ``[z11, z12, z13, z14, z21, z22, z23, z24]``); ``v_inv`` is its explicit inverse (eq. 7);
@@ -6,12 +6,15 @@
 axis; complex input is allowed (the tests differentiate by complex step).
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from tdo_mj.models.flexarm import FlexArmParams
+if TYPE_CHECKING:
+    from tdo_mj.models.flexarm import FlexArmParams
 
 
-def _parts(x: np.ndarray, p: FlexArmParams):
+def _parts(x: np.ndarray, p: "FlexArmParams"):
     x1, v1, x2, v2, x3, v3, x4, v4 = np.moveaxis(np.asarray(x), -1, 0)
     M = p.h5 + p.h2 * np.cos(x2) ** 2
     S, C = np.sin(2 * x2), np.cos(2 * x2)
@@ -24,14 +27,14 @@ def _parts(x: np.ndarray, p: FlexArmParams):
     return x1, v1, x2, v2, x3, x4, M, S, C, z13, z23, z14, z24
 
 
-def v(x: np.ndarray, p: FlexArmParams) -> np.ndarray:
+def v(x: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     """in: x (…, 8).  out: z (…, 8) = v(x)."""
     x1, v1, x2, v2, _, _, _, _, _, z13, z23, z14, z24 = _parts(x, p)
     return np.stack([x1, v1, z13, z14, x2, v2, z23, z24], axis=-1)
 
 
-def v_inv(z: np.ndarray, p: FlexArmParams) -> np.ndarray:
-    """in: z (…, 8).  out: x (…, 8) = v⁻¹(z), the explicit inverse of SPEC section 3."""
+def v_inv(z: np.ndarray, p: "FlexArmParams") -> np.ndarray:
+    """in: z (…, 8).  out: x (…, 8) = v⁻¹(z), the explicit inverse of docs/theory.md §3."""
     z11, z12, z13, z14, z21, z22, z23, z24 = np.moveaxis(np.asarray(z), -1, 0)
     M = p.h5 + p.h2 * np.cos(z21) ** 2
     S, C = np.sin(2 * z21), np.cos(2 * z21)
@@ -44,7 +47,7 @@ def v_inv(z: np.ndarray, p: FlexArmParams) -> np.ndarray:
     return np.stack([z11, z12, z21, z22, x3, v3, x4, v4], axis=-1)
 
 
-def a_b(x: np.ndarray, p: FlexArmParams) -> tuple[np.ndarray, np.ndarray]:
+def a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
     """in: x (…, 8).  out: a (…, 2), b (…, 2) with ``y_i⁽⁴⁾ = a_i + b_i u_i``.
 
     Derived by differentiating z14, z24 once more along eq. 25 (the printed eq. 28 is
@@ -64,14 +67,14 @@ def a_b(x: np.ndarray, p: FlexArmParams) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([a1, a2], -1), np.stack([b1, b2], -1)
 
 
-def input_gain(y: np.ndarray, p: FlexArmParams) -> np.ndarray:
+def input_gain(y: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     """in: y = [x1, x2] (…, 2).  out: b (…, 2) — depends on the output only (b̄ of IOLTDC)."""
     x2 = np.asarray(y)[..., 1]
     b1 = p.k1 / (p.h3 * (p.h5 + p.h2 * np.cos(x2) ** 2))
     return np.stack([b1, np.broadcast_to(p.h1 * p.k2 / p.h4, np.shape(b1))], -1)
 
 
-def jacobian(x: np.ndarray, p: FlexArmParams) -> np.ndarray:
+def jacobian(x: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     """in: x (8,).  out: ∂v/∂x (8×8), exact to round-off by complex-step differentiation
     (the observability matrix Q of eq. 2, rows ordered as z)."""
     h = 1e-30
@@ -94,7 +97,7 @@ def _equilibrate(J: np.ndarray, passes: int = 4) -> np.ndarray:
     return J
 
 
-def transformability(p: FlexArmParams, n_samples: int = 200, seed: int = 0,
+def transformability(p: "FlexArmParams", n_samples: int = 200, seed: int = 0,
                      scale: np.ndarray | None = None) -> dict:
     """in: parameters, how many random states to sample.  out: ``{"min_rank", "samples",
     "max_condition"}`` — the rank of the observability matrix at each sampled state

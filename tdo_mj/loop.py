@@ -1,0 +1,198 @@
+"""The one tick of the closed loop, for any number of lanes (docs/theory.md §11).
+
+Each tick k, for every active lane at once:
+
+    measure y(k) → observer.update(y(k), u(k−1)) → controller → record → apply u(k)
+    (zero-order hold) and advance the physics n_sub steps
+
+The single run (one lane), the batched sweep (B lanes), ``tdo-mj analyze`` (one lane,
+exact sensor, states set from outside) and the report's offline observers (a recorded
+plant) all run :meth:`Loop.tick`. No file I/O, logging or array allocation happens inside
+it beyond what the parts do. A lane whose state turns non-finite or leaves ``bound``, or
+whose physics breaks down, stops there (diverged at t); the others go on.
+"""
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from tdo_mj import interrupt
+from tdo_mj.models.robot import Params, Robot
+from tdo_mj.parts import Controller, Observer, Plant, Sensor
+from tdo_mj.trace import Trace, allocate_lanes
+
+CHUNK = 1000  # ticks per truth fill and per recording flush (fixed: traces never depend on
+# whether recordings are on)
+
+
+@dataclass
+class Parts:
+    """The parts of B lanes, ready to run: shapes in :mod:`tdo_mj.parts`."""
+
+    robot: Robot
+    plant: Plant
+    sensor: Sensor
+    observer: Observer
+    controller: Controller
+    L: float  # control period, s
+    n_sub: int  # physics steps per period
+    N: int  # ticks
+    x0: np.ndarray  # (B, nx)
+    Yd: list[np.ndarray]  # per lane (N, q, n + 1), read-only
+    true_params: Params  # the plant's own (for z_true, d_true)
+    bound: float = 1e6  # |x| beyond this is divergence
+    fill_truth: bool = True  # compute z_true, d_true from x (off for a recorded plant)
+
+    @property
+    def lanes(self) -> int:
+        return len(self.x0)
+
+
+class Loop:
+    """in: :class:`Parts` for B lanes and one variant name per lane.  out: :meth:`run` →
+    one :class:`Trace` per lane (true and estimated signals, control, flags, truth)."""
+
+    def __init__(self, parts: Parts, names: list[str]):
+        p = self.parts = parts
+        r = p.robot
+        B, q = p.lanes, r.q
+        self.traces, self.buf = allocate_lanes(names, p.N, p.L, r.n_state, q, r.nz, q,
+                                               r.order, y_d=p.Yd)
+        self.x = np.empty((B, r.n_state))
+        self.y_true = r.outputs_of(self.x)  # a view: follows x
+        self.u_prev = np.zeros((B, q))
+        self.active = np.ones(B, bool)
+        self.all_active = True
+        self.n_written = np.zeros(B, int)
+        self.diverged_at = np.full(B, np.nan)
+        self._x_obs = self.x if p.observer.needs_state else None
+        ids = {id(Y): Y for Y in p.Yd}
+        if len(ids) == 1:
+            self._Y, self._ref = p.Yd[0][None], None
+        else:
+            order = list(ids)
+            self._Y = np.stack([ids[i] for i in order])
+            self._ref = np.array([order.index(id(Y)) for Y in p.Yd])
+
+    def yd(self, k: int) -> np.ndarray:
+        """out: the reference row of tick k, (B or 1, q, n + 1)."""
+        return self._Y[:, k] if self._ref is None else self._Y[self._ref, k]
+
+    def start(self) -> None:
+        """Every lane at x0, the controller reset (the observer resets at tick 0)."""
+        self.parts.plant.reset(self.parts.x0)
+        self.parts.controller.reset()
+        self.u_prev[:] = 0.0
+
+    def tick(self, k: int) -> bool:
+        """One tick of every active lane.  out: whether any lane is still active."""
+        p = self.parts
+        x = p.plant.state(self.x)
+        y = p.sensor.measure(self.y_true, k)
+        if k == 0:
+            p.observer.reset(y, self._x_obs)
+        else:
+            p.observer.update(y, self.u_prev, self._x_obs)
+        u = p.controller(p.observer, self.yd(k), y)
+        self._record(k, x, y, u)
+        us = u.sum()  # non-finite u ⇒ us − us is NaN; NaN in x fails the bound
+        if not (self.all_active and x.max() <= p.bound and -x.min() <= p.bound
+                and us - us == 0.0):
+            ok = (np.abs(x).max(axis=1) <= p.bound) & np.isfinite(u).all(axis=1)
+            self._stop(self.active & ~ok, k * p.L)
+            if not self.active.any():
+                return False
+        ia = None if self.all_active else np.nonzero(self.active)[0]
+        p.plant.apply(u, p.n_sub, ia)
+        bad = p.plant.unstable()
+        if bad.any():
+            self._stop(self.active & bad, (k + 1) * p.L)
+        self.u_prev[:] = u
+        return self.all_active or bool(self.active.any())
+
+    def _record(self, k: int, x, y, u) -> None:
+        b, obs = self.buf, self.parts.observer
+        if self.all_active:  # plain row writes
+            b["x"][:, k], b["y_true"][:, k], b["y_meas"][:, k] = x, self.y_true, y
+            b["z_hat"][:, k], b["d_hat"][:, k], b["u"][:, k] = obs.z_hat, obs.d_hat, u
+            self.n_written[:] = k + 1
+            return
+        ia = np.nonzero(self.active)[0]
+        b["x"][ia, k], b["y_true"][ia, k], b["y_meas"][ia, k] = x[ia], self.y_true[ia], y[ia]
+        b["z_hat"][ia, k], b["d_hat"][ia, k] = obs.z_hat[ia], obs.d_hat[ia]
+        b["u"][ia, k] = u[ia]
+        self.n_written[ia] = k + 1
+
+    def _stop(self, lanes: np.ndarray, t: float) -> None:
+        self.diverged_at[lanes] = t
+        self.active &= ~lanes
+        self.all_active = bool(self.active.all())
+
+    def run(self, sink: object | None = None,
+            on_block: Callable[[int, int], None] | None = None) -> list[Trace]:
+        """in: an optional sink (``begin(tr)``, ``write(tr, k0, k1)`` per block of ticks as
+        it completes, ``end(tr)`` once, also after an interrupt or a divergence) and an
+        optional ``on_block(k, N)``.  out: the traces.
+
+        A KeyboardInterrupt (Ctrl-C, or a stop requested under :func:`interrupt.deferred`,
+        which lands between ticks) ends the loop; the ticks run so far are flushed to the
+        sink, the traces still running are marked ``interrupted`` and it propagates."""
+        p, stop = self.parts, interrupt.STOP
+        for tr in self.traces if sink is not None else ():
+            sink.begin(tr)
+        self.start()
+        k0 = 0
+        t0 = time.perf_counter()
+        with np.errstate(all="ignore"):  # a diverging lane overflows; it is reported
+            try:
+                for k in range(p.N):
+                    if stop.requested:  # a signal under interrupt.deferred(): stop here,
+                        interrupt.check()  # between ticks, never inside a writer
+                    if not self.tick(k):
+                        break
+                    if k + 1 - k0 == CHUNK:
+                        ka, k0 = k0, k + 1  # advanced first: a block is never written twice
+                        self._flush(sink, ka, k0)
+                        if on_block is not None:
+                            on_block(k0, p.N)
+            except BaseException:
+                for i in np.nonzero(self.active)[0]:
+                    self.traces[i].status = "interrupted"
+                raise
+            finally:
+                self._finish(sink, k0, time.perf_counter() - t0)
+        return self.traces
+
+    def _flush(self, sink, k0: int, k1: int) -> None:
+        for i, tr in enumerate(self.traces):
+            n = min(k1, int(self.n_written[i]))
+            if n > k0 and self.parts.fill_truth:
+                fill_truth(self.parts.robot, self.parts.true_params, tr, k0, n)
+                if sink is not None:
+                    sink.write(tr, k0, n)
+
+    def _finish(self, sink, k0: int, wall: float) -> None:
+        for i, tr in enumerate(self.traces):
+            tr.n_written = int(self.n_written[i])
+            tr.wall_s = wall
+            if np.isfinite(self.diverged_at[i]):
+                tr.diverged, tr.diverged_at = True, float(self.diverged_at[i])
+                tr.status = "diverged"
+        self._flush(sink, k0, int(self.n_written.max(initial=0)))
+        for tr in self.traces if sink is not None else ():
+            sink.end(tr)
+
+
+def fill_truth(robot: Robot, params: Params, tr: Trace, k0: int, k1: int) -> None:
+    """Rows [k0, k1) of a trace: the true canonical states from x(k), the true y⁽ⁿ⁾ at
+    t − L from x(k−1) and u(k−1) (vectorised over the block)."""
+    X = tr.x[k0:k1]
+    finite = np.isfinite(X).all(axis=1)
+    j0 = max(k0, 1)
+    with np.errstate(all="ignore"):
+        tr.z_true[k0:k1][finite] = robot.canonical(X[finite], params)
+        if k1 > j0:
+            tr.d_true[j0:k1] = robot.highest_derivative(tr.x[j0 - 1:k1 - 1],
+                                                        tr.u[j0 - 1:k1 - 1], params)

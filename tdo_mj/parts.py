@@ -1,0 +1,120 @@
+"""The contracts of the four parts of a tick — plant, sensor, observer, controller — in one
+place (docs/theory.md §11). :mod:`tdo_mj.loop` runs any parts that keep them.
+
+Every part is **lane-shaped**: each array carries a leading lane axis of length B; a single
+run is one lane (B = 1), a batched sweep is B lanes, and the parts are the same objects in
+both. Shapes below use q outputs (= p inputs), nx plant states and nz = Σ n_i canonical
+states (n_i the relative degree of output i).
+
+Arrays a part exposes (``z_hat``, ``u``, …) are owned by it and overwritten by its next
+call: copy them to keep them. A part whose carried state can be read and written
+(``get_state() -> (B, m)`` / ``set_state((B, m))``) can be linearised by
+:mod:`tdo_mj.analysis`; one without those methods still runs everywhere else.
+"""
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from tdo_mj.models.robot import Params, Robot
+
+
+class Plant(Protocol):
+    """in: u (B, p) held over one control period (zero-order hold).  out: x (B, nx) in the
+    robot's state order (links' (angle, rate), then motors'); y = ``robot.outputs_of(x)``."""
+
+    lanes: int
+    n_state: int
+    physics_dt: float
+
+    def reset(self, x0: np.ndarray) -> None:
+        """in: x0 (B, nx).  All lanes at x0, zero input, time 0."""
+
+    def state(self, out: np.ndarray) -> np.ndarray:
+        """out: x (B, nx), written into ``out``."""
+
+    def apply(self, u: np.ndarray, n_sub: int, lanes: np.ndarray | None = None) -> None:
+        """in: u (B, p), physics steps per period, the lane indices to advance (None: all).
+        Holds u and advances those lanes by n_sub physics steps."""
+
+    def unstable(self) -> np.ndarray:
+        """out: (B,) bool — lanes whose physics broke down inside the last step (MuJoCo
+        resets such a simulation silently; a finite state alone does not prove a sane run)."""
+
+
+class Sensor(Protocol):
+    """in: y_true (B, q) at tick k.  out: y (B, q), the measurement the observer sees."""
+
+    def measure(self, y_true: np.ndarray, k: int) -> np.ndarray: ...
+
+
+class Observer(Protocol):
+    """in: y(k) (B, q), u(k−1) (B, p), and the true x(k) (B, nx) only if ``needs_state``.
+    out: ``z_hat`` (B, nz) — ẑ = [y, ẏ, …, y⁽ⁿ⁻¹⁾] per output; ``d_hat`` (B, q) — the
+    estimate of y⁽ⁿ⁾ over the last interval (at t − L, u(k−1) applied); ``a_hat`` (B, q) —
+    ``d_hat`` minus the part the observer attributes to the input (equal to ``d_hat`` when
+    it knows no input); ``x_hat`` (B, nx) or None — a plant-state estimate, if it has one
+    (IOLC uses it instead of inverting ẑ). ``input_aware`` says whether ``a_hat`` already
+    excludes b̄u (time delay control then uses it directly)."""
+
+    degrees: tuple[int, ...]
+    needs_state: bool
+    input_aware: bool
+    z_hat: np.ndarray
+    d_hat: np.ndarray
+    a_hat: np.ndarray
+    x_hat: np.ndarray | None
+
+    def reset(self, y0: np.ndarray, x: np.ndarray | None = None) -> None:
+        """From the first measurement y(0) (B, q) (and x(0) if it needs the state)."""
+
+    def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
+        """One sample: y(k), the control u(k−1) held over the last interval."""
+
+
+class Controller(Protocol):
+    """in: the observer (its outputs above), yd (B or 1, q, n + 1) — the desired output and
+    its derivatives at tick k — and y (B, q).  out: u (B, p), the torques for [t, t + L)."""
+
+    u: np.ndarray
+
+    def reset(self) -> None:
+        """Zero torque, no memory: called before a run's first tick."""
+
+    def __call__(self, obs: Observer, yd: np.ndarray, y: np.ndarray) -> np.ndarray: ...
+
+
+@runtime_checkable
+class Linearisable(Protocol):
+    """A part whose carried state can be read and written (observers, controllers)."""
+
+    def get_state(self) -> np.ndarray: ...
+
+    def set_state(self, s: np.ndarray) -> None: ...
+
+
+@dataclass
+class Context:
+    """What a part's builder is given, besides its own parameters (one per lane).
+
+    ``model_params`` are the controller's model (modelling error applied), one set per lane,
+    and ``model`` the same stacked (fields (B,) arrays); ``true_params`` are the plant's own
+    (shared by the lanes). A model-free part ignores all three."""
+
+    robot: Robot
+    L: float
+    lanes: int
+    true_params: Params
+    model_params: list[Params]
+    model: Params
+    base: Any = None  # the scenario's folder (plug-in modules are looked up there first)
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def q(self) -> int:
+        return self.robot.q
+
+    @property
+    def degrees(self) -> tuple[int, ...]:
+        return self.robot.degrees

@@ -1,0 +1,121 @@
+"""Plants behind the lane-shaped loop contract (:class:`tdo_mj.parts.Plant`).
+
+* :class:`One` — any single plant (:class:`MujocoPlant`, :class:`AnalyticPlant`) as one
+  lane: the single run's path, exactly the calls a hand-written loop would make.
+* :class:`MujocoBatch` — B MuJoCo simulations of one model stepped by
+  ``mujoco.batch.Batch`` (multi-threaded, bit-identical to serial ``mj_step``).
+* :class:`AnalyticLanes` — B analytic plants integrated together (classical RK4 on
+  (B, nx) arrays, element-wise, so each lane equals its single run).
+"""
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from tdo_mj.models.robot import Params, Robot
+from tdo_mj.plants.mujoco_plant import MujocoPlant
+
+
+class One:
+    """in: a single plant (reset/state/set_torque/step/unstable on 1-D arrays).  out: the
+    same plant as one lane."""
+
+    lanes = 1
+
+    def __init__(self, plant):
+        self.plant = plant
+        self.n_state = plant.n_state
+        self.physics_dt = plant.physics_dt
+        self._bad = np.zeros(1, bool)
+
+    def reset(self, x0: np.ndarray) -> None:
+        self.plant.reset(x0[0])
+
+    def state(self, out: np.ndarray) -> np.ndarray:
+        self.plant.state(out=out[0])
+        return out
+
+    def apply(self, u: np.ndarray, n_sub: int, lanes: np.ndarray | None = None) -> None:
+        self.plant.set_torque(u[0])
+        self.plant.step(n_sub)
+
+    def unstable(self) -> np.ndarray:
+        self._bad[0] = self.plant.unstable()
+        return self._bad
+
+
+class MujocoBatch:
+    """in: a MuJoCo plant (its model and name maps) and a lane count.  out: B simulations
+    of that model, stepped together."""
+
+    def __init__(self, plant: MujocoPlant, lanes: int, nthread: int = 0):
+        self.lanes = lanes
+        self.n_state = plant.n_state
+        self.physics_dt = plant.physics_dt
+        self.qadr, self.vadr, self.act = plant._qadr, plant._vadr, plant._act
+        self.batch = mujoco.batch.Batch(plant.model, lanes, nthread, persistent=True)
+        self.qpos, self.qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
+        self.ctrl, self.time = self.batch.bind("ctrl"), self.batch.bind("time")
+        self._t_expected = np.zeros(lanes)
+        self._dt = float(plant.model.opt.timestep)
+
+    def reset(self, x0: np.ndarray) -> None:
+        self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self.qpos[:, self.qadr] = x0[:, 0::2]
+        self.qvel[:, self.vadr] = x0[:, 1::2]
+        self.batch.forward()
+        self._t_expected[:] = -0.5 * self._dt
+
+    def state(self, out: np.ndarray) -> np.ndarray:
+        out[:, 0::2] = self.qpos[:, self.qadr]
+        out[:, 1::2] = self.qvel[:, self.vadr]
+        return out
+
+    def apply(self, u: np.ndarray, n_sub: int, lanes: np.ndarray | None = None) -> None:
+        if lanes is None:
+            self.ctrl[:, self.act] = u
+            self.batch.step(nstep=n_sub)
+            self._t_expected += n_sub * self._dt
+        else:
+            self.ctrl[lanes[:, None], self.act[None, :]] = u[lanes]
+            self.batch.step(ids=lanes, nstep=n_sub)
+            self._t_expected[lanes] += n_sub * self._dt
+
+    def unstable(self) -> np.ndarray:
+        return self.time < self._t_expected  # MuJoCo reset it after a blow-up
+
+
+class AnalyticLanes:
+    """in: a robot, its parameters, the physics step, a lane count.  out: B analytic plants
+    (the robot's equations, classical RK4) advanced together."""
+
+    def __init__(self, robot: Robot, params: Params, physics_dt: float, lanes: int):
+        self.robot, self.params, self.lanes = robot, params, lanes
+        self.n_state = robot.n_state
+        self.physics_dt = float(physics_dt)
+        self._x = np.zeros((lanes, self.n_state))
+        self._u = np.zeros((lanes, robot.q))
+
+    def reset(self, x0: np.ndarray) -> None:
+        self._x[:] = x0
+        self._u[:] = 0.0
+
+    def state(self, out: np.ndarray) -> np.ndarray:
+        out[:] = self._x
+        return out
+
+    def apply(self, u: np.ndarray, n_sub: int, lanes: np.ndarray | None = None) -> None:
+        ia = slice(None) if lanes is None else lanes
+        self._u[ia] = u[ia]
+        f = self.robot.dynamics
+        h, p, x, uu = self.physics_dt, self.params, self._x[ia], self._u[ia]
+        for _ in range(n_sub):
+            k1 = f(x, uu, p)
+            k2 = f(x + 0.5 * h * k1, uu, p)
+            k3 = f(x + 0.5 * h * k2, uu, p)
+            k4 = f(x + h * k3, uu, p)
+            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        self._x[ia] = x
+
+    def unstable(self) -> np.ndarray:
+        return ~np.isfinite(self._x).all(axis=1)

@@ -1,0 +1,162 @@
+"""The registry of observer and controller kinds: what a scenario may name.
+
+Each kind registers its name, its YAML parameters (:class:`Param`: types, bounds,
+defaults — the source of the validation errors and of ``scenarios/README.md``), its
+builder (lane-shaped part for B lanes) and the sweep axes it derives. Built-in kinds
+register from their own modules (``tdo_mj/observers/*.py``, ``tdo_mj/controllers.py``)
+exactly the way a user's do; a user's class is named in a scenario as
+``{kind: plugin, class: "module:Class", params: {…}}`` (:mod:`tdo_mj.plugins`).
+"""
+
+import importlib
+import pkgutil
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from tdo_mj.errors import UserError
+from tdo_mj.models.robot import Robot
+from tdo_mj.parts import Context
+from tdo_mj.schema import check_value, short, unknown_key
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Where:
+    """What a parameter's validation may depend on: the robot, the control period, the
+    scenario's folder."""
+
+    robot: Robot
+    L: float
+    base: Any = None
+
+    @property
+    def q(self) -> int:
+        return self.robot.q
+
+    @property
+    def n(self) -> int:
+        return self.robot.order
+
+
+@dataclass(frozen=True)
+class Param:
+    """One YAML parameter of a kind. ``type`` is ``number``, ``integer``, ``numbers`` (a
+    list; ``length`` an int, or ``"q"`` / ``"n"`` / ``"n+1"`` from the robot), ``string``,
+    or ``custom`` (then ``parse(value, path, where)`` validates it). ``doc`` is its line in
+    the docs; bounds are inclusive unless ``lo_open`` / ``hi_open``."""
+
+    name: str
+    doc: str
+    type: str = "number"
+    default: Any = REQUIRED
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    length: int | str | None = None
+    parse: Callable[[Any, str, Where], Any] | None = None
+    type_doc: str = ""  # how the docs show a custom type
+
+    def describe_type(self) -> str:
+        """out: the type column of the docs table."""
+        if self.type_doc:
+            return self.type_doc
+        t = {"numbers": "list of numbers", "integer": "integer"}.get(self.type, self.type)
+        if self.length is not None:
+            t += f" ({self.length})"
+        return t
+
+    def describe_bounds(self) -> str:
+        """out: the bounds in the notation of the error messages, or ''."""
+        from tdo_mj.schema import bounds_text
+
+        if self.lo is None and self.hi is None:
+            return ""
+        return bounds_text(self.lo, self.hi, self.lo_open, self.hi_open)
+
+
+@dataclass
+class Kind:
+    """An observer or controller kind.
+
+    ``build(params, ctx)`` gets one validated parameter dict per lane (lanes of one batch
+    share the kind and :attr:`batch_key`) and the :class:`~tdo_mj.parts.Context`, and
+    returns one lane-shaped part. ``axes`` maps a derived sweep axis (``observer.alpha``)
+    to ``f(entry, value, where) -> entry`` on the YAML entry. ``check(params, path,
+    where)`` validates across parameters and may normalise them (e.g. gains → K, α)."""
+
+    role: str  # "observer" | "controller"
+    name: str
+    doc: str
+    params: tuple[Param, ...]
+    build: Callable[[list[dict], Context], Any]
+    check: Callable[[dict, str, Where], dict] | None = None
+    axes: dict[str, Callable[[dict, Any, Where], dict]] = field(default_factory=dict)
+    label: Callable[[dict], str] = lambda p: ""
+    batch_key: Callable[[dict], tuple] = lambda p: ()
+    for_robot: Callable[[Robot], bool] = lambda r: True
+    linearisable: bool = True
+
+
+OBSERVERS: dict[str, Kind] = {}
+CONTROLLERS: dict[str, Kind] = {}
+_TABLES = {"observer": OBSERVERS, "controller": CONTROLLERS}
+_loaded = False
+
+
+def register(kind: Kind) -> Kind:
+    """in: a kind.  out: the kind, now nameable in scenarios. A name is taken once."""
+    table = _TABLES[kind.role]
+    if kind.name in table and table[kind.name] is not kind:
+        raise ValueError(f"{kind.role} kind {kind.name!r} is registered twice")
+    table[kind.name] = kind
+    return kind
+
+
+def kinds(role: str) -> dict[str, Kind]:
+    """out: every registered kind of ``role`` ('observer' | 'controller'), built-ins
+    first loaded from ``tdo_mj.observers`` and ``tdo_mj.controllers``."""
+    global _loaded
+    if not _loaded:
+        _loaded = True
+        import tdo_mj.observers as pkg
+
+        for m in pkgutil.iter_modules(pkg.__path__):
+            importlib.import_module(f"{pkg.__name__}.{m.name}")
+        importlib.import_module("tdo_mj.controllers")
+        importlib.import_module("tdo_mj.plugins")
+    return _TABLES[role]
+
+
+def lookup(role: str, name: Any, path: str, robot: Robot) -> Kind:
+    """out: the kind named ``name``; UserError naming ``path`` when there is none or it is
+    not for this robot."""
+    table = kinds(role)
+    usable = [k for k, v in table.items() if v.for_robot(robot)]
+    if name not in table:
+        raise UserError(f"{path}: expected one of {', '.join(usable)}, got {short(name)}")
+    if name not in usable:
+        raise UserError(f"{path}: {name} is not for the {robot.name}; expected one of "
+                        f"{', '.join(usable)}")
+    return table[name]
+
+
+def parse_params(kind: Kind, data: dict, path: str, where: Where) -> dict:
+    """in: the kind's YAML entry (its keys besides ``kind``).  out: validated parameters,
+    defaults filled. UserError names the key path for anything wrong or unknown."""
+    out = {}
+    for p in kind.params:
+        key = f"{path}.{p.name}"
+        if p.name not in data:
+            if p.default is REQUIRED:
+                raise UserError(f"{key}: required")
+            out[p.name] = p.default
+            continue
+        v = data[p.name]
+        out[p.name] = p.parse(v, key, where) if p.parse else check_value(v, key, p, where)
+    unknown = [k for k in data if k not in out]
+    if unknown:
+        raise UserError(unknown_key(path, unknown[0], [p.name for p in kind.params]))
+    return kind.check(out, path, where) if kind.check else out
