@@ -33,7 +33,7 @@ def measure(path: Path, repeats: int = 3) -> dict:
                     files = [f for f in (out / sc.name).iterdir() if f.suffix in
                              (".rrd", ".mcap")]
                     nbytes = sum(f.stat().st_size for f in files)
-                    sim_s = sum(tr.n_written / sc.rate for tr in traces.values())
+                    sim_s = sum(tr.n_written * sc.L for tr in traces.values())
     return {"with_s": best[True], "without_s": best[False], "ratio": best[True] / best[False],
             "bytes": nbytes, "sim_s": sim_s, "bytes_per_sim_s": nbytes / sim_s}
 

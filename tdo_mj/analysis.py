@@ -127,7 +127,8 @@ class LoopMap:
         p = runner.build([(sc, v)])
         for part, what in ((p.observer, "observer"), (p.controller, "controller")):
             if not isinstance(part, Linearisable):
-                raise UserError(f"{v.name}: the {what} ({type(part).__name__}) cannot be "
+                name = getattr(part, "name", type(part).__name__)
+                raise UserError(f"{v.name}: the {what} ({name}) cannot be "
                                 f"linearised: it exposes no get_state/set_state")
         p.sensor, p.N, p.bound = ExactSensor(), 2, np.inf
         p.Yd = [np.zeros((2, sc.robot.q, sc.robot.order + 1))]
@@ -238,8 +239,8 @@ def analyze(sc: Scenario) -> list[Linearisation]:
         lm = LoopMap(sc, v)
         y0 = sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))
         r = sc.reference
-        target = np.array(r["target"]) if r["kind"] == "step" else (
-            np.array(r["offset"]) if r.get("offset") is not None else y0)
+        target = np.array(r.target) if r.kind == "step" else (
+            np.array(r.offset) if r.offset is not None else y0)
         for point, y in (("start", y0), ("target", target)):
             out.append(lm.linearise(y, point))
     return out

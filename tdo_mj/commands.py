@@ -156,7 +156,8 @@ def _analyze(args: argparse.Namespace) -> int:
                           "prediction": {r.variant: ("stable" if r.stable else "unstable")
                                          for r in res if r.point == "target"}}))
         return 0
-    print(f"{sc.name}: {sc.controller.upper()}, {sc.backend} backend, L = {1e3 / sc.rate:g} ms;"
+    print(f"{sc.name}: {sc.controller.kind.upper()}, {sc.plant.backend} backend, "
+          f"L = {1e3 * sc.L:g} ms;"
           f" sampled loop linearised at rest (sensor taken exact: no quantisation, noise or"
           f" delay)")
     print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius':>10}  {'':<10}"

@@ -42,6 +42,8 @@ class _Law:
         self.v = np.zeros((B, q))
         self._e = np.zeros((B, q, self.n))
         self._k = self.k[:, None, :]
+        self.one = B == 1  # one lane: compute on 1-D views (a scalar loop's cost)
+        self._u0, self._v0, self._e0, self._k0 = self.u[0], self.v[0], self._e[0], self.k[0]
 
     def _v(self, z_hat: np.ndarray, yd: np.ndarray) -> np.ndarray:
         """out: v = y_d⁽ⁿ⁾ + Σ k_j (y_d⁽ʲ⁾ − ẑ_j+1), in preallocated buffers."""
@@ -51,6 +53,15 @@ class _Law:
         e.sum(axis=2, out=self.v)
         self.v += yd[:, :, n]
         return self.v
+
+    def _v1(self, z: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """out: :meth:`_v` of one lane: z (nz,), yd (q, n + 1) → v (q,)."""
+        n, e = self.n, self._e0
+        np.subtract(yd[:, :n], z.reshape(self.q, n), out=e)
+        e *= self._k0
+        e.sum(axis=1, out=self._v0)
+        self._v0 += yd[:, n]
+        return self._v0
 
     def _clip(self) -> np.ndarray:
         if self.limit is not None:
@@ -96,6 +107,7 @@ class TDE(_Law):
         self.input_gain = input_gain
         self.b_prev = np.ones((self.lanes, q))
         self.H = np.zeros((self.lanes, q))
+        self._bp0, self._H0 = self.b_prev[0], self.H[0]
 
     def reset(self) -> None:
         self.u[:] = 0.0
@@ -114,6 +126,8 @@ class TDE(_Law):
         return np.concatenate([u, self.input_gain(y)], axis=1)
 
     def __call__(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if self.one:
+            return self._call1(obs, yd[0], y)
         H, u = self.H, self.u
         if obs.input_aware:
             H[:] = obs.a_hat
@@ -124,6 +138,19 @@ class TDE(_Law):
         np.subtract(self._v(obs.z_hat, yd), H, out=u)
         u /= b
         self.b_prev[:] = b
+        return self._clip()
+
+    def _call1(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
+        H, u = self._H0, self._u0
+        if obs.input_aware:
+            H[:] = obs.a_hat[0]
+        else:
+            np.multiply(self._bp0, u, out=H)
+            np.subtract(obs.d_hat[0], H, out=H)
+        b = self.input_gain(y)[0]
+        np.subtract(self._v1(obs.z_hat[0], yd), H, out=u)
+        u /= b
+        self._bp0[:] = b
         return self._clip()
 
 

@@ -68,6 +68,9 @@ class Loop:
         self.n_written = np.zeros(B, int)
         self.diverged_at = np.full(B, np.nan)
         self._x_obs = self.x if p.observer.needs_state else None
+        tr = self.traces[0]
+        self._one = (tr.x, tr.y_true, tr.y_meas, tr.z_hat, tr.d_hat, tr.u) if B == 1 else None
+        self._x0, self._yt0 = self.x[0], self.y_true[0]
         ids = {id(Y): Y for Y in p.Yd}
         if len(ids) == 1:
             self._Y, self._ref = p.Yd[0][None], None
@@ -107,13 +110,19 @@ class Loop:
         ia = None if self.all_active else np.nonzero(self.active)[0]
         p.plant.apply(u, p.n_sub, ia)
         bad = p.plant.unstable()
-        if bad.any():
+        if bad is not None:
             self._stop(self.active & bad, (k + 1) * p.L)
         self.u_prev[:] = u
         return self.all_active or bool(self.active.any())
 
     def _record(self, k: int, x, y, u) -> None:
         b, obs = self.buf, self.parts.observer
+        if self._one is not None:  # one lane: row writes on the trace's own 2-D arrays
+            X, Yt, Ym, Z, D, U = self._one
+            X[k], Yt[k], Ym[k] = self._x0, self._yt0, y[0]
+            Z[k], D[k], U[k] = obs.z_hat[0], obs.d_hat[0], u[0]
+            self.n_written[0] = k + 1
+            return
         if self.all_active:  # plain row writes
             b["x"][:, k], b["y_true"][:, k], b["y_meas"][:, k] = x, self.y_true, y
             b["z_hat"][:, k], b["d_hat"][:, k], b["u"][:, k] = obs.z_hat, obs.d_hat, u

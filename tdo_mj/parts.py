@@ -38,9 +38,10 @@ class Plant(Protocol):
         """in: u (B, p), physics steps per period, the lane indices to advance (None: all).
         Holds u and advances those lanes by n_sub physics steps."""
 
-    def unstable(self) -> np.ndarray:
+    def unstable(self) -> np.ndarray | None:
         """out: (B,) bool — lanes whose physics broke down inside the last step (MuJoCo
-        resets such a simulation silently; a finite state alone does not prove a sane run)."""
+        resets such a simulation silently; a finite state alone does not prove a sane run)
+        — or None when no lane did (the common case, kept cheap)."""
 
 
 class Sensor(Protocol):

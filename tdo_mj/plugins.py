@@ -176,6 +176,10 @@ def _check_plugin(role: str):
 
             given = parse_params(Kind(role, "plugin", "", tuple(declared), None), given,
                                  f"{path}.params", where)
+        r = where.robot  # built once for one lane now, so bad params stop the run before it starts
+        probe = Context(r, where.L, 1, r.paper, [r.paper], r.paper, where.base,
+                        {"torque_limit": [None]})
+        guarded(f"{path}.params", _construct, cls, probe, given, f"{path}")
         return {**params, "params": given, "cls": cls}
 
     return check
@@ -194,13 +198,15 @@ def _build(role: str):
         cls = params[0]["cls"]
         if getattr(cls, "lanes", False):
             return guarded(path, _construct, cls, ctx, params[0]["params"], role)
-        one = [Context(ctx.robot, ctx.L, 1, ctx.true_params, [mp], mp, ctx.base, ctx.extra)
-               for mp in ctx.model_params]
+        one = [Context(ctx.robot, ctx.L, 1, ctx.true_params, [mp], mp, ctx.base,
+                       {k: [v[i]] for k, v in ctx.extra.items()})
+               for i, mp in enumerate(ctx.model_params)]
         parts = [guarded(path, _construct, cls, c, p["params"], role)
                  for c, p in zip(one, params, strict=True)]
-        if role == "observer":
-            return PerLaneObserver(parts, ctx.robot.nz, ctx.q, path)
-        return PerLaneController(parts, ctx.q, path)
+        wrap = (PerLaneObserver(parts, ctx.robot.nz, ctx.q, path) if role == "observer"
+                else PerLaneController(parts, ctx.q, path))
+        wrap.name = cls.__name__
+        return wrap
 
     return build
 

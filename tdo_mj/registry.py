@@ -17,9 +17,7 @@ from typing import Any
 from tdo_mj.errors import UserError
 from tdo_mj.models.robot import Robot
 from tdo_mj.parts import Context
-from tdo_mj.schema import check_value, short, unknown_key
-
-REQUIRED = object()
+from tdo_mj.schema import REQUIRED, Param, check_value, short, unknown_key
 
 
 @dataclass(frozen=True)
@@ -38,43 +36,6 @@ class Where:
     @property
     def n(self) -> int:
         return self.robot.order
-
-
-@dataclass(frozen=True)
-class Param:
-    """One YAML parameter of a kind. ``type`` is ``number``, ``integer``, ``numbers`` (a
-    list; ``length`` an int, or ``"q"`` / ``"n"`` / ``"n+1"`` from the robot), ``string``,
-    or ``custom`` (then ``parse(value, path, where)`` validates it). ``doc`` is its line in
-    the docs; bounds are inclusive unless ``lo_open`` / ``hi_open``."""
-
-    name: str
-    doc: str
-    type: str = "number"
-    default: Any = REQUIRED
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    length: int | str | None = None
-    parse: Callable[[Any, str, Where], Any] | None = None
-    type_doc: str = ""  # how the docs show a custom type
-
-    def describe_type(self) -> str:
-        """out: the type column of the docs table."""
-        if self.type_doc:
-            return self.type_doc
-        t = {"numbers": "list of numbers", "integer": "integer"}.get(self.type, self.type)
-        if self.length is not None:
-            t += f" ({self.length})"
-        return t
-
-    def describe_bounds(self) -> str:
-        """out: the bounds in the notation of the error messages, or ''."""
-        from tdo_mj.schema import bounds_text
-
-        if self.lo is None and self.hi is None:
-            return ""
-        return bounds_text(self.lo, self.hi, self.lo_open, self.hi_open)
 
 
 @dataclass
@@ -160,3 +121,7 @@ def parse_params(kind: Kind, data: dict, path: str, where: Where) -> dict:
     if unknown:
         raise UserError(unknown_key(path, unknown[0], [p.name for p in kind.params]))
     return kind.check(out, path, where) if kind.check else out
+
+
+__all__ = ["CONTROLLERS", "OBSERVERS", "REQUIRED", "Kind", "Param", "Where", "kinds", "lookup",
+           "parse_params", "register"]

@@ -13,7 +13,7 @@ from tdo_mj import __version__, interrupt, metrics, runner, scenario
 def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
                 complete: bool = True) -> dict:
     """out: the metrics.json document of a run (the variants that ran)."""
-    target = sc.reference.get("target")
+    target = sc.reference.target
     return {"scenario": sc.name, "seed": sc.seed, "file": str(path), "complete": complete,
             "versions": {"tdo_mj": __version__, "mujoco": mujoco.__version__,
                          "python": platform.python_version()},
@@ -54,7 +54,8 @@ def print_table(sc: scenario.Scenario, doc: dict) -> None:
     hdr = f"{'variant':<14}{'status':<16}" + "".join(
         f"{o + ' rms':>12}{'ovs %':>9}{'settle s':>9}" for o in outs) + "".join(
         f"{'e(' + z + ')':>11}" for z in zn[1::2]) + f"{'u peak':>20}"
-    print(f"\n{sc.name}: {sc.controller}, {sc.backend} backend, {sc.duration:g} s, seed {sc.seed}")
+    print(f"\n{sc.name}: {sc.controller.kind}, {sc.plant.backend} backend, {sc.duration:g} s, "
+          f"seed {sc.seed}")
     print(hdr)
     for name, m in doc["variants"].items():
         st = f"diverged@{m['diverged_at']:.3f}s" if m["diverged"] else m.get("status", "ok")

@@ -38,16 +38,17 @@ __all__ = ["CHUNK", "build", "group_key", "initial_state", "make_plant", "run", 
 def make_plant(sc: Scenario) -> tuple:
     """in: a scenario.  out: (one plant, its true parameters) — MuJoCo, or the analytic
     plant with the paper's or the model's parameters."""
-    if sc.backend == "mujoco":
-        plant = MujocoPlant(sc.model, physics_dt=sc.physics_dt)
-        if sc.integrator:
-            plant.model.opt.integrator = _INTEGRATORS[sc.integrator]
-        if sc.friction_coulomb or sc.friction_viscous:
-            plant.set_friction(sc.friction_coulomb, sc.friction_viscous)
+    pl = sc.plant
+    if pl.backend == "mujoco":
+        plant = MujocoPlant(pl.model, physics_dt=pl.physics_dt)
+        if pl.integrator:
+            plant.model.opt.integrator = _INTEGRATORS[pl.integrator]
+        if pl.friction is not None:
+            plant.set_friction(pl.friction.coulomb, pl.friction.viscous)
         return plant, sc.robot.identify(plant.model)
-    mp = MujocoPlant(sc.model)
-    params = sc.robot.paper if sc.params == "paper" else sc.robot.identify(mp.model)
-    dt = sc.physics_dt if sc.physics_dt is not None else mp.physics_dt
+    mp = MujocoPlant(pl.model)
+    params = sc.robot.paper if pl.params == "paper" else sc.robot.identify(mp.model)
+    dt = pl.physics_dt if pl.physics_dt is not None else mp.physics_dt
     return AnalyticPlant(sc.kind, params, dt), params
 
 
@@ -62,12 +63,15 @@ def initial_state(sc: Scenario, params: object) -> np.ndarray:
 def group_key(sc: Scenario, v: Variant) -> tuple:
     """out: what lanes must share to run in one batch: the physics, the shapes, the kinds."""
     okind = registry.kinds("observer")[v.observer.kind]
-    ckind = registry.kinds("controller")[sc.controller]
-    return (str(sc.model), sc.backend, sc.params, sc.physics_dt, sc.integrator,
-            tuple(sc.friction_coulomb or ()), tuple(sc.friction_viscous or ()), sc.rate,
-            sc.duration, sc.kind, sc.delay, sc.max_abs_state,
+    c = sc.controller
+    ckind = registry.kinds("controller")[c.kind]
+    pl = sc.plant
+    fr = (None if pl.friction is None else
+          (tuple(pl.friction.coulomb or ()), tuple(pl.friction.viscous or ())))
+    return (str(pl.model), pl.backend, pl.params, pl.physics_dt, pl.integrator, fr, sc.L,
+            sc.N, sc.kind, sc.sensor.delay, sc.divergence.max_abs_state,
             v.observer.kind, okind.batch_key(v.observer.params),
-            sc.controller, ckind.batch_key(sc.controller_params))
+            c.kind, ckind.batch_key(c.params))
 
 
 def build(lanes: list[tuple[Scenario, Variant]], nthread: int = 0,
@@ -82,44 +86,45 @@ def build(lanes: list[tuple[Scenario, Variant]], nthread: int = 0,
     plant1, true_params = shared or make_plant(sc0)
     if B == 1:
         plant = One(plant1)
-    elif sc0.backend == "mujoco":
+    elif sc0.plant.backend == "mujoco":
         plant = MujocoBatch(plant1, B, nthread)
     else:
         plant = AnalyticLanes(robot, true_params, plant1.physics_dt, B)
     L, N, n_sub = sc0.L, sc0.N, sc0.n_sub(plant1.physics_dt)
-    model_params = [robot.scale(true_params, sc.model_scale) for sc, _ in lanes]
+    model_params = [robot.scale(true_params, sc.controller.model_scale) for sc, _ in lanes]
     model = model_params[0] if B == 1 else stack_params(model_params)  # one lane: floats
     ctx = Context(robot, L, B, true_params, model_params, model,
                   sc0.path.parent if sc0.path else None,
-                  {"torque_limit": [sc.torque_limit for sc, _ in lanes]})
+                  {"torque_limit": [sc.control.torque_limit for sc, _ in lanes]})
     okind = registry.kinds("observer")[v0.observer.kind]
-    ckind = registry.kinds("controller")[sc0.controller]
+    ckind = registry.kinds("controller")[sc0.controller.kind]
     obs = okind.build([v.observer.params for _, v in lanes], ctx)
-    ctl = ckind.build([sc.controller_params for sc, _ in lanes], ctx)
+    ctl = ckind.build([sc.controller.params for sc, _ in lanes], ctx)
     x0 = np.stack([initial_state(sc, true_params) for sc, _ in lanes])
     Yd = [_reference(sc, robot.outputs_of(x), L, N, robot.order) for (sc, _), x in
           zip(lanes, x0, strict=True)]
     return Parts(robot, plant, _sensor([sc for sc, _ in lanes], robot.q), obs, ctl, L, n_sub,
-                 N, x0, Yd, true_params, sc0.max_abs_state)
+                 N, x0, Yd, true_params, sc0.divergence.max_abs_state)
 
 
 def _sensor(scs: list[Scenario], q: int) -> Sensor:
     """out: the lanes' sensor: each lane's quantum, noise and one Generator from its seed
     (every variant of a scenario sees the same noise)."""
-    Q = np.array([np.full(q, np.nan) if sc.counts_per_rev is None else
-                  quantum(sc.counts_per_rev, sc.gear, sc.side) for sc in scs])
+    res = [sc.sensor.resolver for sc in scs]
+    Q = np.array([np.full(q, np.nan) if r is None else quantum(r.counts_per_rev, r.gear, r.side)
+                  for r in res])
     rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence([sc.seed, 0])))
             for sc in scs]
-    return Sensor(None if np.isnan(Q).all() else Q, np.array([sc.noise_std for sc in scs]),
-                  scs[0].delay, rngs)
+    return Sensor(None if np.isnan(Q).all() else Q, np.array([sc.sensor.noise_std for sc in scs]),
+                  scs[0].sensor.delay, rngs)
 
 
 def _reference(sc: Scenario, y0: np.ndarray, L: float, N: int, n: int) -> np.ndarray:
     r = sc.reference
-    if r["kind"] == "step":
-        return _step_response(tuple(y0), tuple(r["target"]), tuple(r["model_poles"]), L, N)
-    off = np.array(r["offset"]) if r.get("offset") is not None else y0
-    Yd = reference.sine(off, np.array(r["amplitude"]), np.array(r["frequency_hz"]), n, L, N)
+    if r.kind == "step":
+        return _step_response(tuple(y0), tuple(r.target), tuple(r.model_poles), L, N)
+    off = np.array(r.offset) if r.offset is not None else y0
+    Yd = reference.sine(off, np.array(r.amplitude), np.array(r.frequency_hz), n, L, N)
     Yd.flags.writeable = False
     return Yd
 

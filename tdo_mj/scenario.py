@@ -8,17 +8,17 @@ runs or is written.
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import yaml
 
-from tdo_mj import registry
+from tdo_mj import registry, schema
 from tdo_mj.errors import UserError
 from tdo_mj.models import ROBOTS, Robot
 from tdo_mj.paths import resolve
+from tdo_mj.schema import REQUIRED, P, short, unknown_key
 from tdo_mj.schema import num as _num
 from tdo_mj.schema import nums as _nums
-from tdo_mj.schema import short, unknown_key
 from tdo_mj.schema import tname as _tname
 
 
@@ -41,8 +41,10 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 @dataclass
 class ObserverSpec:
+    """A variant's observer: its registered kind and validated parameters."""
+
     kind: str  # a registered observer kind (tdo_mj.registry)
-    params: dict[str, Any] = field(default_factory=dict)  # its validated parameters
+    params: dict[str, Any] = field(default_factory=dict)
     gains_label: str = ""  # "paper" or "design poles …" (for reports)
     entry: dict[str, Any] = field(default_factory=dict)  # the YAML entry as given
 
@@ -54,49 +56,201 @@ class Variant:
 
 
 @dataclass
+class Friction:
+    coulomb: list[float] | None = P("Coulomb friction per link (MuJoCo `frictionloss`), N m",
+                                    "numbers", None, length="q", lo=0)
+    viscous: list[float] | None = P("viscous damping per link (MuJoCo `damping`), N m s/rad",
+                                    "numbers", None, length="q", lo=0)
+
+
+@dataclass
+class PlantSection:
+    model: Path = P("an MJCF declaring `<custom><text name=\"tdo_mj.kind\">` (one of "
+                    "`assets/*.xml`)", "path", type_doc="path")
+    backend: str = P("MuJoCo physics, or the robot's equations integrated by RK4", "choice",
+                     "mujoco", choices=("mujoco", "analytic"))
+    params: str | None = P("analytic only: the printed set (`paper`) or the MJCF's identified "
+                           "one; MuJoCo always simulates the model's own", "choice", None,
+                           choices=("paper", "model"), default_doc="`paper` (analytic)")
+    physics_dt: float | None = P("physics step, s; must divide 1/`control.rate` into a whole "
+                                 "number", "number", None, lo=0, lo_open=True, hi=0.1,
+                                 default_doc="the MJCF's")
+    integrator: str | None = P("MuJoCo integrator", "choice", None,
+                               choices=("RK4", "implicitfast", "implicit", "Euler"),
+                               default_doc="the MJCF's")
+    friction: Friction | None = P("unmodelled joint friction (MuJoCo backend)", "section", None,
+                                  section=Friction, default_doc="off")
+
+
+@dataclass
+class ControlSection:
+    rate: float = P("control rate, Hz (L = 1/rate)", "number", 1000.0, lo=0, lo_open=True)
+    torque_limit: list[float] | None = P("symmetric motor-torque clamp per input", "numbers",
+                                         None, length="q", lo=0, lo_open=True)
+
+
+@dataclass
+class ReferenceSection:
+    kind: str = P("a step through a reference model, or a sinusoid", "choice",
+                  choices=("step", "sine"))
+    target: list[float] | None = P("step (required): final outputs, rad", "numbers", None,
+                                   length="q")
+    model_poles: list[float] | None = P("step (required): reference model Π(−p)/Π(s−p), "
+                                        "giving y_d … y_d⁽ⁿ⁾", "numbers", None, length="n",
+                                        hi=0, hi_open=True)
+    amplitude: list[float] | None = P("sine (required): A in offset + A sin(2πft)", "numbers",
+                                      None, length="q")
+    frequency_hz: list[float] | None = P("sine (required): f, Hz", "numbers", None,
+                                         length="q", lo=0)
+    offset: list[float] | None = P("sine: offset (default y(0))", "numbers", None, length="q")
+
+    _ONLY: ClassVar[dict] = {"step": ("target", "model_poles"),
+                             "sine": ("amplitude", "frequency_hz", "offset")}
+
+    def check(self) -> None:
+        """Each kind's own keys: required ones given, the other kind's absent."""
+        for kind, keys in self._ONLY.items():
+            for k in keys:
+                given = getattr(self, k) is not None
+                if kind != self.kind and given:
+                    raise UserError(f"reference.{k}: only with kind: {kind}")
+                if kind == self.kind and not given and k != "offset":
+                    raise UserError(f"reference.{k}: required with kind: {kind}")
+
+
+@dataclass
+class ResolverSection:
+    counts_per_rev: int = P("resolver counts per revolution", "integer", lo=1)
+    gear: list[float] | None = P("gear ratio between the resolver and the joint", "numbers",
+                                 None, length="q", lo=0, lo_open=True, default_doc="all 1")
+    side: str = P("a motor-side resolver has joint quantum 2π/(counts·gear)", "choice",
+                  "motor", choices=("motor", "joint"))
+
+
+@dataclass
+class SensorSection:
+    resolver: ResolverSection | None = P("quantisation of the measured outputs", "section",
+                                         None, section=ResolverSection,
+                                         default_doc="none (exact)")
+    noise_std: list[float] | None = P("additive Gaussian noise per output (rad), before "
+                                      "quantisation", "numbers", None, length="q", lo=0,
+                                      default_doc="all 0")
+    delay: int = P("whole samples of measurement delay", "integer", 0, lo=0)
+    seed: int = P("seeds the sensor's numpy Generator (via SeedSequence)", "integer", 0, lo=0)
+
+
+@dataclass
+class ControllerSection:
+    """``kind`` and ``model_scale``; every other key is a parameter of the kind."""
+
+    kind: str = P("a registered controller kind (see below)", "any", type_doc="name")
+    model_scale: float = P("every inertia of the controller's model × this (the robot's "
+                           "`scale`); the paper's 30 % case is 0.7", "number", 1.0, lo=0,
+                           lo_open=True)
+    params: dict = field(default_factory=dict)
+
+
+@dataclass
+class DivergenceSection:
+    max_abs_state: float = P("a variant stops, marked diverged, when any |state| exceeds it or "
+                             "turns non-finite", "number", 1e6, lo=0, lo_open=True)
+
+
+def _name(v: Any, path: str, where: Any = None) -> str:
+    if not isinstance(v, str) or not _NAME.fullmatch(v):
+        raise UserError(f"{path}: expected letters, digits, '_', '-', '.', got {short(v)}")
+    return v
+
+
+def _initial_state(v: Any, path: str, where: registry.Where) -> str | list[float]:
+    robot = where.robot
+    if isinstance(v, str):
+        if v not in robot.initial_states:
+            raise UserError(f"{path}: expected {', '.join(robot.initial_states)} or "
+                            f"{robot.n_state} numbers (for the {robot.name}), got {short(v)}")
+        return v
+    return _nums(v, path, length=robot.n_state)
+
+
+def _controller(v: Any, path: str, where: registry.Where) -> ControllerSection:
+    """in: the controller entry.  out: its kind, model scale and the kind's parameters."""
+    if not isinstance(v, dict):
+        raise UserError(f"{path}: expected a mapping, got {_tname(v)}")
+    kind = registry.lookup("controller", v.get("kind"), f"{path}.kind", where.robot)
+    scale = _num(v.get("model_scale", 1.0), f"{path}.model_scale", lo=0, lo_open=True)
+    params = registry.parse_params(
+        kind, {k: x for k, x in v.items() if k not in ("kind", "model_scale")}, path, where)
+    return ControllerSection(kind.name, float(scale), params)
+
+
+def _variants(vs: Any, path: str, where: registry.Where) -> list[Variant]:
+    if not isinstance(vs, list) or not vs:
+        raise UserError(f"{path}: expected a non-empty list")
+    out, names = [], set()
+    for i, v in enumerate(vs):
+        vm = _Map(v, f"{path}[{i}]")
+        vname = _name(vm.get("name", required=True), f"{path}[{i}].name")
+        if vname in names:
+            raise UserError(f"{path}[{i}].name: {vname!r} appears twice")
+        names.add(vname)
+        out.append(Variant(vname, _observer(vm.get("observer", required=True),
+                                            f"{path}[{i}].observer", where)))
+        vm.done()
+    return out
+
+
+def _observer(o: Any, path: str, where: registry.Where) -> ObserverSpec:
+    """in: a variant's observer entry.  out: its kind and validated parameters."""
+    if not isinstance(o, dict):
+        raise UserError(f"{path}: expected a mapping, got {_tname(o)}")
+    kind = registry.lookup("observer", o.get("kind"), f"{path}.kind", where.robot)
+    params = registry.parse_params(kind, {k: v for k, v in o.items() if k != "kind"}, path,
+                                   where)
+    return ObserverSpec(kind.name, params, kind.label(params), dict(o))
+
+
+@dataclass
 class Scenario:
-    name: str
-    description: str
-    model: Path
-    backend: str  # mujoco | analytic
-    params: str  # paper | model
-    physics_dt: float | None
-    integrator: str | None
-    friction_coulomb: list[float] | None
-    friction_viscous: list[float] | None
-    initial_state: str | list[float]  # paper | rest | explicit
-    duration: float
-    rate: float
-    torque_limit: list[float] | None
-    reference: dict[str, Any]
-    counts_per_rev: int | None
-    gear: list[float]
-    side: str
-    noise_std: list[float]
-    delay: int
-    seed: int
-    controller: str  # a registered controller kind (tdo_mj.registry)
-    controller_params: dict[str, Any]
-    model_scale: float
-    max_abs_state: float
-    variants: list[Variant]
+    """A validated scenario: one dataclass per section (``scenarios/README.md`` is generated
+    from their declarations, :func:`docs_table`)."""
+
+    name: str = P("output folder name (`logs/<name>/`); letters, digits, `_ - .`", "custom",
+                  type_doc="string", parse=_name)
+    description: str = P("free text", "string", "")
+    plant: PlantSection = P("the robot and its physics", "section", section=PlantSection)
+    initial_state: str | list[float] = P(
+        "a named state of the robot's (the arm: `paper` = x of section III.2, `rest` = that "
+        "pose with the springs at static equilibrium; SCARA: `rest` = zeros; single flexible "
+        "joint: `rest` = link horizontal, held by the spring) or the state in the robot's "
+        "order", "custom", "rest", type_doc="name \\| numbers", parse=_initial_state)
+    duration: float = P("simulated seconds", "number", lo=0, lo_open=True)
+    control: ControlSection = P("the control loop", "section", {}, section=ControlSection,
+                                default_doc="")
+    reference: ReferenceSection = P("the desired response", "section",
+                                    section=ReferenceSection)
+    sensor: SensorSection = P("what the observers see", "section", {}, section=SensorSection,
+                              default_doc="")
+    controller: ControllerSection = P("the control law: `kind`, `model_scale` and the kind's "
+                                      "parameters (below)", "custom", type_doc="mapping",
+                                      parse=_controller)
+    divergence: DivergenceSection = P("when a variant counts as diverged", "section", {},
+                                      section=DivergenceSection, default_doc="")
+    variants: list[Variant] = P("each `{name, observer: {kind, …}}`", "custom",
+                                type_doc="non-empty list", parse=_variants)
+    sweep: Any = P("read by `tdo-mj sweep` (sweeps/README.md); `tdo-mj run` ignores it", "any",
+                   None)
     source: str = ""  # the YAML text as given
     path: Path | None = None
-    kind: str = field(default="")  # the robot, from the model (a key of models.ROBOTS)
+    kind: str = ""  # the robot, from the model (a key of models.ROBOTS)
 
     @property
-    def robot(self) -> "Robot":
+    def robot(self) -> Robot:
         return ROBOTS[self.kind]
-
-    @property
-    def poles(self) -> list[float] | None:
-        """out: the controller's tracking poles, where its kind has them."""
-        return self.controller_params.get("poles")
 
     @property
     def L(self) -> float:
         """out: the control period, s."""
-        return 1.0 / self.rate
+        return 1.0 / self.control.rate
 
     @property
     def N(self) -> int:
@@ -106,6 +260,10 @@ class Scenario:
     def n_sub(self, physics_dt: float) -> int:
         """out: physics steps per control period (validated to be whole at load)."""
         return round(self.L / physics_dt)
+
+    @property
+    def seed(self) -> int:
+        return self.sensor.seed
 
 
 class _Map:
@@ -186,154 +344,103 @@ def load(path: str | Path) -> Scenario:
 
 def parse(data: Any, base: Path | None = None, source: str = "",
           path: Path | None = None) -> Scenario:
-    """in: the YAML document as Python data.  out: a validated Scenario."""
+    """in: the YAML document as Python data, the folder paths are relative to.  out: a
+    validated Scenario: the model compiled (it names the robot, whose output count and
+    degree the lengths depend on), every section read by its declarations, then the checks
+    that join sections."""
+    if not isinstance(data, dict):
+        raise UserError(f"scenario: expected a mapping, got {_tname(data)}")
+    pdata = _section(data, "plant")
+    if not isinstance(pdata, dict):
+        raise UserError(f"plant: expected a mapping, got {_tname(pdata)}")
+    model_path, model, robot = _model(pdata.get("model", ...), base)
+    ctl = schema.read(ControlSection, data.get("control") or {}, "control",
+                      registry.Where(robot, 1e-3, base))
+    sc = schema.read(Scenario, data, "", registry.Where(robot, 1.0 / ctl.rate, base))
+    sc.plant.model = model_path
+    sc.kind, sc.source, sc.path = robot.name, source, path
+    _plant(sc.plant)
+    _check_timing(sc, float(model.opt.timestep))
+    sc.reference.check()
+    sen = sc.sensor
+    if sen.resolver is not None and sen.resolver.gear is None:
+        sen.resolver.gear = [1.0] * robot.q
+    if sen.noise_std is None:
+        sen.noise_std = [0.0] * robot.q
+    return sc
+
+
+def _model(v: Any, base: Path | None):
+    """out: (the MJCF's path, the compiled model, its robot)."""
     from tdo_mj.plants.mujoco_plant import load_model, model_kind
 
-    top = _Map(data, "")
-    name = top.get("name", required=True)
-    if not isinstance(name, str) or not _NAME.fullmatch(name):
-        raise UserError(f"name: expected letters, digits, '_', '-', '.', got {name!r}")
-    desc = top.get("description", "")
-    if not isinstance(desc, str):
-        raise UserError(f"description: expected a string, got {_tname(desc)}")
-
-    pl = top.sub("plant")
-    model_s = pl.get("model", required=True)
-    if not isinstance(model_s, str):
-        raise UserError(f"plant.model: expected a file path, got {_tname(model_s)}")
-    model_path = resolve(model_s, base)
+    if v is ...:
+        raise UserError("plant.model: required")
+    if not isinstance(v, str):
+        raise UserError(f"plant.model: expected a file path, got {_tname(v)}")
+    model_path = resolve(v, base)
     if not model_path.is_file():
-        raise UserError(f"plant.model: no such file {model_s!r}")
+        raise UserError(f"plant.model: no such file {short(v)}")
     try:
         model = load_model(model_path)
     except UserError as e:
         raise UserError(f"plant.model: {e}") from None
-    kind = model_kind(model, "plant.model")
-    robot = ROBOTS[kind]
-    N_OUT = robot.q
-    backend = pl.choice("backend", ("mujoco", "analytic"), "mujoco")
-    params = pl.choice("params", ("paper", "model"), "paper" if backend == "analytic" else "model")
-    if backend == "mujoco" and params != "model":
+    return model_path, model, ROBOTS[model_kind(model, "plant.model")]
+
+
+def _section(data: dict, key: str) -> Any:
+    if key not in data:
+        raise UserError(f"{key}: required")
+    return data[key]
+
+
+def _plant(pl: PlantSection) -> None:
+    if pl.params is None:
+        pl.params = "paper" if pl.backend == "analytic" else "model"
+    if pl.backend == "mujoco" and pl.params != "model":
         raise UserError("plant.params: the mujoco backend simulates the model's own "
                         "parameters; 'paper' needs backend: analytic")
-    physics_dt = pl.num("physics_dt", None, lo=0, lo_open=True, hi=0.1)
-    integrator = pl.choice("integrator", ("RK4", "implicitfast", "implicit", "Euler"), None)
-    fr = pl.sub("friction", None)
-    coul = visc = None
-    if fr is not None:
-        coul = fr.nums("coulomb", None, length=N_OUT, lo=0)
-        visc = fr.nums("viscous", None, length=N_OUT, lo=0)
-        fr.done()
-        if backend == "analytic":
-            raise UserError("plant.friction: only the mujoco backend models friction")
-    pl.done()
+    if pl.friction is not None and pl.backend == "analytic":
+        raise UserError("plant.friction: only the mujoco backend models friction")
 
-    init = top.get("initial_state", "rest")
-    n_state = robot.n_state
-    if isinstance(init, str):
-        named = list(robot.initial_states)
-        if init not in named:
-            raise UserError(f"initial_state: expected {', '.join(named)} or {n_state} numbers "
-                            f"(for the {kind}), got {short(init)}")
-    else:
-        init = _nums(init, "initial_state", length=n_state)
 
-    duration = top.num("duration", required=True, lo=0, lo_open=True)
-    ctl = top.sub("control")
-    rate = ctl.num("rate", 1000.0, lo=0, lo_open=True)
-    tl = ctl.nums("torque_limit", None, length=N_OUT, lo=0, lo_open=True)
-    ctl.done()
-    L = 1.0 / rate
-    dt = physics_dt if physics_dt is not None else float(model.opt.timestep)
+def _check_timing(sc: Scenario, mjcf_dt: float) -> None:
+    L = sc.L
+    dt = sc.plant.physics_dt if sc.plant.physics_dt is not None else mjcf_dt
     n_sub = L / dt
     if abs(n_sub - round(n_sub)) > 1e-9 * n_sub or round(n_sub) < 1:
         raise UserError(f"plant.physics_dt: must divide the control period 1/rate = {L:g} s "
                         f"into a whole number of steps, got {dt:g} s ({n_sub:.6g} steps)")
-    if duration < L:
+    if sc.duration < L:
         raise UserError(f"duration: must be at least one control period ({L:g} s), "
-                        f"got {duration}")
-
-    n_deg = robot.order
-    ref = _reference(top.sub("reference"), n_deg, N_OUT)
-
-    sen = top.sub("sensor", {})
-    res = sen.sub("resolver", None)
-    counts, gear, side = None, [1.0] * N_OUT, "motor"
-    if res is not None:
-        counts = res.num("counts_per_rev", required=True, lo=1, integer=True)
-        gear = res.nums("gear", [1.0] * N_OUT, length=N_OUT, lo=0, lo_open=True)
-        side = res.choice("side", ("motor", "joint"), "motor")
-        res.done()
-    noise = sen.nums("noise_std", [0.0] * N_OUT, length=N_OUT, lo=0)
-    delay = sen.num("delay", 0, lo=0, integer=True)
-    seed = sen.num("seed", 0, lo=0, integer=True)
-    sen.done()
-
-    where = registry.Where(robot, L, base)
-    cdata = top.get("controller", required=True)
-    if not isinstance(cdata, dict):
-        raise UserError(f"controller: expected a mapping, got {_tname(cdata)}")
-    ckind = registry.lookup("controller", cdata.get("kind"), "controller.kind", robot).name
-    scale = _num(cdata.get("model_scale", 1.0), "controller.model_scale", lo=0, lo_open=True)
-    cparams = registry.parse_params(
-        registry.kinds("controller")[ckind],
-        {k: v for k, v in cdata.items() if k not in ("kind", "model_scale")}, "controller",
-        where)
-
-    dv = top.sub("divergence", {})
-    bound = dv.num("max_abs_state", 1e6, lo=0, lo_open=True)
-    dv.done()
-
-    vs = top.get("variants", required=True)
-    if not isinstance(vs, list) or not vs:
-        raise UserError("variants: expected a non-empty list")
-    variants, names = [], set()
-    for i, v in enumerate(vs):
-        vm = _Map(v, f"variants[{i}]")
-        vname = vm.get("name", required=True)
-        if not isinstance(vname, str) or not _NAME.fullmatch(vname):
-            raise UserError(f"variants[{i}].name: expected letters, digits, '_', '-', got "
-                            f"{vname!r}")
-        if vname in names:
-            raise UserError(f"variants[{i}].name: {vname!r} appears twice")
-        names.add(vname)
-        obs = _observer(vm.get("observer", required=True), f"variants[{i}].observer", where)
-        vm.done()
-        variants.append(Variant(vname, obs))
-    top.get("sweep", None)  # read by tdo-mj sweep (tdo_mj/sweep/spec.py); run ignores it
-    top.done()
-    return Scenario(name=name, description=desc, model=model_path, backend=backend,
-                    params=params, physics_dt=physics_dt, integrator=integrator,
-                    friction_coulomb=coul, friction_viscous=visc, initial_state=init,
-                    duration=float(duration), rate=float(rate), torque_limit=tl, reference=ref,
-                    counts_per_rev=counts, gear=gear, side=side, noise_std=noise, delay=delay,
-                    seed=seed, controller=ckind, controller_params=cparams,
-                    model_scale=float(scale), max_abs_state=float(bound), variants=variants,
-                    source=source, path=path, kind=kind)
+                        f"got {sc.duration}")
 
 
-def _reference(r: _Map, n_deg: int, N_OUT: int) -> dict[str, Any]:
-    kind = r.choice("kind", ("step", "sine"))
-    out: dict[str, Any] = {"kind": kind}
-    if kind == "step":
-        out["target"] = r.nums("target", ...)
-        if len(out["target"]) != N_OUT:
-            raise UserError(f"reference.target: expected {N_OUT} values, got "
-                            f"{len(out['target'])}")
-        out["model_poles"] = r.nums("model_poles", ..., length=n_deg, hi=0, hi_open=True)
-    else:
-        out["amplitude"] = r.nums("amplitude", ..., length=N_OUT)
-        out["frequency_hz"] = r.nums("frequency_hz", ..., length=N_OUT, lo=0)
-        out["offset"] = r.nums("offset", None, length=N_OUT)
-    r.done()
-    return out
 
 
-def _observer(o: Any, path: str, where: registry.Where) -> ObserverSpec:
-    """in: a variant's observer entry.  out: its kind and validated parameters."""
-    if not isinstance(o, dict):
-        raise UserError(f"{path}: expected a mapping, got {_tname(o)}")
-    kind = registry.lookup("observer", o.get("kind"), f"{path}.kind", where.robot)
-    params = registry.parse_params(kind, {k: v for k, v in o.items() if k != "kind"}, path,
-                                   where)
-    return ObserverSpec(kind.name, params, kind.label(params), dict(o))
+def docs_table() -> str:
+    """out: the Markdown field table of ``scenarios/README.md``: every key of every
+    section, then every registered observer and controller kind with its parameters —
+    generated from the declarations that validate them."""
+    lines = ["| key | type | default | meaning |", "|---|---|---|---|"]
+    extra = {"controller": schema.rows(ControllerSection, "controller."),
+             "variants": [("variants[i].name", schema.Param("", "the variant's name (its "
+                                                            "recording and column)", "string")),
+                          ("variants[i].observer", schema.Param(
+                              "", "`kind` (below) and that kind's parameters", "mapping"))]}
+    for key, p in schema.rows(Scenario):
+        if not (p.type == "section" and p.default_doc == "" and p.default is not REQUIRED):
+            lines.append(f"| `{key}` | {p.describe_type()} | {p.describe_default()} | "
+                         f"{p.doc} |")
+        for k2, p2 in extra.get(key, ()):
+            lines.append(f"| `{k2}` | {p2.describe_type()} | {p2.describe_default()} | "
+                         f"{p2.doc} |")
+    for role, base in (("controller", "controller"), ("observer", "variants[i].observer")):
+        lines += ["", f"### {role} kinds (`{base}.kind`)", "",
+                  "| kind | robots | parameters | what it is |", "|---|---|---|---|"]
+        for k in registry.kinds(role).values():
+            robots = ", ".join(r for r, rb in ROBOTS.items() if k.for_robot(rb))
+            ps = "<br>".join(f"`{p.name}`: {p.describe_type()}, {p.describe_default()} — "
+                             f"{p.doc}" for p in k.params) or "—"
+            lines.append(f"| `{k.name}` | {robots} | {ps} | {k.doc} |")
+    return "\n".join(lines) + "\n"

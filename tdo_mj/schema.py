@@ -2,10 +2,138 @@
 kind parameter and sweep value is validated, so every error reads the same —
 ``observer.alpha[1]: must be in (0, 1), got 1.2``."""
 
+import copy
 import difflib
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from tdo_mj.errors import UserError
+
+REQUIRED = object()  # a Param's default when the key must be given
+
+
+@dataclass(frozen=True)
+class Param:
+    """One YAML parameter of a kind. ``type`` is ``number``, ``integer``, ``numbers`` (a
+    list; ``length`` an int, or ``"q"`` / ``"n"`` / ``"n+1"`` from the robot), ``string``,
+    ``mapping``, ``choice`` (one of ``choices``), ``path`` (a file, resolved beside the
+    scenario), ``section`` (a nested mapping read into the dataclass ``section``), ``any``,
+    or ``custom`` (then ``parse(value, path, where)`` validates it). ``doc`` is its line in
+    the docs; bounds are inclusive unless ``lo_open`` / ``hi_open``."""
+
+    name: str
+    doc: str
+    type: str = "number"
+    default: Any = REQUIRED
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    length: int | str | None = None
+    parse: Callable[[Any, str, Any], Any] | None = None
+    type_doc: str = ""  # how the docs show a custom type
+    choices: tuple = ()
+    section: Any = None  # a section dataclass
+    default_doc: str = ""  # how the docs show the default, where repr would not do
+
+    def describe_type(self) -> str:
+        """out: the type column of the docs table."""
+        if self.type_doc:
+            return self.type_doc
+        if self.type == "choice":
+            return " \\| ".join(f"`{c}`" for c in self.choices)
+        t = {"numbers": "numbers", "integer": "integer", "section": "mapping"}.get(self.type,
+                                                                                 self.type)
+        if self.length is not None:
+            t = f"{self.length} {t}"
+        b = self.describe_bounds()
+        return f"{t} {b}" if b else t
+
+    def describe_default(self) -> str:
+        """out: the default column of the docs table."""
+        if self.default_doc:
+            return self.default_doc
+        if self.default is REQUIRED:
+            return "required"
+        if self.default is None:
+            return "none"
+        if self.default == "":
+            return '`""`'
+        return f"`{self.default}`"
+
+    def describe_bounds(self) -> str:
+        """out: the bounds in the notation of the error messages, or ''."""
+        if self.lo is None and self.hi is None:
+            return ""
+        return bounds_text(self.lo, self.hi, self.lo_open, self.hi_open)
+
+
+def P(doc: str, type: str = "number", default: Any = REQUIRED, **kw: Any) -> Any:
+    """out: a dataclass field declared by a :class:`Param` (the reader fills every field)."""
+    return field(default=None, metadata={"param": Param("", doc, type, default, **kw)})
+
+
+def params_of(cls: type) -> dict[str, Param]:
+    """out: {field name: its Param} of a section dataclass."""
+    return {f.name: replace(f.metadata["param"], name=f.name) for f in fields(cls)
+            if "param" in f.metadata}
+
+
+def read(cls: type, data: Any, path: str, where: Any) -> Any:
+    """in: a section dataclass, the YAML mapping, its key path, what lengths depend on.
+    out: the section, every value checked by its Param; UserError names the key for a
+    missing, unknown or bad one."""
+    if not isinstance(data, dict):
+        raise UserError(f"{path or 'scenario'}: expected a mapping, got {tname(data)}")
+    ps = params_of(cls)
+    for k in data:
+        if k not in ps:
+            raise UserError(unknown_key(path, k, list(ps)))
+    vals = {}
+    for name, p in ps.items():
+        key = f"{path}.{name}" if path else name
+        v = data.get(name)
+        if name not in data or (v is None and p.default is not REQUIRED):
+            if p.default is REQUIRED:
+                raise UserError(f"{key}: required")
+            d = copy.deepcopy(p.default)
+            vals[name] = read(p.section, d, key, where) if p.type == "section" and d is not None \
+                else d
+        else:
+            vals[name] = value(p, v, key, where)
+    return cls(**vals)
+
+
+def value(p: Param, v: Any, key: str, where: Any) -> Any:
+    """out: one YAML value checked against its Param."""
+    if p.type == "section":
+        return read(p.section, v, key, where)
+    if p.type == "choice":
+        if v not in p.choices:
+            raise UserError(f"{key}: expected one of {', '.join(map(str, p.choices))}, got "
+                            f"{short(v)}")
+        return v
+    if p.type == "custom":
+        return p.parse(v, key, where)
+    if p.type == "any":
+        return v
+    if p.type == "path":
+        if not isinstance(v, str):
+            raise UserError(f"{key}: expected a file path, got {tname(v)}")
+        return v
+    return check_value(v, key, p, where)
+
+
+def rows(cls: type, prefix: str = "") -> list[tuple[str, Param]]:
+    """out: (dotted key, Param) of every field of a section, nested sections expanded."""
+    out = []
+    for name, p in params_of(cls).items():
+        key = f"{prefix}{name}"
+        out.append((key, p))
+        if p.type == "section":
+            out += rows(p.section, f"{key}.")
+    return out
 
 
 def tname(v: Any) -> str:

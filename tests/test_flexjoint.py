@@ -295,3 +295,31 @@ def test_package_plants_agree_with_the_equations():
             ref.step(10)
             worst = max(worst, float(np.abs(plant.link_angles() - ref.link_angles()).max()))
         assert not plant.unstable() and worst <= TRAJECTORY_ATOL
+
+
+# --- issue 11, Show 4: check-model and every built-in observer kind ------------------------
+
+def test_check_model_passes_on_the_single_flexible_joint():
+    from conftest import run_cli
+
+    proc = run_cli("check-model", str(ROOT / "assets" / "flexjoint.xml"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "rank 4 (need 4)" in proc.stdout and "dynamics match" in proc.stdout
+
+
+def test_its_scenario_runs_every_built_in_observer_kind():
+    from tdo_mj import registry, runner, scenario
+
+    sc = scenario.load(ROOT / "scenarios" / "flexjoint-iolc.yaml")
+    builtin = {k for k in registry.kinds("observer") if k != "plugin"}
+    assert {v.observer.kind for v in sc.variants} == builtin
+    traces = runner.run(sc)
+    actual = traces["actual"]
+    assert actual.status == "complete" and actual.y_true.shape[1] == 1
+    # true states + exact IOLC: the link follows the reference model up to the zero-order
+    # hold — u is held for L while a(x) moves with the 500 rad/s spring mode (ωL = 0.5), which
+    # gives a 15 % overshoot (measured: max |y − y_d| = 0.094 rad on the 0.5 rad step). A
+    # wrong canonical map or input gain diverges or misses by the whole step.
+    assert np.abs(actual.y_true[:, 0] - actual.y_d[:, 0, 0]).max() < 0.15
+    for name, tr in traces.items():
+        assert tr.n_written > 0 and tr.z_hat.shape[1] == 4, name

@@ -60,7 +60,7 @@ def test_batched_equals_single_runs(base, over, rtol, tmp_path):
             s = runner.run_variant(sc, v)
             assert (b.n_written, b.diverged, b.diverged_at) == (s.n_written, s.diverged,
                                                                s.diverged_at), vname
-            exact = rtol == 0.0 or (v.observer.kind != "oracle" and sc.controller != "iolc")
+            exact = rtol == 0.0 or (v.observer.kind != "oracle" and sc.controller.kind != "iolc")
             if s.diverged:  # an unstable loop amplifies round-off: compare the first half
                 n = s.n_written // 2
             else:
@@ -125,7 +125,7 @@ def test_monte_carlo_is_seeded_and_in_range(tmp_path):
     va = [m.values for m in a.members]
     assert va == [m.values for m in b.members] and len(va) == 6
     assert all(0.7 <= v["controller.model_scale"] <= 1.3 for v in va)
-    assert {m.sc.counts_per_rev for m in a.members} <= {1024, 4096}
+    assert {m.sc.sensor.resolver.counts_per_rev for m in a.members} <= {1024, 4096}
 
 
 def test_interrupted_sweep_resumes(tmp_path):

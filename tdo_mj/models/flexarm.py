@@ -5,6 +5,7 @@ angles), output ``y = [x1, x2]``, input ``u = [u1, u2]`` motor torques.
 All functions here are pure and work on arrays with the state on the last axis.
 """
 
+import math
 from dataclasses import dataclass, fields, replace
 
 import mujoco
@@ -164,14 +165,22 @@ def input_gain(p: FlexArmParams):
     """in: the controller's model (fields floats, or (B,) arrays for B lanes).  out: y (B, 2)
     ↦ b̄(y) (B, 2) = [k1/(h3 M(x2)), h1 k2/h4] — what IOLTDC divides by and the input-aware
     TDO multiplies u by (docs/theory.md §3, §6). Written into one reused buffer: copy to keep.
-    The arithmetic is ``(k1/h3) / (h5 + (h2·c)·c)`` with ``c = cos x2``, in this order for
-    every lane count, so a batched lane equals its single run to the bit."""
-    num = np.asarray(p.k1 / p.h3, float)
-    h5, h2 = np.asarray(p.h5, float), np.asarray(p.h2, float)
-    b2 = np.asarray(p.h1 * p.k2 / p.h4, float)
+    The arithmetic is ``(k1/h3) / (h5 + (h2·c)·c)`` with ``c = cos x2`` for every lane
+    count (one lane in Python floats, as fast as a scalar loop), so a batched lane equals
+    its single run to the bit."""
+    num, h5, h2 = p.k1 / p.h3, p.h5, p.h2
+    b2 = p.h1 * p.k2 / p.h4
     out: dict[int, np.ndarray] = {}
+    scalar = np.ndim(num) == 0
+    one = np.zeros((1, 2))
+    if scalar:
+        one[0, 1] = b2
 
     def b(y: np.ndarray) -> np.ndarray:
+        if scalar and len(y) == 1:
+            c = math.cos(y[0, 1])
+            one[0, 0] = num / (h5 + h2 * c * c)
+            return one
         buf = out.get(len(y))
         if buf is None:
             buf = out[len(y)] = np.zeros((len(y), 2))

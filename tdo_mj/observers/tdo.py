@@ -80,6 +80,9 @@ class TimeDelayObserver:
         self._M = np.stack([tdo_matrix(Kl[b], al[b], self.L, np.zeros((q, p)))
                             for b in range(B)])
         self._ns = ns = sum(n + 1 for n in self.degrees)
+        if p != q and input_gain is not None:
+            raise ValueError(f"the input-aware TDO needs one input per output (q = p), got "
+                             f"q = {q}, p = {p}")
         self._S = np.zeros((B, ns + q + p))
         self._O = np.zeros((B, ns + q))
         blocks = np.concatenate([[0], np.cumsum([n + 2 for n in self.degrees])])
@@ -99,9 +102,16 @@ class TimeDelayObserver:
         self._Sv = self._S[:, :, None]
         self._Ov = self._O[:, :, None]
         self._LB = np.zeros((B, q))
+        shape = self._M.shape  # flat indices of b̄'s entries, lane-major like b (B, q)
+        lane = np.arange(B)[:, None]
+        self._flat_top = np.ravel_multi_index((lane, self._rows_top, self._ucols), shape).ravel()
+        self._flat_d = np.ravel_multi_index((lane, self._i_d, self._ucols), shape).ravel()
         self.z_hat = np.zeros((B, sum(self.degrees)))
         self.d_hat = np.zeros((B, q))
         self.a_hat = np.zeros((B, q))
+        # one lane: 1-D views of the same buffers (a scalar loop's cost, the same numbers)
+        self._1 = (self._M[0], S0 := self._S[0], self._O[0], S0[:ns], S0[ns:ns + q],
+                   S0[ns + q:], self.z_hat[0], self.d_hat[0], self.a_hat[0]) if B == 1 else None
 
     def reset(self, y0: np.ndarray, x: np.ndarray | None = None, *,
               z0: np.ndarray | None = None) -> None:
@@ -131,13 +141,20 @@ class TimeDelayObserver:
         if self.input_gain is not None:
             b = self.input_gain(S[:, self._ys])  # at y(k−1), (B, q)
             np.multiply(b, self.L, out=self._LB)
-            self._M[:, self._rows_top, self._ucols] = self._LB
-            self._M[:, self._i_d, self._ucols] = b
+            self._M.put(self._flat_top, self._LB)
+            self._M.put(self._flat_d, b)
+        if self._1 is not None:  # one lane
+            M0, S0, O0, s_state, s_y, s_u, z, d, a = self._1
+            s_u[:] = u_prev[0]
+            np.dot(M0, S0, out=O0)
+            O0.take(self._i_state, out=s_state)
+            s_y[:] = y[0]
+            O0.take(self._i_z, out=z)
+            O0.take(self._i_d, out=d)
+            O0.take(self._i_a, out=a)
+            return
         S[:, self._ns + self.q:] = u_prev
-        if self.lanes == 1:
-            np.dot(self._M[0], S[0], out=O[0])
-        else:
-            np.matmul(self._M, self._Sv, out=self._Ov)
+        np.matmul(self._M, self._Sv, out=self._Ov)
         O.take(self._i_state, axis=1, out=S[:, :self._ns])
         S[:, self._ys] = y
         O.take(self._i_z, axis=1, out=self.z_hat)

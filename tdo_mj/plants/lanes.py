@@ -39,9 +39,11 @@ class One:
         self.plant.set_torque(u[0])
         self.plant.step(n_sub)
 
-    def unstable(self) -> np.ndarray:
-        self._bad[0] = self.plant.unstable()
-        return self._bad
+    def unstable(self) -> np.ndarray | None:
+        if self.plant.unstable():
+            self._bad[0] = True
+            return self._bad
+        return None
 
 
 class MujocoBatch:
@@ -81,8 +83,9 @@ class MujocoBatch:
             self.batch.step(ids=lanes, nstep=n_sub)
             self._t_expected[lanes] += n_sub * self._dt
 
-    def unstable(self) -> np.ndarray:
-        return self.time < self._t_expected  # MuJoCo reset it after a blow-up
+    def unstable(self) -> np.ndarray | None:
+        bad = self.time < self._t_expected  # MuJoCo reset it after a blow-up
+        return bad if bad.any() else None
 
 
 class AnalyticLanes:
@@ -117,5 +120,6 @@ class AnalyticLanes:
             x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         self._x[ia] = x
 
-    def unstable(self) -> np.ndarray:
-        return ~np.isfinite(self._x).all(axis=1)
+    def unstable(self) -> np.ndarray | None:
+        bad = ~np.isfinite(self._x).all(axis=1)
+        return bad if bad.any() else None

@@ -27,8 +27,8 @@ from tdo_mj.trace import Trace
 
 def header(sc: Scenario) -> dict[str, str]:
     """out: what every recording of ``sc`` carries about its origin (strings)."""
-    return {"scenario": sc.name, "kind": sc.kind, "seed": str(sc.seed), "L": repr(1.0 / sc.rate),
-            "backend": sc.backend, "controller": sc.controller,
+    return {"scenario": sc.name, "kind": sc.kind, "seed": str(sc.seed), "L": repr(sc.L),
+            "backend": sc.plant.backend, "controller": sc.controller.kind,
             "scenario_file": str(sc.path or ""), "scenario_yaml": sc.source,
             "tdo_mj_version": __version__, "mujoco_version": mujoco.__version__,
             "numpy_version": np.__version__, "python_version": platform.python_version(),
@@ -50,10 +50,10 @@ class Recorder:
             shutil.rmtree(self.tmp)
         self.tmp.mkdir(parents=True)
         self.header = header(sc)
-        draw = MujocoPlant(sc.model)  # its own MjData, for forward kinematics only
+        draw = MujocoPlant(sc.plant.model)  # its own MjData, for forward kinematics only
         self._shapes = shapes(draw.model)
         self._poses = draw.body_poses
-        self.pose_every = max(1, round(sc.rate / pose_rate)) if pose_rate > 0 else 1 << 62
+        self.pose_every = max(1, round(sc.control.rate / pose_rate)) if pose_rate > 0 else 1 << 62
         self.decimate, self.mcap = decimate, mcap
         self.rrd = (RrdScenarioWriter(self.tmp / f"{sc.name}.rrd", self.header,
                                       [v.name for v in sc.variants], self._shapes, self._poses,

@@ -164,9 +164,10 @@ def _likely_reasons(runs, region) -> str:
 def _scenario_quantum(sc) -> float | None:
     from tdo_mj.sensors import quantum
 
-    if sc.counts_per_rev is None:
+    res = sc.sensor.resolver
+    if res is None:
         return None
-    return float(quantum(sc.counts_per_rev, sc.gear, sc.side)[0])
+    return float(quantum(res.counts_per_rev, res.gear, res.side)[0])
 
 
 def _g(v, unit="") -> str:

@@ -32,7 +32,6 @@ class _Recorded:
         self.tr, self.k = tr, 0
         self.n_state = tr.x.shape[1]
         self.physics_dt = float(tr.t[1] - tr.t[0]) if len(tr.t) > 1 else 1.0
-        self._bad = np.zeros(1, bool)
 
     def reset(self, x0: np.ndarray) -> None:
         self.k = 0
@@ -44,8 +43,8 @@ class _Recorded:
     def apply(self, u: np.ndarray, n_sub: int, lanes=None) -> None:
         self.k += 1
 
-    def unstable(self) -> np.ndarray:
-        return self._bad
+    def unstable(self) -> None:
+        return None
 
 
 class _Replay:

@@ -78,7 +78,7 @@ def _close(a, b, rel, absl) -> bool:
 
 
 def _steps(run: Run) -> list[float]:
-    t = run.sc.reference.get("target")
+    t = run.sc.reference.target
     y0 = next(iter(run.traces.values())).y_true[0]
     return [abs(t[i] - y0[i]) for i in range(2)]
 

@@ -37,7 +37,7 @@ def shards(sw: Sweep, done: set[Lane] = frozenset(), size: int = SHARD) -> list[
     out = []
     for lanes in groups.values():
         sc = sw.members[lanes[0].member].sc
-        n_ticks = round(sc.duration * sc.rate) + 1
+        n_ticks = sc.N
         fit = max(1, int(BATCH_BYTES // (n_ticks * ROW_BYTES)))  # long runs: fewer lanes
         step = min(size, fit)
         out += [lanes[i:i + step] for i in range(0, len(lanes), step)]
@@ -57,7 +57,7 @@ def run_shard(sw: Sweep, lanes: list[Lane], nthread: int = 0) -> list[dict]:
 
 def row(sw: Sweep, ln: Lane, sc: Scenario, tr: Trace) -> dict:
     """out: a lane's row: member, variant, axis values, status flags, flattened metrics."""
-    m = metrics.metrics(tr, sc.kind, sc.reference.get("target"))
+    m = metrics.metrics(tr, sc.kind, sc.reference.target)
     r = {"member": ln.member, "variant": ln.variant}
     r.update({f"axis:{k}": v for k, v in sw.members[ln.member].values.items()})
     r.update({"status": tr.status, "diverged": m["diverged"], "diverged_at": m["diverged_at"]})

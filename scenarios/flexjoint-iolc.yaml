@@ -1,0 +1,24 @@
+# The single-link flexible-joint arm (docs/theory.md §10; assets/README.md): the classic
+# benchmark of the flexible-joint literature, SISO, relative degree 4, fastest mode
+# sqrt(k/I + k/J) = 500 rad/s (ωL = 0.5 at 1 kHz) — as stiff, for the loop, as the arm.
+name: flexjoint-iolc
+description: IOLC on the single flexible joint, lifting the link from horizontal by
+  0.5 rad; true states vs the TDO (paper form and input-aware, gains designed from error
+  poles) vs numerical differentiation.
+plant: {model: ../assets/flexjoint.xml, backend: mujoco, physics_dt: 0.0001}
+initial_state: rest           # link horizontal (q1 = π/2), the spring holding m g l
+duration: 2.0
+control: {rate: 1000}
+reference: {kind: step, target: [2.0708], model_poles: [-20, -20, -20, -20]}
+sensor: {resolver: {counts_per_rev: 4096, side: joint}, seed: 0}
+# IOLC on the controller's model (exact here); tracking poles equal to the reference model's.
+# (IOLTDC with true states is marginal on this robot at 1 kHz: `tdo-mj analyze` gives a
+# spectral radius of 1.0003 at the target.)
+controller: {kind: iolc, poles: [-20, -20, -20, -20]}
+divergence: {max_abs_state: 1.0e4}
+variants:
+  - {name: actual, observer: {kind: oracle}}
+  # error poles −300 −100 −60 −40 −20 rad/s (docs/theory.md §4.3), the first solution
+  - {name: tdo, observer: {kind: tdo, gains: {poles: [[-300, -100, -60, -40, -20]]}}}
+  - {name: tdo-ia, observer: {kind: tdo-ia, gains: {poles: [[-300, -100, -60, -40, -20]]}}}
+  - {name: numdiff, observer: {kind: numdiff}}
