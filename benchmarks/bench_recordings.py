@@ -12,7 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdo_mj import run_cmd
+from tdo_mj import service
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ROOT / "scenarios" / "flexarm-ioltdc-error30.yaml"  # two variants run all 3 s
@@ -26,7 +26,7 @@ def measure(path: Path, repeats: int = 3) -> dict:
             for rec in (False, True):
                 out = Path(tmp) / f"{int(rec)}-{i}"
                 t0 = time.perf_counter()
-                sc, traces, _ = run_cmd.run_scenario(path, out, progress=False, rrd=rec,
+                sc, traces, _ = service.run_scenario(path, out, progress=False, rrd=rec,
                                                      mcap=rec)
                 best[rec] = min(best[rec], time.perf_counter() - t0)
                 if rec:

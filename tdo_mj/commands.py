@@ -2,8 +2,13 @@
 
 import argparse
 import json
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tdo_mj.errors import UserError
+
+if TYPE_CHECKING:
+    from tdo_mj.scenario import Scenario
 
 
 def _design_gains(args: argparse.Namespace) -> int:
@@ -33,13 +38,13 @@ def add_design_gains(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from tdo_mj import run_cmd
+    from tdo_mj import service
 
     if args.pose_rate < 0:
         raise UserError(f"--pose-rate: must be ≥ 0, got {args.pose_rate:g}")
-    sc, _, doc = run_cmd.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
+    sc, _, doc = service.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
                                       mcap=not args.no_mcap, pose_rate=args.pose_rate)
-    run_cmd.print_table(sc, doc)
+    print_table(sc, doc)
     d = f"{args.out}/{sc.name}"
     files = ["metrics.json"] + ([] if args.no_rrd else [f"{sc.name}.rrd"]) + (
         [] if args.no_mcap else [f"{v}.mcap" for v in doc["variants"]])
@@ -128,11 +133,9 @@ def add_view(sub: argparse._SubParsersAction) -> None:
 
 
 def _golden(args: argparse.Namespace) -> int:
-    from tdo_mj import run_cmd
+    from tdo_mj import service
 
-    for s in args.scenarios:
-        sc, _, doc = run_cmd.run_scenario(s, args.out, progress=False, rrd=False,
-                                          pose_rate=0.0, decimate=args.decimate)
+    for sc, doc in service.golden(args.scenarios, args.out, args.decimate):
         print(f"{args.out}/{sc.name}/: " + ", ".join(
             f"{v} ({m['status']})" for v, m in doc["variants"].items()))
     return 0
@@ -147,10 +150,9 @@ def add_golden(sub: argparse._SubParsersAction) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from tdo_mj import analysis, scenario
+    from tdo_mj import service
 
-    sc = scenario.load(args.scenario)
-    res = analysis.analyze(sc)
+    sc, res = service.analyze(args.scenario)
     if args.json:
         print(json.dumps({"scenario": sc.name, "results": [r.as_json() for r in res],
                           "prediction": {r.variant: ("stable" if r.stable else "unstable")
@@ -204,12 +206,11 @@ def _report(args: argparse.Namespace) -> int:
         raise UserError("report: plotting needs the report extra: pip install 'tdo-mj[report]'")
     if not 0 < args.duration_scale <= 1:
         raise UserError(f"--duration-scale: must be in (0, 1], got {args.duration_scale:g}")
-    from tdo_mj.reproduce import document
+    from tdo_mj import service
 
-    grid = document.FULL_GRID if args.grid is None else tuple(args.grid)
-    if any(g <= 0 for g in grid):
+    if args.grid is not None and any(not g > 0 for g in args.grid):
         raise UserError("--grid: scales must be > 0")
-    res = document.build(Path(args.out), args.duration_scale, grid,
+    res = service.report(Path(args.out), args.duration_scale, args.grid,
                          progress=lambda s: print(f"  {s}", file=sys.stderr))
     for v in res["verdicts"]:
         print(f"claim {v.claim}: {v.verdict}")
@@ -229,11 +230,11 @@ def add_report(sub: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from tdo_mj.sweep import command
+    from tdo_mj import service
 
-    res = command.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
+    res = service.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
                             args.threads)
-    command.print_summary(res)
+    print_summary(res)
     return 0
 
 
@@ -253,3 +254,55 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
 
 REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden, add_analyze,
                   add_report, add_sweep]
+
+
+def print_table(sc: "Scenario", doc: dict) -> None:
+    """in: a scenario and its metrics document.  Prints one row per variant."""
+    outs = sc.robot.outputs
+    zn = sc.robot.z_names
+    hdr = f"{'variant':<14}{'status':<16}" + "".join(
+        f"{o + ' rms':>12}{'ovs %':>9}{'settle s':>9}" for o in outs) + "".join(
+        f"{'e(' + z + ')':>11}" for z in zn[1::2]) + f"{'u peak':>20}"
+    print(f"\n{sc.name}: {sc.controller.kind}, {sc.plant.backend} backend, {sc.duration:g} s, "
+          f"seed {sc.seed}")
+    print(hdr)
+    for name, m in doc["variants"].items():
+        st = f"diverged@{m['diverged_at']:.3f}s" if m["diverged"] else m.get("status", "ok")
+        st = "ok" if st == "complete" else st
+        row = f"{name:<14}{st:<16}"
+        for o in outs:
+            t = m["tracking"][o]
+            row += f"{_g(t['rms']):>12}{_g(t.get('overshoot_pct')):>9}" \
+                   f"{_g(t.get('settling_time_s')):>9}"
+        for z in zn[1::2]:
+            row += f"{_g(m['estimation_rms'][z]):>11}"
+        row += f"{'/'.join(_g(u) for u in m['u_peak']):>20}"
+        print(row)
+
+
+def _g(v) -> str:
+    return "-" if v is None else f" {v:.3g}"
+
+
+def print_summary(res: dict) -> None:
+    """in: :func:`tdo_mj.service.run_sweep`'s result.  Prints the run count and the metric
+    by axis level."""
+    from tdo_mj.sweep import output as sweep_output
+
+    sw, rows = res["sweep"], res["rows"]
+    div = sum(bool(r["diverged"]) for r in rows)
+    print(f"{sw.name}: {len(sw.members)} members × {len(rows) // max(len(sw.members), 1)} "
+          f"variant(s) = {len(rows)} runs, {div} diverged"
+          + (f" ({res['resumed']} resumed)" if res["resumed"] else ""))
+    m = sw.metric
+    for a in sw.axes:
+        print(f"\n{m} by {a.path} (mean over completed runs; diverged/total):")
+        summ = sweep_output.summary(rows, [a.path])[a.path]
+        for var, levels in summ.items():
+            cells = []
+            for lv, s in levels.items():
+                v = s.get(m)
+                cells.append(f"{lv}: {'—' if v is None else format(v['mean'], '.3g')} "
+                             f"({s['diverged']}/{s['n']})")
+            print(f"  {var:<10} " + "   ".join(cells))
+    print(f"\nwrote {res['folder']}/: " + ", ".join(str(Path(f).name) for f in res["files"]))

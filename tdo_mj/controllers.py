@@ -162,7 +162,7 @@ def _pole_scale_axis(entry: dict, value, where) -> dict:
 
 
 def _limit(params: list[dict], ctx):
-    lims = [ctx.extra["torque_limit"][i] for i in range(ctx.lanes)]
+    lims = ctx.torque_limits
     if all(lim is None for lim in lims):
         return None
     return np.array([[np.inf] * ctx.q if lim is None else lim for lim in lims])

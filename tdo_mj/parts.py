@@ -100,8 +100,9 @@ class Context:
     """What a part's builder is given, besides its own parameters (one per lane).
 
     ``model_params`` are the controller's model (modelling error applied), one set per lane,
-    and ``model`` the same stacked (fields (B,) arrays); ``true_params`` are the plant's own
-    (shared by the lanes). A model-free part ignores all three."""
+    and ``model`` the same stacked (fields (B,) arrays; for one lane the set itself);
+    ``true_params`` are the plant's own (shared by the lanes). A model-free part ignores all
+    three. ``torque_limits`` holds each lane's ``control.torque_limit`` (None: none)."""
 
     robot: Robot
     L: float
@@ -110,7 +111,13 @@ class Context:
     model_params: list[Params]
     model: Params
     base: Any = None  # the scenario's folder (plug-in modules are looked up there first)
-    extra: dict = field(default_factory=dict)
+    torque_limits: list = field(default_factory=list)
+
+    def lane(self, i: int) -> "Context":
+        """out: lane i's context, for a part built one lane at a time."""
+        mp = self.model_params[i]
+        return Context(self.robot, self.L, 1, self.true_params, [mp], mp, self.base,
+                       self.torque_limits[i:i + 1])
 
     @property
     def q(self) -> int:

@@ -177,8 +177,7 @@ def _check_plugin(role: str):
             given = parse_params(Kind(role, "plugin", "", tuple(declared), None), given,
                                  f"{path}.params", where)
         r = where.robot  # built once for one lane now, so bad params stop the run before it starts
-        probe = Context(r, where.L, 1, r.paper, [r.paper], r.paper, where.base,
-                        {"torque_limit": [None]})
+        probe = Context(r, where.L, 1, r.paper, [r.paper], r.paper, where.base, [None])
         guarded(f"{path}.params", _construct, cls, probe, given, f"{path}")
         return {**params, "params": given, "cls": cls}
 
@@ -198,11 +197,8 @@ def _build(role: str):
         cls = params[0]["cls"]
         if getattr(cls, "lanes", False):
             return guarded(path, _construct, cls, ctx, params[0]["params"], role)
-        one = [Context(ctx.robot, ctx.L, 1, ctx.true_params, [mp], mp, ctx.base,
-                       {k: [v[i]] for k, v in ctx.extra.items()})
-               for i, mp in enumerate(ctx.model_params)]
-        parts = [guarded(path, _construct, cls, c, p["params"], role)
-                 for c, p in zip(one, params, strict=True)]
+        parts = [guarded(path, _construct, cls, ctx.lane(i), p["params"], role)
+                 for i, p in enumerate(params)]
         wrap = (PerLaneObserver(parts, ctx.robot.nz, ctx.q, path) if role == "observer"
                 else PerLaneController(parts, ctx.q, path))
         wrap.name = cls.__name__
@@ -254,11 +250,11 @@ for _role in ("observer", "controller"):
                    Param("params", "keyword arguments of its constructor", type="mapping",
                          default=None)),
                   _build(_role), check=_check_plugin(_role), label=lambda p: p["class"],
-                  batch_key=lambda p: (p["class"],), linearisable=True))
+                  batch_key=lambda p: (p["class"],)))
 register(Kind("controller", "callback", "a plain function law(k, t, obs, yd, y, u) that "
               "writes the torques into u (one lane at a time)",
               (Param("callback", "'module:function'", type="string"),
                Param("poles", "not used by the law (accepted so that older scenarios run)",
                      type="numbers", default=None)),
               _build_callback, check=_check_callback, label=lambda p: p["callback"],
-              batch_key=lambda p: (p["callback"],), linearisable=False))
+              batch_key=lambda p: (p["callback"],)))

@@ -58,7 +58,6 @@ class Kind:
     label: Callable[[dict], str] = lambda p: ""
     batch_key: Callable[[dict], tuple] = lambda p: ()
     for_robot: Callable[[Robot], bool] = lambda r: True
-    linearisable: bool = True
 
 
 OBSERVERS: dict[str, Kind] = {}

@@ -95,7 +95,7 @@ def build(lanes: list[tuple[Scenario, Variant]], nthread: int = 0,
     model = model_params[0] if B == 1 else stack_params(model_params)  # one lane: floats
     ctx = Context(robot, L, B, true_params, model_params, model,
                   sc0.path.parent if sc0.path else None,
-                  {"torque_limit": [sc.control.torque_limit for sc, _ in lanes]})
+                  [sc.control.torque_limit for sc, _ in lanes])
     okind = registry.kinds("observer")[v0.observer.kind]
     ckind = registry.kinds("controller")[sc0.controller.kind]
     obs = okind.build([v.observer.params for _, v in lanes], ctx)

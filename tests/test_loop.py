@@ -55,7 +55,8 @@ def test_noise_is_seeded():
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_same_scenario_and_seed_bit_identical(path, tmp_path):
-    p = _short(path, tmp_path, 0.2, **{"sensor.noise_std": [1e-4, 1e-4]})
+    q = scenario.load(path).robot.q
+    p = _short(path, tmp_path, 0.2, **{"sensor.noise_std": [1e-4] * q})
     a = runner.run(scenario.load(p))
     b = runner.run(scenario.load(p))
     for name in a:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import run_cmd
+from tdo_mj import service
 from tdo_mj.record import assert_traces_close, load, mcapio, protoschema
 from tdo_mj.record.layout import GROUPS, columns
 
@@ -24,7 +24,7 @@ def arm_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("arm")
     p = short_scenario(SCEN / "flexarm-ioltdc-paper.yaml", tmp, 1.3,
                        **{"sensor.noise_std": [1e-4, 1e-4]})
-    sc, traces, _ = run_cmd.run_scenario(p, tmp / "out", progress=False)
+    sc, traces, _ = service.run_scenario(p, tmp / "out", progress=False)
     return sc, traces, tmp / "out" / sc.name
 
 

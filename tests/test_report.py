@@ -44,6 +44,11 @@ def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     assert "2^10" in text and "2^20" in text  # resolution sweep from 2^10 to 2^20
     for f in FIGURES:
         assert f"]({f})" in text, f"REPORT.md does not show {f}"
+    # the stability map is computed: the paper's point has a finite radius, the grid points
+    # are admissible (a map of NaN — e.g. a gain redesign that silently failed — is caught)
+    radii = re.findall(r"our poles \(1, 1\): radius ([0-9.]+)", text)
+    assert len(radii) == 2 and all(float(r) > 0 for r in radii), radii
+    assert "of 0 admissible" not in text
 
 
 def test_verdicts_follow_the_metrics(quick_report):

@@ -7,8 +7,8 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli
 
-from tdo_mj import runner
-from tdo_mj.sweep import command, spec
+from tdo_mj import runner, service
+from tdo_mj.sweep import spec
 from tdo_mj.sweep.batch import BatchLoop
 
 SCEN = ROOT / "scenarios"
@@ -83,8 +83,8 @@ def test_ray_executor_gives_the_local_table(tmp_path):
     import pyarrow.parquet as pq
 
     f = _sweep(tmp_path, variants=["actual", "tdo-ia"])
-    loc = command.run_sweep(f, tmp_path / "local", quiet=True)
-    ray_ = command.run_sweep(f, tmp_path / "ray", executor="ray", quiet=True)
+    loc = service.run_sweep(f, tmp_path / "local", quiet=True)
+    ray_ = service.run_sweep(f, tmp_path / "ray", executor="ray", quiet=True)
     a = pq.read_table(loc["folder"] / "sweep.parquet")
     b = pq.read_table(ray_["folder"] / "sweep.parquet")
     assert a.num_rows == 8 and a.equals(b)
@@ -132,13 +132,13 @@ def test_interrupted_sweep_resumes(tmp_path):
     import pyarrow.parquet as pq
 
     f = _sweep(tmp_path)
-    full = command.run_sweep(f, tmp_path / "o", quiet=True)
+    full = service.run_sweep(f, tmp_path / "o", quiet=True)
     rows = (full["folder"] / "rows.jsonl").read_text().splitlines()
     assert len(rows) == 1 + 16
     (full["folder"] / "rows.jsonl").write_text("\n".join(rows[:6]) + "\n" + rows[6][:20])
-    again = command.run_sweep(f, tmp_path / "o", quiet=True)
+    again = service.run_sweep(f, tmp_path / "o", quiet=True)
     assert again["resumed"] == 5
-    ref = command.run_sweep(f, tmp_path / "fresh", fresh=True, quiet=True)
+    ref = service.run_sweep(f, tmp_path / "fresh", fresh=True, quiet=True)
     assert pq.read_table(again["folder"] / "sweep.parquet").equals(
         pq.read_table(ref["folder"] / "sweep.parquet"))
 

@@ -90,11 +90,11 @@ def _robustness(out: Path, scale: float) -> dict:
     import tempfile
 
     from tdo_mj.paths import ROOT
-    from tdo_mj.sweep import command
+    from tdo_mj.sweep.run import run_sweep
 
     with tempfile.TemporaryDirectory() as tmp:
-        res = command.run_sweep(ROOT / "sweeps" / f"{SWEEP}.yaml", tmp, quiet=True,
-                                fresh=True, duration_scale=scale, record=False)
+        res = run_sweep(ROOT / "sweeps" / f"{SWEEP}.yaml", tmp, quiet=True,
+                        fresh=True, duration_scale=scale, record=False)
         figs = []
         for f in res["files"]:
             if f.suffix == ".png":

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import yaml
 
-from tdo_mj import analysis, run_cmd, runner, scenario
+from tdo_mj import analysis, runner, scenario, service
 from tdo_mj.paths import SCENARIOS
 
 
@@ -82,7 +82,7 @@ def run_all(duration_scale: float = 1.0, progress: Callable | None = None) -> li
             if progress:
                 progress(f"{case.stem} · {CONFIG_LABEL[(backend, init)]}")
             traces = runner.run(sc)
-            doc = run_cmd.metrics_doc(sc, sc.path, traces)
+            doc = service.metrics_doc(sc, sc.path, traces)
             if backend not in lin_cache:
                 lin_cache[backend] = analysis.analyze(sc)
             out.append(Run(case, (backend, init), sc, traces, doc["variants"],
@@ -116,7 +116,8 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
         for i, so in enumerate(obs_scales):
             for j, scl in enumerate(ctl_scales):
                 try:  # the sweep's derived axes: gains redesigned at the α nearest the paper's
-                    d = spec.apply(d0, {"observer.pole_scale": so, "controller.pole_scale": scl})
+                    d = spec.apply(d0, {"observer.pole_scale": so, "controller.pole_scale": scl},
+                                   folder=base.parent)
                 except UserError:  # the scaled poles admit no gains
                     break
                 sc = scenario.parse(d, base=base.parent, path=base)

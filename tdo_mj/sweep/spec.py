@@ -155,9 +155,11 @@ def derived_axes() -> dict[str, str]:
     return {ax: ", ".join(ks) for ax, ks in out.items()}
 
 
-def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
-    """in: a scenario document, {axis path: value}.  out: a new document with them set; a
-    derived axis is applied by every entry whose kind derives it (the others are kept)."""
+def apply(base: dict, values: dict[str, Any], where: str = "sweep",
+          folder: Path | None = None) -> dict:
+    """in: a scenario document, {axis path: value}, the folder its paths are relative to.
+    out: a new document with them set; a derived axis is applied by every entry whose kind
+    derives it (the others are kept)."""
     d = copy.deepcopy(base)
     derived = derived_axes()
     for path, v in values.items():
@@ -173,7 +175,7 @@ def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
             if kind is None or path not in kind.axes:
                 continue
             try:
-                new = kind.axes[path](e, v, _where_of(d))
+                new = kind.axes[path](e, v, _where_of(d, folder))
             except UserError as err:
                 raise UserError(f"{w}: {err}") from None
             e.clear()
@@ -181,7 +183,7 @@ def apply(base: dict, values: dict[str, Any], where: str = "sweep") -> dict:
     return d
 
 
-def _where_of(d: dict) -> registry.Where:
+def _where_of(d: dict, folder: Path | None = None) -> registry.Where:
     """out: the robot and control period a document's derived axes need."""
     from tdo_mj.models import ROBOTS
     from tdo_mj.plants.mujoco_plant import load_model, model_kind
@@ -189,6 +191,7 @@ def _where_of(d: dict) -> registry.Where:
     model = d.get("plant", {}).get("model")
     if not isinstance(model, str):
         raise UserError("plant.model: expected a file path")
+    model = str(resolve(model, folder))
     kind = _KINDS.get(model) or model_kind(load_model(model), "plant.model")
     _KINDS[model] = kind
     rate = d.get("control", {}).get("rate", 1000.0)

@@ -1,4 +1,6 @@
-"""``tdo-mj sweep FILE [--out DIR] [--executor local|ray] [--address A] [--fresh]``."""
+"""Running a sweep file: members batched (or on Ray), rows appended as shards finish,
+the table, summary and heat maps written (``tdo-mj sweep`` prints :func:`run_sweep`'s
+result)."""
 
 import json
 import sys
@@ -82,7 +84,7 @@ def pick(sw: spec.Sweep, rows: list[dict], which: str | int, variant: str) -> in
 
 
 def _record(sw, rows, folder: Path, variants) -> list[Path]:
-    from tdo_mj import run_cmd
+    from tdo_mj.service import run_scenario
 
     out = []
     chosen = dict.fromkeys(i for i in (pick(sw, rows, w, variants[0]) for w in sw.record)
@@ -94,27 +96,6 @@ def _record(sw, rows, folder: Path, variants) -> list[Path]:
         f = d / f"{m.data['name']}.yaml"
         f.write_text(f"# member {i} of {sw.name}: {json.dumps(m.values)}\n"
                      + yaml.safe_dump(m.data, allow_unicode=True, sort_keys=False))
-        sc, _, _ = run_cmd.run_scenario(f, d, progress=False)
+        sc, _, _ = run_scenario(f, d, progress=False)
         out.append(d / sc.name)
     return out
-
-
-def print_summary(res: dict) -> None:
-    """in: :func:`run_sweep`'s result.  Prints the run count and the metric by axis level."""
-    sw, rows = res["sweep"], res["rows"]
-    div = sum(bool(r["diverged"]) for r in rows)
-    print(f"{sw.name}: {len(sw.members)} members × {len(rows) // max(len(sw.members), 1)} "
-          f"variant(s) = {len(rows)} runs, {div} diverged"
-          + (f" ({res['resumed']} resumed)" if res["resumed"] else ""))
-    m = sw.metric
-    for a in sw.axes:
-        print(f"\n{m} by {a.path} (mean over completed runs; diverged/total):")
-        summ = output.summary(rows, [a.path])[a.path]
-        for var, levels in summ.items():
-            cells = []
-            for lv, s in levels.items():
-                v = s.get(m)
-                cells.append(f"{lv}: {'—' if v is None else format(v['mean'], '.3g')} "
-                             f"({s['diverged']}/{s['n']})")
-            print(f"  {var:<10} " + "   ".join(cells))
-    print(f"\nwrote {res['folder']}/: " + ", ".join(str(Path(f).name) for f in res["files"]))

@@ -1,0 +1,90 @@
+"""The library face of every command: running a scenario, a sweep, an analysis, the
+report, golden traces. The CLI (:mod:`tdo_mj.commands`) only parses arguments, calls these
+and prints; a script or notebook calls them the same way::
+
+    from tdo_mj import service
+    sc, traces, doc = service.run_scenario("scenarios/scara-tdc-paper.yaml", out=None)
+    res = service.run_sweep("sweeps/arm-alpha-noise.yaml", out="logs")
+    sc, lins = service.analyze("scenarios/flexarm-ioltdc-paper.yaml")
+"""
+
+import platform
+from pathlib import Path
+
+import mujoco
+
+from tdo_mj import __version__, interrupt, metrics, runner, scenario
+
+
+def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
+                complete: bool = True) -> dict:
+    """out: the metrics.json document of a run (the variants that ran)."""
+    target = sc.reference.target
+    return {"scenario": sc.name, "seed": sc.seed, "file": str(path), "complete": complete,
+            "versions": {"tdo_mj": __version__, "mujoco": mujoco.__version__,
+                         "python": platform.python_version()},
+            "variants": {name: {"status": tr.status, **metrics.metrics(tr, sc.kind, target)}
+                         for name, tr in traces.items()}}
+
+
+@interrupt.deferred()
+def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
+                 rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
+                 decimate: int = 1) -> tuple[scenario.Scenario, dict, dict]:
+    """in: scenario path, output folder (None: write nothing), which recordings.
+    out: (scenario, traces, metrics document). Validates everything before running or
+    writing. SIGINT/SIGTERM stop the run between two ticks (:mod:`tdo_mj.interrupt`): the
+    folder still gets every tick run so far (marked interrupted) before KeyboardInterrupt
+    propagates."""
+    sc = scenario.load(path)
+    if out is None:
+        traces = runner.run(sc, progress=progress)
+        return sc, traces, metrics_doc(sc, path, traces)
+    from tdo_mj.record.session import Recorder
+
+    rec = Recorder(sc, out, rrd=rrd, mcap=mcap, pose_rate=pose_rate, decimate=decimate)
+    try:
+        runner.run(sc, progress=progress, sink=rec)
+    except BaseException:
+        rec.finish(metrics_doc(sc, path, rec.traces, complete=False))
+        raise
+    doc = metrics_doc(sc, path, rec.traces)
+    rec.finish(doc)
+    return sc, rec.traces, doc
+
+
+def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
+    """in: a scenario path.  out: (the scenario, each variant's loop linearised at its
+    start and target rest points — :func:`tdo_mj.analysis.analyze`)."""
+    from tdo_mj import analysis
+
+    sc = scenario.load(path)
+    return sc, analysis.analyze(sc)
+
+
+def run_sweep(*args, **kwargs) -> dict:
+    """:func:`tdo_mj.sweep.run.run_sweep`: a sweep file run (batched, resumable)."""
+    from tdo_mj.sweep.run import run_sweep as run
+
+    return run(*args, **kwargs)
+
+
+def report(out: str | Path, duration_scale: float = 1.0, grid: tuple | None = None,
+           progress=None) -> dict:
+    """in: an output folder, a duration factor, the stability map's pole scales.  out:
+    :func:`tdo_mj.reproduce.document.build`'s result (verdicts, REPORT.md, figures)."""
+    from tdo_mj.reproduce import document
+
+    grid = document.FULL_GRID if grid is None else tuple(grid)
+    return document.build(Path(out), duration_scale, grid, progress=progress)
+
+
+def golden(paths: list[str | Path], out: str | Path, decimate: int) -> list[tuple]:
+    """in: scenario paths, a folder, keep every decimate-th tick.  out: [(scenario, metrics
+    document)] — decimated MCAP golden traces written to ``out/<name>/``."""
+    res = []
+    for p in paths:
+        sc, _, doc = run_scenario(p, out, progress=False, rrd=False, pose_rate=0.0,
+                                  decimate=decimate)
+        res.append((sc, doc))
+    return res
