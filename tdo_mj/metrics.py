@@ -12,6 +12,12 @@ def _f(v) -> float | None:
     return v if np.isfinite(v) else None
 
 
+def _rms(e: np.ndarray) -> float | None:
+    """out: the RMS of e, None when e is empty (a run stopped before its first tick) or not
+    finite."""
+    return _f(np.sqrt(np.mean(e ** 2))) if e.size else None
+
+
 def step_metrics(t: np.ndarray, y: np.ndarray, y0: float, target: float) -> dict:
     """in: time, output, start, target.  out: overshoot (% of the step), 2 % settling time,
     10–90 % rise time (None where undefined)."""
@@ -36,18 +42,20 @@ def metrics(tr: Trace, kind: str, target: list[float] | None) -> dict:
     tracking = {}
     robot = ROBOTS[kind]
     for i, name in enumerate(robot.outputs):
-        m = {"rms": _f(np.sqrt(np.mean((y[:, i] - yd[:, i]) ** 2)))}
+        m = {"rms": _rms(y[:, i] - yd[:, i])}
         if target is not None:
-            m.update(step_metrics(t, y[:, i], float(tr.y_true[0, i]), target[i]))
+            y0 = float(tr.y_true[0, i]) if n else float("nan")
+            m.update(step_metrics(t, y[:, i], y0, target[i]))
         tracking[name] = m
     est = {}
     with np.errstate(all="ignore"):
         for j, name in enumerate(robot.z_names):
-            est[name] = _f(np.sqrt(np.mean((tr.z_hat[:n, j] - tr.z_true[:n, j]) ** 2)))
+            est[name] = _rms(tr.z_hat[:n, j] - tr.z_true[:n, j])
         d_err = tr.d_hat[1:n] - tr.d_true[1:n]
         for i in range(robot.q):
-            est[f"y{i + 1}_d{robot.order}"] = _f(np.sqrt(np.mean(d_err[:, i] ** 2)))
+            est[f"y{i + 1}_d{robot.order}"] = _rms(d_err[:, i])
+        peak = np.nanmax(np.abs(tr.u[:n]), 0) if n else np.full(tr.u.shape[1], np.nan)
     sim_s = float(t[-1]) if n else 0.0
     return {"diverged": tr.diverged, "diverged_at": tr.diverged_at, "tracking": tracking,
-            "estimation_rms": est, "u_peak": [_f(v) for v in np.nanmax(np.abs(tr.u[:n]), 0)],
+            "estimation_rms": est, "u_peak": [_f(v) for v in peak],
             "realtime_factor": _f(sim_s / tr.wall_s) if tr.wall_s > 0 else None}

@@ -239,7 +239,7 @@ def _robot():
         controllers=("iolc", "ioltdc"), structure=_structure, random_states=_random_states,
         check_states=lambda p: {"paper": PAPER_INITIAL_STATE.copy(),
                                 "rest": static_rest_state(0.0, p)},
-        observability=_observability, decoupled_rotors=True)
+        observability=_observability, decoupled_rotors=True, canonical_a_b=gobcf.v_a_b)
 
 
 ROBOT = _robot()

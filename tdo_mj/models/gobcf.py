@@ -68,7 +68,19 @@ def a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
     Derived by differentiating z14, z24 once more along eq. 25 (the printed eq. 28 is
     garbled; this form is checked against finite differences and complex-step
     derivatives in the tests)."""
-    x1, v1, x2, v2, x3, x4, M, S, C, z13, z23, z14, z24, m = _parts(x, p)
+    return _a_b(_parts(x, p), p)
+
+
+def v_a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """in: x (…, 8).  out: (v(x), a(x), b(x)) in one pass over the shared terms (what the
+    oracle needs each tick), equal to :func:`v` and :func:`a_b` to the bit."""
+    parts = _parts(x, p)
+    x1, v1, x2, v2, _, _, _, _, _, z13, z23, z14, z24, m = parts
+    return (_stack([x1, v1, z13, z14, x2, v2, z23, z24], m), *_a_b(parts, p))
+
+
+def _a_b(parts: tuple, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
+    x1, v1, x2, v2, x3, x4, M, S, C, z13, z23, z14, z24, m = parts
     h1, h2, h3, h4, h6, k1, k2 = p.h1, p.h2, p.h3, p.h4, p.h6, p.k1, p.k2
     a1 = (6 * h2 * C * (v2**2 * z13 + v1 * v2 * z23)
           + h2 * S * (3 * v2 * z14 + 3 * z13 * z23 + v1 * z24 - 4 * v1 * v2**3)

@@ -55,6 +55,7 @@ class Robot:
     check_states: Callable[[Params], dict[str, np.ndarray]]  # open-loop check starts
     observability: Callable[[Params, int], dict] | None = None  # rank test, or None
     decoupled_rotors: bool = False  # check: rotor–link entries of M must vanish
+    canonical_a_b: Callable[[np.ndarray, Params], tuple] | None = None  # (v, a, b) at once
 
     @property
     def q(self) -> int:

@@ -27,6 +27,7 @@ class Oracle:
         self.a_hat = np.zeros((B, robot.q))
         self.x_hat = np.zeros((B, robot.n_state))
         self._x_prev = np.zeros((B, robot.n_state))
+        self._ab: tuple | None = None
 
     def reset(self, y0: np.ndarray, x: np.ndarray | None = None) -> None:
         if x is None:
@@ -41,17 +42,29 @@ class Oracle:
 
     def set_state(self, s: np.ndarray) -> None:
         self._x_prev[:] = s
+        both = self.robot.canonical_a_b
+        self._ab = None if both is None else both(rows(self._x_prev), self.params)[1:]
 
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         if x is None:
             raise ValueError("the oracle needs the true state x")
-        self.d_hat[:] = self.robot.highest_derivative(rows(self._x_prev), rows(u_prev),
-                                                     self.params)
+        if self._ab is not None:  # y⁽ⁿ⁾ = a + b u at x(k−1), a and b kept from that tick
+            a, b = self._ab
+            self.d_hat[:] = a + b * rows(u_prev)
+        else:
+            self.d_hat[:] = self.robot.highest_derivative(rows(self._x_prev), rows(u_prev),
+                                                         self.params)
         self.a_hat[:] = self.d_hat
         self._set_z(x)
 
     def _set_z(self, x: np.ndarray) -> None:
-        self.z_hat[:] = self.robot.canonical(rows(x), self.params)
+        both = self.robot.canonical_a_b
+        if both is not None:  # one pass over the terms v(x) and a(x), b(x) share
+            z, a, b = both(rows(x), self.params)
+            self._ab = (a, b)
+        else:
+            z = self.robot.canonical(rows(x), self.params)
+        self.z_hat[:] = z
         self._x_prev[:] = x
         self.x_hat[:] = x
 

@@ -77,26 +77,28 @@ class TimeDelayObserver:
         self.p = p = q if n_inputs is None else int(n_inputs)
         self.input_gain = input_gain
         self.input_aware = input_gain is not None
-        self._M = np.stack([tdo_matrix(Kl[b], al[b], self.L, np.zeros((q, p)))
-                            for b in range(B)])
         self._ns = ns = sum(n + 1 for n in self.degrees)
+        blocks = np.concatenate([[0], np.cumsum([n + 2 for n in self.degrees])])
+        i_state = np.concatenate([np.arange(b, b + n + 1)
+                                  for b, n in zip(blocks, self.degrees, strict=False)])
+        i_d = blocks[:-1] + np.array(self.degrees) + 1
+        # rows reordered so that O = M S is [the next state (S's own order), d]: one copy
+        # moves the state, d_hat is a view; each row's product is unchanged
+        rows = np.concatenate([i_state, i_d])
+        self._M = np.stack([tdo_matrix(Kl[b], al[b], self.L, np.zeros((q, p)))[rows]
+                            for b in range(B)])
         if p != q and input_gain is not None:
             raise ValueError(f"the input-aware TDO needs one input per output (q = p), got "
                              f"q = {q}, p = {p}")
         self._S = np.zeros((B, ns + q + p))
         self._O = np.zeros((B, ns + q))
-        blocks = np.concatenate([[0], np.cumsum([n + 2 for n in self.degrees])])
-        self._i_state = np.concatenate([np.arange(b, b + n + 1)
-                                        for b, n in zip(blocks, self.degrees, strict=False)])
-        self._i_z = np.concatenate([np.arange(b, b + n)
-                                    for b, n in zip(blocks, self.degrees, strict=False)])
-        self._i_a = blocks[:-1] + np.array(self.degrees)
-        self._i_d = self._i_a + 1
         s0 = np.concatenate([[0], np.cumsum([n + 1 for n in self.degrees])[:-1]])
-        self._i_szs = np.concatenate([np.arange(b, b + n)
+        self._i_szs = np.concatenate([np.arange(b, b + n)  # ẑ in S (and in O)
                                       for b, n in zip(s0, self.degrees, strict=False)])
+        self._i_sa = s0 + np.array(self.degrees)  # â in S (and in O)
+        self._i_d = ns + np.arange(q)  # d in O
         self._z0 = offsets(self.degrees)
-        self._rows_top = np.array([b + n - 1 for b, n in zip(blocks, self.degrees, strict=False)])
+        self._rows_top = self._i_sa - 1
         self._ucols = np.arange(ns + q, ns + q + p)  # b̄ is diagonal: input i on subsystem i
         self._ys = slice(ns, ns + q)
         self._Sv = self._S[:, :, None]
@@ -107,11 +109,12 @@ class TimeDelayObserver:
         self._flat_top = np.ravel_multi_index((lane, self._rows_top, self._ucols), shape).ravel()
         self._flat_d = np.ravel_multi_index((lane, self._i_d, self._ucols), shape).ravel()
         self.z_hat = np.zeros((B, sum(self.degrees)))
-        self.d_hat = np.zeros((B, q))
+        self.d_hat = self._O[:, ns:]  # a view: written by the product itself
         self.a_hat = np.zeros((B, q))
         # one lane: 1-D views of the same buffers (a scalar loop's cost, the same numbers)
         self._1 = (self._M[0], S0 := self._S[0], self._O[0], S0[:ns], S0[ns:ns + q],
-                   S0[ns + q:], self.z_hat[0], self.d_hat[0], self.a_hat[0]) if B == 1 else None
+                   S0[ns + q:], self._O[0, :ns], self.z_hat[0], self.a_hat[0]) \
+            if B == 1 else None
 
     def reset(self, y0: np.ndarray, x: np.ndarray | None = None, *,
               z0: np.ndarray | None = None) -> None:
@@ -144,22 +147,20 @@ class TimeDelayObserver:
             self._M.put(self._flat_top, self._LB)
             self._M.put(self._flat_d, b)
         if self._1 is not None:  # one lane
-            M0, S0, O0, s_state, s_y, s_u, z, d, a = self._1
+            M0, S0, O0, s_state, s_y, s_u, o_state, z, a = self._1
             s_u[:] = u_prev[0]
             np.dot(M0, S0, out=O0)
-            O0.take(self._i_state, out=s_state)
+            s_state[:] = o_state
             s_y[:] = y[0]
-            O0.take(self._i_z, out=z)
-            O0.take(self._i_d, out=d)
-            O0.take(self._i_a, out=a)
+            s_state.take(self._i_szs, out=z)
+            s_state.take(self._i_sa, out=a)
             return
         S[:, self._ns + self.q:] = u_prev
         np.matmul(self._M, self._Sv, out=self._Ov)
-        O.take(self._i_state, axis=1, out=S[:, :self._ns])
+        S[:, :self._ns] = O[:, :self._ns]
         S[:, self._ys] = y
-        O.take(self._i_z, axis=1, out=self.z_hat)
-        O.take(self._i_d, axis=1, out=self.d_hat)
-        O.take(self._i_a, axis=1, out=self.a_hat)
+        S.take(self._i_szs, axis=1, out=self.z_hat)
+        S.take(self._i_sa, axis=1, out=self.a_hat)
 
 
 # --- The scenario kinds 'tdo' (the paper's form) and 'tdo-ia' (input-aware) ----------------
