@@ -49,8 +49,7 @@ def main() -> None:
     t0 = time.perf_counter()
     single = [runner.run_variant(sc, v) for sc, v in lanes]
     t_single = time.perf_counter() - t0
-    sim = sum(tr.n_written for tr in single) * lanes[0][0].duration / (
-        round(lanes[0][0].duration * lanes[0][0].rate) + 1)
+    sim = sum(tr.n_written for tr in single) * lanes[0][0].L
     div = sum(tr.diverged for tr in single)
     assert div == sum(tr.diverged for tr in batched)
     print(f"256 members × {DURATION:g} s (1 physics step per period, implicitfast), "

@@ -83,6 +83,7 @@ def chain_ioltdc_map(lam: float, K: np.ndarray, alpha: float, L: float, *, z_tru
 
 
 def spectral_radius(J: np.ndarray) -> float:
+    """in: a square matrix.  out: its largest eigenvalue modulus."""
     return float(np.abs(np.linalg.eigvals(J)).max())
 
 
@@ -146,6 +147,8 @@ class LoopMap:
         return s[:nx], s[nx:nx + no], s[nx + no:nx + no + nc], s[nx + no + nc:]
 
     def tick(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """in: the loop state s = [x, observer state, controller state, u(k−1)], the
+        reference row yd (q, n + 1).  out: s(k+1), by the loop's own tick."""
         x, so, scl, u_prev = self._split(s)
         lp = self.loop
         self.parts.plant.reset(x[None])
@@ -195,6 +198,9 @@ class LoopMap:
         return _central_jacobian(lambda z: self.tick(z, yd), s, 1e-6)
 
     def linearise(self, y: np.ndarray, point: str) -> Linearisation:
+        """in: an output y (q,) to rest at, a label.  out: the loop's rest state there
+        (damped Newton on tick(s) = s, from the static guess) and the eigenvalues of the
+        one-tick Jacobian at it."""
         s, yd = self.rest(np.asarray(y, float))
         scale = np.maximum(1.0, np.abs(s))
         def res(s):

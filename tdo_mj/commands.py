@@ -5,6 +5,8 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from tdo_mj.errors import UserError
 
 if TYPE_CHECKING:
@@ -259,10 +261,12 @@ REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden, add
 def print_table(sc: "Scenario", doc: dict) -> None:
     """in: a scenario and its metrics document.  Prints one row per variant."""
     outs = sc.robot.outputs
-    zn = sc.robot.z_names
+    r = sc.robot  # the first derivative of each output: its velocity estimate
+    zn = [r.z_names[o + 1] for o, n in zip(np.cumsum((0, *r.degrees[:-1])), r.degrees,
+                                           strict=True) if n > 1]
     hdr = f"{'variant':<14}{'status':<16}" + "".join(
         f"{o + ' rms':>12}{'ovs %':>9}{'settle s':>9}" for o in outs) + "".join(
-        f"{'e(' + z + ')':>11}" for z in zn[1::2]) + f"{'u peak':>20}"
+        f"{'e(' + z + ')':>11}" for z in zn) + f"{'u peak':>20}"
     print(f"\n{sc.name}: {sc.controller.kind}, {sc.plant.backend} backend, {sc.duration:g} s, "
           f"seed {sc.seed}")
     print(hdr)
@@ -274,7 +278,7 @@ def print_table(sc: "Scenario", doc: dict) -> None:
             t = m["tracking"][o]
             row += f"{_g(t['rms']):>12}{_g(t.get('overshoot_pct')):>9}" \
                    f"{_g(t.get('settling_time_s')):>9}"
-        for z in zn[1::2]:
+        for z in zn:
             row += f"{_g(m['estimation_rms'][z]):>11}"
         row += f"{'/'.join(_g(u) for u in m['u_peak']):>20}"
         print(row)

@@ -84,7 +84,8 @@ class Loop:
         return self._Y[:, k] if self._ref is None else self._Y[self._ref, k]
 
     def start(self) -> None:
-        """Every lane at x0, the controller reset (the observer resets at tick 0)."""
+        """in: nothing.  out: every lane at x0, the controller reset, u(−1) = 0 (the
+        observer resets from the first measurement, at tick 0)."""
         self.parts.plant.reset(self.parts.x0)
         self.parts.controller.reset()
         self.u_prev[:] = 0.0
@@ -166,9 +167,10 @@ class Loop:
                         self._flush(sink, ka, k0)
                         if on_block is not None:
                             on_block(k0, p.N)
-            except BaseException:
-                for i in np.nonzero(self.active)[0]:
-                    self.traces[i].status = "interrupted"
+            except BaseException as e:  # a stop, or a part that failed: the lanes still
+                status = "interrupted" if isinstance(e, KeyboardInterrupt) else "failed"
+                for i in np.nonzero(self.active)[0]:  # running say so
+                    self.traces[i].status = status
                 raise
             finally:
                 self._finish(sink, k0, time.perf_counter() - t0)
@@ -177,8 +179,9 @@ class Loop:
     def _flush(self, sink, k0: int, k1: int) -> None:
         for i, tr in enumerate(self.traces):
             n = min(k1, int(self.n_written[i]))
-            if n > k0 and self.parts.fill_truth:
-                fill_truth(self.parts.robot, self.parts.true_params, tr, k0, n)
+            if n > k0:
+                if self.parts.fill_truth:
+                    fill_truth(self.parts.robot, self.parts.true_params, tr, k0, n)
                 if sink is not None:
                     sink.write(tr, k0, n)
 
@@ -195,8 +198,9 @@ class Loop:
 
 
 def fill_truth(robot: Robot, params: Params, tr: Trace, k0: int, k1: int) -> None:
-    """Rows [k0, k1) of a trace: the true canonical states from x(k), the true y⁽ⁿ⁾ at
-    t − L from x(k−1) and u(k−1) (vectorised over the block)."""
+    """in: the robot, the plant's parameters, a trace, rows [k0, k1).  out: those rows of
+    ``z_true`` (the canonical state v(x(k))) and ``d_true`` (y⁽ⁿ⁾ at t − L from x(k−1) and
+    u(k−1)), vectorised over the block."""
     X = tr.x[k0:k1]
     finite = np.isfinite(X).all(axis=1)
     j0 = max(k0, 1)

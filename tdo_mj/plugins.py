@@ -19,8 +19,10 @@ or ``ValueError`` there is reported as a scenario error. An observer with ``get_
 true plant state (a reference, like the oracle).
 """
 
+import hashlib
 import importlib
 import importlib.util
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -54,10 +56,17 @@ def load_object(spec: Any, path: str, base: Path | None, sep: str = ":") -> Any:
 def _import(mod: str, path: str, base: Path | None):
     file = None if base is None else Path(base) / (mod.replace(".", "/") + ".py")
     try:
-        if file is not None and file.is_file():
-            spec = importlib.util.spec_from_file_location(f"tdo_mj_plugin_{mod}", file)
+        if file is not None and file.is_file():  # by file: sys.path is left alone
+            name = f"tdo_mj_plugin_{hashlib.sha1(str(file.resolve()).encode()).hexdigest()[:8]}" \
+                   f"_{mod.replace('.', '_')}"
+            spec = importlib.util.spec_from_file_location(name, file)
             m = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(m)
+            sys.modules[name] = m  # as an import would (dataclasses, pickling look it up)
+            try:
+                spec.loader.exec_module(m)
+            except BaseException:
+                sys.modules.pop(name, None)
+                raise
             return m
         return importlib.import_module(mod)
     except BaseException as e:
@@ -89,6 +98,22 @@ class _LaneView:
         return v[self._i] if isinstance(v, np.ndarray) and v.ndim >= 1 else v
 
 
+class _Guarded:
+    """A lane-shaped plug-in whose calls are guarded (a failure is one UserError)."""
+
+    def __init__(self, part, path: str):
+        self._part, self._path, self.name = part, path, type(part).__name__
+
+    def __getattr__(self, name: str):
+        v = getattr(self._part, name)
+        if callable(v) and name in ("reset", "update", "get_state", "set_state"):
+            return lambda *a, **k: guarded(self._path, v, *a, **k)
+        return v
+
+    def __call__(self, *a, **k):
+        return guarded(self._path, self._part, *a, **k)
+
+
 class PerLaneObserver:
     """in: B single-lane observer instances.  out: one lane-shaped observer."""
 
@@ -107,24 +132,30 @@ class PerLaneObserver:
             self.get_state = lambda: np.stack([np.atleast_1d(p.get_state()) for p in parts])
             self.set_state = lambda s: [p.set_state(s[i]) for i, p in enumerate(parts)]
 
-    def _gather(self) -> None:
-        for i, p in enumerate(self.parts):
-            self.z_hat[i] = p.z_hat
-            self.d_hat[i] = p.d_hat
-            self.a_hat[i] = getattr(p, "a_hat", p.d_hat)
+    def _gather(self, i: int, p) -> None:
+        self.z_hat[i] = p.z_hat
+        self.d_hat[i] = p.d_hat
+        self.a_hat[i] = getattr(p, "a_hat", p.d_hat)
         if self._xh:
-            self.x_hat = np.stack([p.x_hat for p in self.parts])
+            if self.x_hat is None:
+                self.x_hat = np.zeros((len(self.parts), len(p.x_hat)))
+            self.x_hat[i] = p.x_hat
 
     def reset(self, y0, x=None) -> None:
+        """in: y0 (B, q), x (B, nx) or None.  Resets every lane's instance."""
         for i, p in enumerate(self.parts):
             guarded(self.path, p.reset, y0[i].copy(), None if x is None else x[i].copy())
-        self._gather()
+            guarded(self.path, self._gather, i, p)
 
     def update(self, y, u_prev, x=None) -> None:
+        """in: y (B, q), u_prev (B, q), x or None.  One update of every live lane's instance
+        (a lane whose inputs are no longer finite has stopped: it is left alone)."""
         for i, p in enumerate(self.parts):
+            if not (np.isfinite(y[i]).all() and np.isfinite(u_prev[i]).all()):
+                continue
             guarded(self.path, p.update, y[i].copy(), u_prev[i].copy(),
                     None if x is None else x[i].copy())
-        self._gather()
+            guarded(self.path, self._gather, i, p)
 
 
 class PerLaneController:
@@ -139,15 +170,26 @@ class PerLaneController:
             self.set_state = lambda s: [p.set_state(s[i]) for i, p in enumerate(parts)]
 
     def reset(self) -> None:
+        """Zero torque; every lane's instance reset."""
         self.u[:] = 0.0
         for p in self.parts:
             guarded(self.path, p.reset)
 
     def __call__(self, obs, yd, y) -> np.ndarray:
+        """in: the lane-shaped observer, yd (B or 1, q, n + 1), y (B, q).  out: u (B, q),
+        each live lane's law called on its own 1-D view."""
         for i, p in enumerate(self.parts):
+            if not np.isfinite(y[i]).all():
+                continue
             lane_yd = yd[i] if len(yd) > 1 else yd[0]
-            self.u[i] = guarded(self.path, p, _LaneView(obs, i), lane_yd, y[i].copy())
+            u = guarded(self.path, p, _LaneView(obs, i), lane_yd, y[i].copy())
+            guarded(self.path, self._put, i, u)
         return self.u
+
+    def _put(self, i: int, u) -> None:
+        if u is None:
+            raise ValueError("the law returned nothing (expected u, one torque per input)")
+        self.u[i] = u
 
 
 _NEEDS = {"observer": ("reset", "update"), "controller": ("reset", "__call__")}
@@ -171,12 +213,16 @@ def _check_plugin(role: str):
         if not isinstance(given, dict):
             raise UserError(f"{path}.params: expected a mapping, got {type(given).__name__}")
         declared = getattr(cls, "PARAMS", None)
+        if declared is not None and (not isinstance(declared, tuple | list) or not all(
+                isinstance(p, Param) for p in declared)):
+            raise UserError(f"{path}.class: {cls.__name__}.PARAMS must be a tuple of "
+                            f"tdo_mj.registry.Param")
         if declared is not None:
             from tdo_mj.registry import parse_params
 
             given = parse_params(Kind(role, "plugin", "", tuple(declared), None), given,
                                  f"{path}.params", where)
-        r = where.robot  # built once for one lane now, so bad params stop the run before it starts
+        r = where.robot  # built once for one lane now: bad params stop the run before it starts
         probe = Context(r, where.L, 1, r.paper, [r.paper], r.paper, where.base, [None])
         guarded(f"{path}.params", _construct, cls, probe, given, f"{path}")
         return {**params, "params": given, "cls": cls}
@@ -195,9 +241,10 @@ def _build(role: str):
     def build(params: list[dict], ctx: Context):
         path = f"{role} plugin {params[0]['class']}"
         cls = params[0]["cls"]
-        if getattr(cls, "lanes", False):
-            return guarded(path, _construct, cls, ctx, params[0]["params"], role)
-        parts = [guarded(path, _construct, cls, ctx.lane(i), p["params"], role)
+        if getattr(cls, "lanes", False):  # one instance for all lanes (they share params)
+            return _Guarded(guarded(path, _construct, cls, ctx, params[0]["params"], path),
+                            path)
+        parts = [guarded(path, _construct, cls, ctx.lane(i), p["params"], path)
                  for i, p in enumerate(params)]
         wrap = (PerLaneObserver(parts, ctx.robot.nz, ctx.q, path) if role == "observer"
                 else PerLaneController(parts, ctx.q, path))
@@ -239,6 +286,14 @@ def _check_callback(params: dict, path: str, where: Where) -> dict:
     return {**params, "fn": fn}
 
 
+def _plugin_batch_key(p: dict) -> tuple:
+    """out: what plug-in lanes of one batch share: the class (and, for a lane-shaped class,
+    which is built once, its params)."""
+    if getattr(p.get("cls"), "lanes", False):
+        return (p["class"], repr(sorted((p["params"] or {}).items())))
+    return (p["class"],)
+
+
 def _class_param(role: str) -> Param:
     return Param("class", f"the {role} class, 'module:Class' (module: a .py file beside the "
                  "scenario, or an installed module)", type="string")
@@ -250,7 +305,7 @@ for _role in ("observer", "controller"):
                    Param("params", "keyword arguments of its constructor", type="mapping",
                          default=None)),
                   _build(_role), check=_check_plugin(_role), label=lambda p: p["class"],
-                  batch_key=lambda p: (p["class"],)))
+                  batch_key=_plugin_batch_key))
 register(Kind("controller", "callback", "a plain function law(k, t, obs, yd, y, u) that "
               "writes the torques into u (one lane at a time)",
               (Param("callback", "'module:function'", type="string"),

@@ -95,7 +95,7 @@ def lookup(role: str, name: Any, path: str, robot: Robot) -> Kind:
     not for this robot."""
     table = kinds(role)
     usable = [k for k, v in table.items() if v.for_robot(robot)]
-    if name not in table:
+    if not isinstance(name, str) or name not in table:
         raise UserError(f"{path}: expected one of {', '.join(usable)}, got {short(name)}")
     if name not in usable:
         raise UserError(f"{path}: {name} is not for the {robot.name}; expected one of "

@@ -153,7 +153,8 @@ class ControllerSection:
 @dataclass
 class DivergenceSection:
     max_abs_state: float = P("a variant stops, marked diverged, when any |state| exceeds it or "
-                             "turns non-finite", "number", 1e6, lo=0, lo_open=True)
+                             "turns non-finite", "number", 1e6, lo=0, lo_open=True,
+                             default_doc="`1e6`")
 
 
 def _name(v: Any, path: str, where: Any = None) -> str:
@@ -324,9 +325,10 @@ class _Map:
 
 
 
-def load(path: str | Path) -> Scenario:
-    """in: a scenario YAML path.  out: the validated Scenario (model compiled, callback
-    imported). Raises UserError for anything wrong, naming the key."""
+def load(path: str | Path, base: Path | None = None) -> Scenario:
+    """in: a scenario YAML path, optionally the folder its relative paths and plug-in
+    modules are looked up in (default: the file's own).  out: the validated Scenario (model
+    compiled, plug-ins imported). Raises UserError for anything wrong, naming the key."""
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{p}: no such scenario file")
@@ -339,7 +341,7 @@ def load(path: str | Path) -> Scenario:
         raise UserError(f"{p}{where}: not valid YAML ({getattr(e, 'problem', e)})") from None
     if not isinstance(data, dict):
         raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(data)}")
-    return parse(data, base=p.parent, source=text, path=p)
+    return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
 
 
 def parse(data: Any, base: Path | None = None, source: str = "",
@@ -418,6 +420,11 @@ def _check_timing(sc: Scenario, mjcf_dt: float) -> None:
 
 
 
+def _cell(text: str) -> str:
+    """out: text safe in a Markdown table cell (a bare | would split it)."""
+    return text.replace("|", "\\|")
+
+
 def docs_table() -> str:
     """out: the Markdown field table of ``scenarios/README.md``: every key of every
     section, then every registered observer and controller kind with its parameters —
@@ -431,16 +438,16 @@ def docs_table() -> str:
     for key, p in schema.rows(Scenario):
         if not (p.type == "section" and p.default_doc == "" and p.default is not REQUIRED):
             lines.append(f"| `{key}` | {p.describe_type()} | {p.describe_default()} | "
-                         f"{p.doc} |")
+                         f"{_cell(p.doc)} |")
         for k2, p2 in extra.get(key, ()):
             lines.append(f"| `{k2}` | {p2.describe_type()} | {p2.describe_default()} | "
-                         f"{p2.doc} |")
+                         f"{_cell(p2.doc)} |")
     for role, base in (("controller", "controller"), ("observer", "variants[i].observer")):
         lines += ["", f"### {role} kinds (`{base}.kind`)", "",
                   "| kind | robots | parameters | what it is |", "|---|---|---|---|"]
         for k in registry.kinds(role).values():
             robots = ", ".join(r for r, rb in ROBOTS.items() if k.for_robot(rb))
             ps = "<br>".join(f"`{p.name}`: {p.describe_type()}, {p.describe_default()} — "
-                             f"{p.doc}" for p in k.params) or "—"
-            lines.append(f"| `{k.name}` | {robots} | {ps} | {k.doc} |")
+                             f"{_cell(p.doc)}" for p in k.params) or "—"
+            lines.append(f"| `{k.name}` | {robots} | {ps} | {_cell(k.doc)} |")
     return "\n".join(lines) + "\n"

@@ -149,6 +149,7 @@ def short(v: Any, n: int = 60) -> str:
 
 
 def bounds_text(lo, hi, lo_open=False, hi_open=False) -> str:
+    """in: bounds (either may be None) and whether each is open.  out: e.g. "in (0, 1]"."""
     if lo is not None and hi is not None:
         return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
     if lo is not None:

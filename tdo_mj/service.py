@@ -30,13 +30,16 @@ def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
 @interrupt.deferred()
 def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
                  rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
-                 decimate: int = 1) -> tuple[scenario.Scenario, dict, dict]:
-    """in: scenario path, output folder (None: write nothing), which recordings.
+                 decimate: int = 1, base: str | Path | None = None
+                 ) -> tuple[scenario.Scenario, dict, dict]:
+    """in: scenario path, output folder (None: write nothing), which recordings, the folder
+    its relative paths and plug-ins are looked up in (default: the file's own).
     out: (scenario, traces, metrics document). Validates everything before running or
     writing. SIGINT/SIGTERM stop the run between two ticks (:mod:`tdo_mj.interrupt`): the
     folder still gets every tick run so far (marked interrupted) before KeyboardInterrupt
-    propagates."""
-    sc = scenario.load(path)
+    propagates. Any other failure (a plug-in's error) removes the partial folder, so the
+    previous run's folder is left as it was."""
+    sc = scenario.load(path, base)
     if out is None:
         traces = runner.run(sc, progress=progress)
         return sc, traces, metrics_doc(sc, path, traces)
@@ -45,8 +48,11 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
     rec = Recorder(sc, out, rrd=rrd, mcap=mcap, pose_rate=pose_rate, decimate=decimate)
     try:
         runner.run(sc, progress=progress, sink=rec)
-    except BaseException:
+    except KeyboardInterrupt:  # a stop: the ticks run so far, whole and marked
         rec.finish(metrics_doc(sc, path, rec.traces, complete=False))
+        raise
+    except BaseException:  # a failure: the previous good output stays
+        rec.abort()
         raise
     doc = metrics_doc(sc, path, rec.traces)
     rec.finish(doc)
@@ -62,11 +68,15 @@ def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
     return sc, analysis.analyze(sc)
 
 
-def run_sweep(*args, **kwargs) -> dict:
-    """:func:`tdo_mj.sweep.run.run_sweep`: a sweep file run (batched, resumable)."""
+def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
+              address: str | None = None, fresh: bool = False, nthread: int = 0,
+              quiet: bool = False, duration_scale: float = 1.0, record: bool = True) -> dict:
+    """in: a sweep file, an output folder, where to run (``local`` batches or ``ray``),
+    whether to ignore earlier rows.  out: {"folder", "rows", "files", "resumed", "sweep"}
+    (:func:`tdo_mj.sweep.run.run_sweep`: batched, resumable, Ctrl-C keeps finished rows)."""
     from tdo_mj.sweep.run import run_sweep as run
 
-    return run(*args, **kwargs)
+    return run(path, out, executor, address, fresh, nthread, quiet, duration_scale, record)
 
 
 def report(out: str | Path, duration_scale: float = 1.0, grid: tuple | None = None,

@@ -31,7 +31,7 @@ class Trace:
     n_written: int = 0  # ticks written (N unless the run stopped early)
     diverged: bool = False
     diverged_at: float | None = None
-    status: str = "complete"  # complete | diverged | interrupted
+    status: str = "complete"  # complete | diverged | interrupted | failed
     wall_s: float = 0.0
     meta: dict = field(default_factory=dict)
     keep: object = field(default=None, repr=False, compare=False)  # what its buffers need
@@ -51,9 +51,6 @@ class Trace:
             if getattr(self, k) is not None:
                 out[k] = getattr(self, k)[:n]
         return out
-
-
-SIGNALS = ("x", "y_true", "y_meas", "z_hat", "d_hat", "u", "z_true", "d_true")  # per lane
 
 
 def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, nz: int,

@@ -81,3 +81,89 @@ def test_a_law_that_fails_at_its_first_tick_is_one_line(tmp_path):
     p = _plugin_scenario(tmp_path, "broken", "def law(k, t, obs, yd, y, u):\n    1 / 0\n")
     assert_one_line_error(run_cli("run", str(p), "--out", str(tmp_path / "o")),
                           "ZeroDivisionError")
+
+
+def test_a_plugin_failing_mid_run_leaves_the_previous_output_in_place(tmp_path):
+    """Defect 6: a crash after a run started replaced the previous good folder."""
+    good = _plugin_scenario(tmp_path, "law1", "def law(k, t, obs, yd, y, u):\n    u[:] = 0.0\n")
+    out = tmp_path / "o"
+    assert run_cli("run", str(good), "--out", str(out)).returncode == 0
+    before = (out / "scara-tdc-paper" / "metrics.json").read_text()
+    bad = _plugin_scenario(tmp_path, "law1", """
+        def law(k, t, obs, yd, y, u):
+            if k == 20:
+                raise RuntimeError("broke at tick 20")
+            u[:] = 0.0
+        """)
+    assert_one_line_error(run_cli("run", str(bad), "--out", str(out)), "broke at tick 20")
+    assert (out / "scara-tdc-paper" / "metrics.json").read_text() == before
+    assert [p.name for p in out.iterdir()] == ["scara-tdc-paper"]  # no partial folder left
+
+
+def test_a_kind_that_is_not_a_name_is_one_line(tmp_path):
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.1,
+                       variants=[{"name": "a", "observer": {"kind": ["tdo"]}}])
+    assert_one_line_error(run_cli("run", str(p)), "variants[0].observer.kind")
+
+
+def test_a_plugin_module_with_postponed_annotations_and_a_dataclass_loads(tmp_path):
+    (tmp_path / "dcobs.py").write_text(textwrap.dedent("""
+        from __future__ import annotations
+        from dataclasses import dataclass
+        import numpy as np
+
+        @dataclass
+        class Gains:
+            k: float = 1.0
+
+        class Copy:
+            needs_state = False
+            def __init__(self, ctx):
+                self.degrees, self.g = ctx.degrees, Gains()
+                self.z_hat, self.d_hat = np.zeros(sum(ctx.degrees)), np.zeros(ctx.q)
+            def reset(self, y0, x=None):
+                self.z_hat[::2] = y0
+            def update(self, y, u_prev, x=None):
+                self.z_hat[::2] = y
+        """))
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.05,
+                       variants=[{"name": "c", "observer": {"kind": "plugin",
+                                                            "class": "dcobs:Copy"}}])
+    proc = run_cli("run", str(p), "--out", str(tmp_path / "o"))
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_a_scalar_axis_value_fills_every_output_of_a_one_output_robot(tmp_path):
+    import yaml
+
+    from tdo_mj.sweep import spec
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump({"name": "q1", "base": str(SCEN / "flexjoint-iolc.yaml"),
+                                 "overrides": {"duration": 0.05},
+                                 "axes": [{"path": "sensor.noise_std", "values": [0, 1e-4]}]}))
+    sw = spec.load(f)
+    assert [m.sc.sensor.noise_std for m in sw.members] == [[0.0], [1e-4]]
+
+
+def test_a_derived_axis_value_that_is_not_a_number_is_one_line(tmp_path):
+    import yaml
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump({"name": "bad", "base": str(SCEN / "scara-tdc-paper.yaml"),
+                                 "axes": [{"path": "controller.pole_scale",
+                                           "values": ["abc"]}]}))
+    assert_one_line_error(run_cli("sweep", str(f), "--out", str(tmp_path / "o")),
+                          "controller.pole_scale")
+
+
+def test_the_single_state_fast_path_overflows_like_the_lane_path():
+    import numpy as np
+
+    from tdo_mj.models import flexarm, gobcf
+
+    x = np.array([0, 1e110, 0.3, 1, 0, 0, 0, 0.0])
+    with np.errstate(all="ignore"):
+        a1, _ = gobcf.a_b(x, flexarm.PAPER)
+        a2, _ = gobcf.a_b(x[None], flexarm.PAPER)
+    np.testing.assert_array_equal(a1, a2[0])

@@ -196,5 +196,6 @@ def test_long_members_make_smaller_batches(tmp_path, monkeypatch):
 
     sw = spec.load(_sweep(tmp_path, variants=["actual"]))
     assert [len(s) for s in execute.shards(sw)] == [4]
-    monkeypatch.setattr(execute, "BATCH_BYTES", 3 * 401 * execute.ROW_BYTES)  # 0.4 s: 401 ticks
+    row = execute.row_bytes(sw.members[0].sc.robot)
+    monkeypatch.setattr(execute, "BATCH_BYTES", 3 * 401 * row)  # 0.4 s: 401 ticks
     assert [len(s) for s in execute.shards(sw)] == [3, 1]

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from tdo_mj.errors import UserError
-from tdo_mj.models.inertia import first_moment, inertia_about_axis, subtree
+from tdo_mj.models.inertia import first_moment, inertia_about_axis, subtree, tendon_coefs
 
 # Names in assets/flexarm.xml — the only place that knows them.
 LINKS = ("link1", "link2")
@@ -49,6 +49,17 @@ class FlexArmParams:
 # Paper section III.1, the values listed under eq. 25.
 PAPER = FlexArmParams(h1=0.095, h2=22.058, h3=23.296, h4=70.656, h5=0.084, h6=291.106,
                       k1=29800.0, k2=14210.0)
+
+# The paper's TDO gains (section III.2), L = 1 ms, α1 = α2 = 0.8. Subsystem 1 (link 1):
+# K11..K14 as printed. Subsystem 2 (link 2): the paper prints K23 = +682100; with that sign
+# the error dynamics are unstable (poles at +24.4 and +3.9), with −682100 they are −344,
+# −249.5, −16.3±39.3j, −3.9 (docs/theory.md §4.4). We use the minus sign: a typesetting
+# erratum, like the others in eq. 21.
+TDO_L = 0.001
+TDO_ALPHA = 0.8
+TDO_K1 = np.array([-380.0, -57610.0, -5456737.0, -4862789.0])
+TDO_K2 = np.array([-380.0, -14423.0, -682100.0, -486278.0])
+TDO_K2_AS_PRINTED = np.array([-380.0, -14423.0, +682100.0, -486278.0])
 
 # The paper's initial condition (section III.2): link 2 at π/2 with rotor 2 at 0.
 PAPER_INITIAL_STATE = np.array([0.0, 0.0, np.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -143,20 +154,12 @@ def identify(model: mujoco.MjModel) -> FlexArmParams:
     for name, (link, motor) in zip(SPRINGS, zip(LINKS, MOTORS, strict=True), strict=True):
         t = model.tendon(name)
         k.append(float(model.tendon_stiffness[t.id]))
-        coefs = _tendon_coefs(model, int(t.id))
+        coefs = tendon_coefs(model, int(t.id))
         if coefs != {link: 1.0, motor: -1.0}:
             raise UserError(f"tendon {name}: expected a fixed tendon {link} - {motor}, "
                             f"got coefficients {coefs}")
     return FlexArmParams(h1=1.0 / J2, h2=m_axis[0] - m_axis[1], h3=rotor(jm1, b_rot1),
                          h4=rotor(jm2, b_rot2), h5=m_axis[1], h6=h6, k1=k[0], k2=k[1])
-
-
-def _tendon_coefs(model: mujoco.MjModel, tid: int) -> dict[str, float]:
-    adr, num = int(model.tendon_adr[tid]), int(model.tendon_num[tid])
-    out = {}
-    for w in range(adr, adr + num):
-        out[model.joint(int(model.wrap_objid[w])).name] = float(model.wrap_prm[w])
-    return out
 
 
 # --- The descriptor the loop reads (tdo_mj/models/robot.py) --------------------------------
@@ -177,7 +180,7 @@ def input_gain(p: FlexArmParams):
         one[0, 1] = b2
 
     def b(y: np.ndarray) -> np.ndarray:
-        if scalar and len(y) == 1:
+        if scalar and len(y) == 1 and math.isfinite(y[0, 1]):
             c = math.cos(y[0, 1])
             one[0, 0] = num / (h5 + h2 * c * c)
             return one
@@ -216,7 +219,7 @@ def _random_states(n: int, rng: np.random.Generator) -> np.ndarray:
 def _observability(p: FlexArmParams, seed: int) -> dict:
     from tdo_mj.models import gobcf
 
-    return {**gobcf.transformability(p, n_samples=100, seed=seed), "need": 8}
+    return gobcf.transformability(p, n_samples=100, seed=seed)
 
 
 def _robot():
@@ -239,7 +242,9 @@ def _robot():
         controllers=("iolc", "ioltdc"), structure=_structure, random_states=_random_states,
         check_states=lambda p: {"paper": PAPER_INITIAL_STATE.copy(),
                                 "rest": static_rest_state(0.0, p)},
-        observability=_observability, decoupled_rotors=True, canonical_a_b=gobcf.v_a_b)
+        observability=_observability, decoupled_rotors=True, canonical_a_b=gobcf.v_a_b,
+        paper_gains={"K": [TDO_K1.tolist(), TDO_K2.tolist()], "alpha": [TDO_ALPHA] * 2,
+                     "L": TDO_L})
 
 
 ROBOT = _robot()

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from tdo_mj.errors import UserError
-from tdo_mj.models.inertia import first_moment, inertia_about_axis, subtree
+from tdo_mj.models.inertia import first_moment, inertia_about_axis, subtree, tendon_coefs
 
 # Names in assets/flexjoint.xml — the only place that knows them.
 LINKS = ("link",)
@@ -185,17 +185,11 @@ def identify(model: mujoco.MjModel) -> FlexJointParams:
     if np.linalg.norm(rot_mom) * np.linalg.norm(g_perp) > 1e-12 * max(mgl, 1.0):
         raise UserError("flexjoint: the rotor's centre of mass must lie on its axis")
     t = model.tendon(SPRINGS[0])
-    coefs = _tendon_coefs(model, int(t.id))
+    coefs = tendon_coefs(model, int(t.id))
     if coefs != {LINKS[0]: 1.0, MOTORS[0]: -1.0}:
         raise UserError(f"tendon {SPRINGS[0]}: expected a fixed tendon {LINKS[0]} - "
                         f"{MOTORS[0]}, got coefficients {coefs}")
     return FlexJointParams(I=I, J=J, mgl=mgl, k=float(model.tendon_stiffness[t.id]))
-
-
-def _tendon_coefs(model: mujoco.MjModel, tid: int) -> dict[str, float]:
-    adr, num = int(model.tendon_adr[tid]), int(model.tendon_num[tid])
-    return {model.joint(int(model.wrap_objid[w])).name: float(model.wrap_prm[w])
-            for w in range(adr, adr + num)}
 
 
 # --- The descriptor the loop reads (tdo_mj/models/robot.py) --------------------------------
@@ -238,32 +232,17 @@ def _random_states(n: int, rng: np.random.Generator) -> np.ndarray:
 def jacobian(x: np.ndarray, p: FlexJointParams) -> np.ndarray:
     """in: x (4,).  out: ∂v/∂x (4×4), exact to round-off by complex step (the observability
     matrix; analytically lower triangular with diagonal 1, 1, k/I, k/I)."""
-    h = 1e-30
-    x = np.asarray(x, dtype=float)
-    Jac = np.empty((4, 4))
-    for j in range(4):
-        xc = x.astype(complex)
-        xc[j] += 1j * h
-        Jac[:, j] = v(xc, p).imag / h
-    return Jac
+    from tdo_mj.models.observability import jacobian as jac
+
+    return jac(v, x, p)
 
 
 def observability(p: FlexJointParams, seed: int = 0, n_samples: int = 100) -> dict:
-    """in: parameters, a seed.  out: ``{"samples", "min_rank", "max_condition", "need"}`` —
-    the rank of ∂v/∂x at random states after row/column equilibration (as
-    :func:`tdo_mj.models.gobcf.transformability`), singular values above 1e-10 of the largest."""
-    rng = np.random.default_rng(seed)
-    ranks, conds = [], []
-    for _ in range(n_samples):
-        Q = jacobian(rng.uniform(-1, 1, 4) * np.array([np.pi, 3, np.pi, 3]), p)
-        for _ in range(4):
-            Q /= np.maximum(np.abs(Q).max(axis=1, keepdims=True), 1e-300)
-            Q /= np.maximum(np.abs(Q).max(axis=0, keepdims=True), 1e-300)
-        sv = np.linalg.svd(Q, compute_uv=False)
-        ranks.append(int(np.sum(sv > sv[0] * 1e-10)))
-        conds.append(float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf"))
-    return {"samples": n_samples, "min_rank": min(ranks), "max_condition": max(conds),
-            "need": 4}
+    """in: parameters, a seed.  out: ``{"samples", "min_rank", "max_condition", "need"}``
+    (:func:`tdo_mj.models.observability.rank_test` over angles ±π, rates ±3 rad/s)."""
+    from tdo_mj.models.observability import rank_test
+
+    return rank_test(v, p, np.array([np.pi, 3, np.pi, 3]), n_samples, seed)
 
 
 def _robot():

@@ -6,6 +6,7 @@
 axis; complex input is allowed (the tests differentiate by complex step).
 """
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -25,6 +26,25 @@ def _split(x: np.ndarray):
     return np.moveaxis(x, -1, 0), np
 
 
+def _overflow_safe(f):
+    """f, evaluated on arrays where Python floats overflow (``float ** n``) or leave the
+    domain (``math.cos(inf)``): a diverging state gives inf/NaN, as on the lane path."""
+
+    @functools.wraps(f)
+    def g(x, p):
+        try:
+            return f(x, p)
+        except (OverflowError, ValueError):
+            x = np.asarray(x)
+            if x.ndim != 1:
+                raise
+            with np.errstate(all="ignore"):
+                r = f(x[None], p)
+            return tuple(a[0] for a in r) if isinstance(r, tuple) else r[0]
+
+    return g
+
+
 def _stack(parts: list, m) -> np.ndarray:
     return np.array(parts) if m is math else np.stack(parts, axis=-1)
 
@@ -42,12 +62,14 @@ def _parts(x: np.ndarray, p: "FlexArmParams"):
     return x1, v1, x2, v2, x3, x4, M, S, C, z13, z23, z14, z24, m
 
 
+@_overflow_safe
 def v(x: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     """in: x (…, 8).  out: z (…, 8) = v(x)."""
     x1, v1, x2, v2, _, _, _, _, _, z13, z23, z14, z24, m = _parts(x, p)
     return _stack([x1, v1, z13, z14, x2, v2, z23, z24], m)
 
 
+@_overflow_safe
 def v_inv(z: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     """in: z (…, 8).  out: x (…, 8) = v⁻¹(z), the explicit inverse of docs/theory.md §3."""
     (z11, z12, z13, z14, z21, z22, z23, z24), m = _split(z)
@@ -62,6 +84,7 @@ def v_inv(z: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     return _stack([z11, z12, z21, z22, x3, v3, x4, v4], m)
 
 
+@_overflow_safe
 def a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
     """in: x (…, 8).  out: a (…, 2), b (…, 2) with ``y_i⁽⁴⁾ = a_i + b_i u_i``.
 
@@ -71,6 +94,7 @@ def a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
     return _a_b(_parts(x, p), p)
 
 
+@_overflow_safe
 def v_a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """in: x (…, 8).  out: (v(x), a(x), b(x)) in one pass over the shared terms (what the
     oracle needs each tick), equal to :func:`v` and :func:`a_b` to the bit."""
@@ -106,38 +130,17 @@ def input_gain(y: np.ndarray, p: "FlexArmParams") -> np.ndarray:
 def jacobian(x: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     """in: x (8,).  out: ∂v/∂x (8×8), exact to round-off by complex-step differentiation
     (the observability matrix Q of eq. 2, rows ordered as z)."""
-    h = 1e-30
-    x = np.asarray(x, dtype=float)
-    J = np.empty((8, 8))
-    for j in range(8):
-        xc = x.astype(complex)
-        xc[j] += 1j * h
-        J[:, j] = v(xc, p).imag / h
-    return J
+    from tdo_mj.models.observability import jacobian as jac
 
-
-def _equilibrate(J: np.ndarray, passes: int = 4) -> np.ndarray:
-    """out: D1 J D2 with rows and columns scaled to unit max — same rank, and a condition
-    number that reflects geometry rather than units (k1 ~ 3e4 next to h5 ~ 0.08)."""
-    J = J.copy()
-    for _ in range(passes):
-        J /= np.maximum(np.abs(J).max(axis=1, keepdims=True), 1e-300)
-        J /= np.maximum(np.abs(J).max(axis=0, keepdims=True), 1e-300)
-    return J
+    return jac(v, x, p)
 
 
 def transformability(p: "FlexArmParams", n_samples: int = 200, seed: int = 0,
                      scale: np.ndarray | None = None) -> dict:
     """in: parameters, how many random states to sample.  out: ``{"min_rank", "samples",
-    "max_condition"}`` — the rank of the observability matrix at each sampled state
-    (the GOBCF transformability test of eq. 2), after row/column equilibration, counting
-    singular values above 1e-10 of the largest."""
-    rng = np.random.default_rng(seed)
+    "max_condition", "need"}`` — the GOBCF transformability test of eq. 2
+    (:func:`tdo_mj.models.observability.rank_test`) over angles ±π and rates ±3 rad/s."""
+    from tdo_mj.models.observability import rank_test
+
     scale = np.array([np.pi, 3, np.pi, 3, np.pi, 3, np.pi, 3]) if scale is None else scale
-    ranks, conds = [], []
-    for _ in range(n_samples):
-        x = rng.uniform(-1, 1, 8) * scale
-        sv = np.linalg.svd(_equilibrate(jacobian(x, p)), compute_uv=False)
-        ranks.append(int(np.sum(sv > sv[0] * 1e-10)))
-        conds.append(float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf"))
-    return {"samples": n_samples, "min_rank": min(ranks), "max_condition": max(conds)}
+    return rank_test(v, p, scale, n_samples, seed)

@@ -1,4 +1,5 @@
-"""Rigid-body inertia read from a compiled MuJoCo model (independent of ``mj_fullM``)."""
+"""Rigid-body inertia and tendons read from a compiled MuJoCo model (independent of
+``mj_fullM``)."""
 
 import mujoco
 import numpy as np
@@ -38,3 +39,10 @@ def first_moment(model: mujoco.MjModel, data: mujoco.MjData, bodies: list[int],
                  point: np.ndarray) -> np.ndarray:
     """in: bodies and a world point.  out: Σ m (c − point), the bodies' first mass moment."""
     return sum((model.body_mass[b] * (data.xipos[b] - point) for b in bodies), np.zeros(3))
+
+
+def tendon_coefs(model: mujoco.MjModel, tid: int) -> dict[str, float]:
+    """in: a fixed tendon's id.  out: {joint name: coefficient} of its terms."""
+    adr, num = int(model.tendon_adr[tid]), int(model.tendon_num[tid])
+    return {model.joint(int(model.wrap_objid[w])).name: float(model.wrap_prm[w])
+            for w in range(adr, adr + num)}

@@ -56,6 +56,7 @@ class Robot:
     observability: Callable[[Params, int], dict] | None = None  # rank test, or None
     decoupled_rotors: bool = False  # check: rotor–link entries of M must vanish
     canonical_a_b: Callable[[np.ndarray, Params], tuple] | None = None  # (v, a, b) at once
+    paper_gains: dict | None = None  # printed TDO gains {K: per output, alpha, L}, if any
 
     @property
     def q(self) -> int:

@@ -171,16 +171,16 @@ def parse_gains(v, path: str, where) -> dict:
     output], "label": …}``."""
     from tdo_mj.errors import UserError
     from tdo_mj.observers import design
-    from tdo_mj.observers import gains as G
     from tdo_mj.schema import nums, tname, unknown_key
 
     q, n = where.q, where.n
     if v == "paper":
-        if (q, n) != (2, 4):
-            raise UserError(f"{path}: 'paper' gains are the two-link arm's (q = 2, n = 4); "
-                            f"give poles or K and alpha")
-        return {"K": [list(map(float, G.K1_PAPER)), list(map(float, G.K2_PAPER))],
-                "alpha": [G.ALPHA_PAPER] * 2, "label": "paper"}
+        pg = where.robot.paper_gains
+        if pg is None:
+            raise UserError(f"{path}: the {where.robot.name} has no printed gains; give poles "
+                            f"or K and alpha")
+        return {"K": [list(map(float, K)) for K in pg["K"]], "alpha": list(pg["alpha"]),
+                "label": "paper"}
     if not isinstance(v, dict):
         raise UserError(f"{path}: expected paper, {{K, alpha}} or {{poles}}, got {tname(v)}")
     allowed = ("poles", "pick") if "poles" in v else ("K", "alpha")

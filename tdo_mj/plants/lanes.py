@@ -27,6 +27,7 @@ class One:
         self.n_state = plant.n_state
         self.physics_dt = plant.physics_dt
         self._bad = np.zeros(1, bool)
+        self._set, self._step, self._broke = plant.set_torque, plant.step, plant.unstable
 
     def reset(self, x0: np.ndarray) -> None:
         self.plant.reset(x0[0])
@@ -36,11 +37,11 @@ class One:
         return out
 
     def apply(self, u: np.ndarray, n_sub: int, lanes: np.ndarray | None = None) -> None:
-        self.plant.set_torque(u[0])
-        self.plant.step(n_sub)
+        self._set(u[0])
+        self._step(n_sub)
 
     def unstable(self) -> np.ndarray | None:
-        if self.plant.unstable():
+        if self._broke():
             self._bad[0] = True
             return self._bad
         return None

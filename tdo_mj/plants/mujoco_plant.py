@@ -84,6 +84,7 @@ class MujocoPlant:
         self.n_state = 2 * len(joints)
         self.physics_dt = float(m.opt.timestep)
         self._buf = np.empty(len(joints))
+        self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
         self._expect_from_now()
 
     @property
@@ -102,7 +103,7 @@ class MujocoPlant:
         self._expect_from_now()
 
     def set_torque(self, u: np.ndarray) -> None:
-        self.data.ctrl[self._act] = u
+        self._ctrl[self._act] = u
 
     def step(self, n: int = 1) -> None:
         mujoco.mj_step(self.model, self.data, n)
@@ -114,9 +115,9 @@ class MujocoPlant:
 
     def state(self, out: np.ndarray | None = None) -> np.ndarray:
         out = np.empty(self.n_state) if out is None else out
-        self.data.qpos.take(self._qadr, out=self._buf)
+        self._qpos.take(self._qadr, out=self._buf)
         out[0::2] = self._buf
-        self.data.qvel.take(self._vadr, out=self._buf)
+        self._qvel.take(self._vadr, out=self._buf)
         out[1::2] = self._buf
         return out
 

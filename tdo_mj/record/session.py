@@ -63,6 +63,7 @@ class Recorder:
 
     def begin(self, tr: Trace) -> None:
         self.traces[tr.variant] = tr
+        self._last = tr
         if self.mcap:
             self._m = McapTraceWriter(self.tmp / f"{tr.variant}.mcap", self.header,
                                       self._shapes, self._poses, self.decimate, self.pose_every)
@@ -82,6 +83,17 @@ class Recorder:
             self._m = None
         if self.rrd:
             self.rrd.end(tr)
+
+    def abort(self) -> None:
+        """Close the writers and remove the partial folder: a run that failed leaves the
+        previous good output in place."""
+        for close in (lambda: self._m and self._m.end(self._last),
+                      lambda: self.rrd and self.rrd.close()):
+            try:
+                close()
+            except Exception:  # the folder goes anyway
+                pass
+        shutil.rmtree(self.tmp, ignore_errors=True)
 
     def finish(self, doc: dict | None) -> Path:
         """Close everything, write ``metrics.json`` (when given) and move the folder into

@@ -7,8 +7,9 @@ The lanes of one batch share what the physics and the array shapes need
 (:func:`group_key`: the MJCF and its physics settings, rate, duration, robot, the observer
 and controller kinds). Everything else (gains, model scale, noise, resolution, seed,
 reference, initial state, torque limit) may differ per lane. Each lane's arithmetic is its
-single run's, so a batched lane equals its single run to the bit; ``tests/test_sweep.py``
-checks it.
+single run's: TDO, numerical differentiation and TDE lanes equal their single runs to the
+bit; the oracle's and IOLC's model functions round ``v**3`` differently on arrays than on
+one state (``tdo_mj.models.robot.rows``), ~1 ulp a tick. ``tests/test_sweep.py`` checks it.
 """
 
 from tdo_mj import runner
@@ -23,9 +24,9 @@ class BatchLoop:
     one Trace per lane, as :func:`tdo_mj.runner.run_variant` gives."""
 
     def __init__(self, lanes: list, nthread: int = 0):
-        if len({group_key(sc, v) for sc, v in lanes}) != 1:
-            raise ValueError("lanes of one batch must share group_key()")
         self.lanes, self.nthread = lanes, nthread
 
     def run(self) -> list[Trace]:
+        """out: one Trace per lane (:func:`tdo_mj.runner.run_lanes`; ValueError when the
+        lanes do not share :func:`group_key`)."""
         return runner.run_lanes(self.lanes, nthread=self.nthread)

@@ -1,5 +1,6 @@
 """Running a sweep: lanes (member × variant) grouped by what a batch must share, cut into
-shards, each shard one :class:`BatchLoop` (or single runs where batching does not apply),
+shards, each shard one :class:`BatchLoop` (plug-ins without a lane-shaped form run one
+instance per lane inside it),
 run here or on Ray. A shard is a pure function of its lanes, so the rows do not depend on
 which executor ran it or in which order."""
 
@@ -15,7 +16,12 @@ from tdo_mj.trace import Trace
 
 SHARD = 64  # lanes per batch, at most
 BATCH_BYTES = 512 * 2**20  # and no more lanes than keep a batch's traces within this
-ROW_BYTES = 8 * 50  # one tick of one lane's trace (x, outputs, estimates, u, y_d, truth)
+
+
+def row_bytes(robot) -> int:
+    """out: one tick of one lane's trace: x, the q-signals (y true and measured, d and its
+    truth, u), ẑ and its truth, and the lane's reference row."""
+    return 8 * (robot.n_state + 5 * robot.q + 2 * robot.nz + robot.q * (robot.order + 1))
 
 
 @dataclass(frozen=True)
@@ -38,7 +44,7 @@ def shards(sw: Sweep, done: set[Lane] = frozenset(), size: int = SHARD) -> list[
     for lanes in groups.values():
         sc = sw.members[lanes[0].member].sc
         n_ticks = sc.N
-        fit = max(1, int(BATCH_BYTES // (n_ticks * ROW_BYTES)))  # long runs: fewer lanes
+        fit = max(1, int(BATCH_BYTES // (n_ticks * row_bytes(sc.robot))))  # long: fewer lanes
         step = min(size, fit)
         out += [lanes[i:i + step] for i in range(0, len(lanes), step)]
     return out

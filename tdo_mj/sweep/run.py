@@ -96,6 +96,6 @@ def _record(sw, rows, folder: Path, variants) -> list[Path]:
         f = d / f"{m.data['name']}.yaml"
         f.write_text(f"# member {i} of {sw.name}: {json.dumps(m.values)}\n"
                      + yaml.safe_dump(m.data, allow_unicode=True, sort_keys=False))
-        sc, _, _ = run_scenario(f, d, progress=False)
+        sc, _, _ = run_scenario(f, d, progress=False, base=sw.base.parent)
         out.append(d / sc.name)
     return out

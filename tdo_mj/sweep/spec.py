@@ -31,6 +31,7 @@ import yaml
 from tdo_mj import registry, scenario
 from tdo_mj.errors import UserError
 from tdo_mj.paths import resolve
+from tdo_mj.schema import short
 
 DISTS = ("uniform", "loguniform", "normal", "integers")
 
@@ -100,9 +101,9 @@ def _set(data: dict, path: str, value, where: str) -> None:
     if not isinstance(cur, dict):
         raise UserError(f"{where}: unknown path {path!r}")
     old = cur.get(last)
-    if (isinstance(old, list) and len(old) == 2 and all(isinstance(v, int | float) for v in old)
+    if (isinstance(old, list) and old and all(isinstance(v, int | float) for v in old)
             and isinstance(value, int | float) and not isinstance(value, bool)):
-        value = [value, value]
+        value = [value] * len(old)  # one number for every output
     cur[last] = value
 
 
@@ -165,7 +166,7 @@ def apply(base: dict, values: dict[str, Any], where: str = "sweep",
     for path, v in values.items():
         w = f"{where} ({path} = {v!r})"
         if path not in derived:
-            _set(d, path, v, w)
+            _set(d, path, _per_output(d, path, v, folder), w)
             continue
         role = path.split(".")[0]
         entries = ([d.get("controller", {})] if role == "controller" else
@@ -178,9 +179,25 @@ def apply(base: dict, values: dict[str, Any], where: str = "sweep",
                 new = kind.axes[path](e, v, _where_of(d, folder))
             except UserError as err:
                 raise UserError(f"{w}: {err}") from None
+            except (TypeError, ValueError, KeyError) as err:
+                raise UserError(f"{w}: expected a number ({type(err).__name__}: "
+                                f"{short(str(err), 80)})") from None
             e.clear()
             e.update(new)
     return d
+
+
+def _per_output(d: dict, path: str, v: Any, folder: Path | None) -> Any:
+    """out: v, or a number given for a per-output (or per-derivative) list repeated to that
+    list's length, read from the schema and the document's robot."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return v
+    from tdo_mj import schema
+
+    p = dict(schema.rows(scenario.Scenario)).get(path)
+    if p is None or p.type != "numbers" or not isinstance(p.length, str):
+        return v
+    return [v] * schema.resolve_length(p.length, _where_of(d, folder))
 
 
 def _where_of(d: dict, folder: Path | None = None) -> registry.Where:
