@@ -25,6 +25,9 @@ class _Parser(argparse.ArgumentParser):
 def _check_model(args: argparse.Namespace) -> int:
     from tdo_mj import checkmodel
 
+    if args.states < 1:
+        raise UserError(f"--states: must be ≥ 1 (random states to compare at), got "
+                        f"{args.states}")
     return checkmodel.run(args.model, n_states=args.states, seed=args.seed)
 
 

@@ -70,8 +70,9 @@ def add_run(sub: argparse._SubParsersAction) -> None:
 def _diff(args: argparse.Namespace) -> int:
     from tdo_mj.record import compare, load
 
-    if args.rtol < 0 or args.atol < 0:
-        raise UserError("--rtol/--atol: must be ≥ 0")
+    if not (args.rtol >= 0 and args.atol >= 0) or not np.isfinite([args.rtol, args.atol]).all():
+        raise UserError(f"--rtol/--atol: must be finite and ≥ 0, got {args.rtol:g}, "
+                        f"{args.atol:g}")
     a, b = load(args.a), load(args.b)
     diffs = compare(a, b, args.rtol, args.atol, args.signals)
     if not diffs:
@@ -137,6 +138,8 @@ def add_view(sub: argparse._SubParsersAction) -> None:
 def _golden(args: argparse.Namespace) -> int:
     from tdo_mj import service
 
+    if args.decimate < 1:
+        raise UserError(f"--decimate: must be ≥ 1 (keep every N-th tick), got {args.decimate}")
     for sc, doc in service.golden(args.scenarios, args.out, args.decimate):
         print(f"{args.out}/{sc.name}/: " + ", ".join(
             f"{v} ({m['status']})" for v, m in doc["variants"].items()))

@@ -158,8 +158,10 @@ class DivergenceSection:
 
 
 def _name(v: Any, path: str, where: Any = None) -> str:
-    if not isinstance(v, str) or not _NAME.fullmatch(v):
-        raise UserError(f"{path}: expected letters, digits, '_', '-', '.', got {short(v)}")
+    """out: v, a name that is safe as a folder or file name (≤ 100 characters)."""
+    if not isinstance(v, str) or not _NAME.fullmatch(v) or len(v) > 100:
+        raise UserError(f"{path}: expected up to 100 letters, digits, '_', '-', '.', got "
+                        f"{short(v)}")
     return v
 
 
@@ -325,23 +327,48 @@ class _Map:
 
 
 
+def read_yaml(path: str | Path, what: str = "scenario") -> tuple[str, Any]:
+    """in: a YAML file's path, what it should be (for the messages).  out: (its text, the
+    document). UserError (one line naming the file) when it is missing, too large, not
+    UTF-8, not YAML, or nested too deeply; every read of a user's YAML file goes here."""
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"{p}: no such {what} file")
+    if p.stat().st_size > MAX_FILE_BYTES:
+        raise UserError(f"{p}: {p.stat().st_size / 2**20:.0f} MB is not a {what} file (limit "
+                        f"{MAX_FILE_BYTES // 2**20} MB)")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise UserError(f"{p}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+    except OSError as e:
+        raise UserError(f"{p}: cannot read ({e.strerror})") from None
+    try:
+        return text, yaml.load(text, Loader=YamlLoader)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark else ""
+        raise UserError(f"{p}{where}: not valid YAML "
+                        f"({short(str(getattr(e, 'problem', e)), 80)})") from None
+    except RecursionError:
+        raise UserError(f"{p}: nested too deeply to be a {what}") from None
+
+
+MAX_FILE_BYTES = 16 * 2**20  # a scenario or sweep file larger than this is not one
+
+
 def load(path: str | Path, base: Path | None = None) -> Scenario:
     """in: a scenario YAML path, optionally the folder its relative paths and plug-in
     modules are looked up in (default: the file's own).  out: the validated Scenario (model
     compiled, plug-ins imported). Raises UserError for anything wrong, naming the key."""
     p = Path(path)
-    if not p.is_file():
-        raise UserError(f"{p}: no such scenario file")
-    text = p.read_text()
-    try:
-        data = yaml.load(text, Loader=YamlLoader)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark else ""
-        raise UserError(f"{p}{where}: not valid YAML ({getattr(e, 'problem', e)})") from None
+    text, data = read_yaml(p)
     if not isinstance(data, dict):
         raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(data)}")
-    return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
+    try:
+        return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
+    except RecursionError:
+        raise UserError(f"{p}: nested too deeply to be a scenario") from None
 
 
 def parse(data: Any, base: Path | None = None, source: str = "",

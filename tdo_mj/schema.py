@@ -4,6 +4,7 @@ kind parameter and sweep value is validated, so every error reads the same —
 
 import copy
 import difflib
+import reprlib
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
@@ -142,9 +143,15 @@ def tname(v: Any) -> str:
             type(None): "nothing"}.get(type(v), type(v).__name__)
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxdict, _REPR.maxlist, _REPR.maxtuple, _REPR.maxset = 3, 4, 4, 4, 4
+_REPR.maxstring, _REPR.maxother = 80, 40
+
+
 def short(v: Any, n: int = 60) -> str:
-    """out: ``repr(v)`` cut to n characters (an error quotes no more of a value)."""
-    s = repr(v)
+    """out: a repr of v of at most n characters (an error quotes no more of a value; the
+    repr itself is bounded in depth and width, so a YAML alias bomb costs nothing)."""
+    s = _REPR.repr(v)
     return s if len(s) <= n else s[:n - 1] + "…"
 
 

@@ -9,11 +9,15 @@ and prints; a script or notebook calls them the same way::
 """
 
 import platform
+import shutil
+import tempfile
 from pathlib import Path
 
 import mujoco
 
 from tdo_mj import __version__, interrupt, metrics, runner, scenario
+from tdo_mj.errors import UserError
+from tdo_mj.schema import short
 
 
 def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
@@ -40,6 +44,8 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
     propagates. Any other failure (a plug-in's error) removes the partial folder, so the
     previous run's folder is left as it was."""
     sc = scenario.load(path, base)
+    if out is not None:
+        writable(out)
     if out is None:
         traces = runner.run(sc, progress=progress)
         return sc, traces, metrics_doc(sc, path, traces)
@@ -51,12 +57,37 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
     except KeyboardInterrupt:  # a stop: the ticks run so far, whole and marked
         rec.finish(metrics_doc(sc, path, rec.traces, complete=False))
         raise
+    except OSError as e:  # a write failed (a full disk): one line, the old output stays
+        rec.abort()
+        raise UserError(f"{e.filename or out}: cannot write ({e.strerror or e})") from None
     except BaseException:  # a failure: the previous good output stays
         rec.abort()
         raise
     doc = metrics_doc(sc, path, rec.traces)
     rec.finish(doc)
     return sc, rec.traces, doc
+
+
+def writable(out: str | Path, what: str = "--out") -> Path:
+    """in: an output folder.  out: it, created if need be; UserError (one line) when it is
+    a file or cannot be written (read-only, a name too long, …) — before anything runs."""
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"{what} {short(str(p), 80)}: is a file, not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=p, prefix=".tdo_mj-probe-"):
+            pass
+    except OSError as e:
+        raise UserError(f"{what} {short(str(p), 80)}: cannot write there "
+                        f"({e.strerror or e})") from None
+    from tdo_mj.record.session import MIN_FREE_BYTES
+
+    free = shutil.disk_usage(p).free
+    if free < MIN_FREE_BYTES:
+        raise UserError(f"{what} {short(str(p), 80)}: {free // 1024} kB free, a run needs "
+                        f"{MIN_FREE_BYTES // 2**20} MB to write its files")
+    return p
 
 
 def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:

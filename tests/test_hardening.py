@@ -167,3 +167,51 @@ def test_the_single_state_fast_path_overflows_like_the_lane_path():
         a1, _ = gobcf.a_b(x, flexarm.PAPER)
         a2, _ = gobcf.a_b(x[None], flexarm.PAPER)
     np.testing.assert_array_equal(a1, a2[0])
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A tmpfs of a given size mounted in tmp_path (root only; skipped elsewhere)."""
+    import subprocess
+
+    mounted = []
+
+    def mount(size: str):
+        d = tmp_path / f"disk{len(mounted)}"
+        d.mkdir()
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(d)],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            pytest.skip(f"cannot mount a small tmpfs here ({r.stderr.strip()[:80]})")
+        mounted.append(d)
+        return d
+
+    yield mount
+    for d in mounted:
+        subprocess.run(["umount", "-l", str(d)], capture_output=True)
+
+
+def test_a_disk_too_small_for_a_run_is_refused_before_it_starts(small_disk, tmp_path):
+    """Defect 1: a 300 kB --out made Rerun wait for ever in its flush."""
+    out = small_disk("300k")
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.2)
+    for flags in ([], ["--no-rrd"]):
+        assert_one_line_error(run_cli("run", str(p), "--out", str(out), *flags, timeout=120),
+                              "kB free")
+    assert list(out.iterdir()) == []
+
+
+def test_a_disk_filling_during_a_run_stops_it_and_keeps_the_previous_output(small_disk,
+                                                                            tmp_path):
+    """Defect 1: a write failure must end the run promptly, in one line naming the file and
+    the cause, and leave the previous good output in place."""
+    out = small_disk("12m")
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.3)
+    assert run_cli("run", str(p), "--out", str(out)).returncode == 0
+    before = (out / "scara-tdc-paper" / "metrics.json").read_text()
+    long = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path / "l", 60.0) \
+        if (tmp_path / "l").mkdir() is None else None
+    proc = run_cli("run", str(long), "--out", str(out), timeout=300)
+    assert_one_line_error(proc, "scara-tdc-paper", "left on the device")
+    assert (out / "scara-tdc-paper" / "metrics.json").read_text() == before
+    assert [x.name for x in out.iterdir()] == ["scara-tdc-paper"]

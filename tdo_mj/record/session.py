@@ -8,6 +8,7 @@ process killed outright leaves only the hidden partial folder. The caller runs i
 :func:`tdo_mj.interrupt.deferred`, so a Ctrl-C never lands inside a writer.
 """
 
+import errno
 import json
 import os
 import platform
@@ -23,6 +24,8 @@ from tdo_mj.record.mcapio import McapTraceWriter
 from tdo_mj.record.rrdio import RrdScenarioWriter
 from tdo_mj.scenario import Scenario
 from tdo_mj.trace import Trace
+
+MIN_FREE_BYTES = 8 * 2**20  # a run stops, whole, before the disk has less than this left
 
 
 def header(sc: Scenario) -> dict[str, str]:
@@ -72,6 +75,11 @@ class Recorder:
             self.rrd.begin(tr)
 
     def write(self, tr: Trace, k0: int, k1: int) -> None:
+        # stop before a writer meets a full disk (Rerun's flush then waits for ever)
+        free = shutil.disk_usage(self.tmp).free
+        if free < MIN_FREE_BYTES:
+            raise OSError(errno.ENOSPC, f"{free // 1024} kB left on the device, "
+                          f"{MIN_FREE_BYTES // 2**20} MB needed to go on", str(self.final))
         if self._m:
             self._m.write(tr, k0, k1)
         if self.rrd:

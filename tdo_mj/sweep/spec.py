@@ -20,7 +20,6 @@ schema before anything runs; errors name the axis.
 import copy
 import hashlib
 import itertools
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -72,12 +71,13 @@ class Sweep:
     members: list[Member] = field(default_factory=list)
     text: str = ""
     duration_scale: float = 1.0
+    base_text: str = ""
 
     def digest(self) -> str:
         """out: a hash of what determines the rows (for resuming)."""
-        h = hashlib.sha256(self.text.encode())
-        h.update(json.dumps(self.base_data, sort_keys=True, default=str).encode())
-        return h.hexdigest()[:16]
+        h = hashlib.sha256(self.text.encode())  # the sweep file and the base scenario's text
+        h.update(self.base_text.encode())  # (not the parsed data: a YAML alias bomb
+        return h.hexdigest()[:16]  # would expand in a serialisation)
 
 
 def _set(data: dict, path: str, value, where: str) -> None:
@@ -293,18 +293,13 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
     duration (1: as written; the report's quick runs use less).  out: the validated Sweep
     with every member's scenario parsed. Raises UserError naming the axis."""
     p = Path(path)
-    if not p.is_file():
-        raise UserError(f"{p}: no such sweep file")
-    text = p.read_text()
-    try:
-        doc = yaml.load(text, Loader=scenario.YamlLoader)
-    except yaml.YAMLError as e:
-        raise UserError(f"{p}: not valid YAML ({getattr(e, 'problem', e)})") from None
+    text, doc = scenario.read_yaml(p, "sweep")
     if not isinstance(doc, dict):
-        raise UserError(f"{p}: expected a mapping")
+        raise UserError(f"{p}: expected a sweep (a YAML mapping)")
     if "sweep" in doc:  # a scenario with a sweep section
         sw = doc["sweep"]
         base_path, base_data = p, {k: v for k, v in doc.items() if k != "sweep"}
+        base_text = ""
         if not isinstance(sw, dict):
             raise UserError("sweep: expected a mapping")
         sw = {"name": f"{doc.get('name', p.stem)}-sweep", **sw}
@@ -317,13 +312,21 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
                             f"and axes:, or add a sweep: section to the scenario")
         base_path = resolve(b, p.parent)
         if not base_path.is_file():
-            raise UserError(f"base: no such scenario file {b!r}")
-        base_data = yaml.load(base_path.read_text(), Loader=scenario.YamlLoader)
+            raise UserError(f"base: no such scenario file {short(b)}")
+        if base_path.resolve() == p.resolve():
+            raise UserError(f"base: {short(b)} is this sweep file itself, not a scenario")
+        base_text, base_data = scenario.read_yaml(base_path)
+        if not isinstance(base_data, dict) or "variants" not in base_data:
+            raise UserError(f"base: {short(b)} is not a scenario (a mapping with plant, "
+                            f"variants, …)")
         base_data = {k: v for k, v in base_data.items() if k != "sweep"}
+        if "base" in base_data or "axes" in base_data:
+            raise UserError(f"base: {short(b)} is a sweep file, not a scenario")
+    if not isinstance(base_data.get("plant"), dict) or not isinstance(
+            base_data["plant"].get("model"), str):
+        raise UserError("base: the scenario has no plant.model (the MJCF it runs)")
     m = scenario._Map(sw, "sweep" if "sweep" in doc else "")
-    name = m.get("name", required=True)
-    if not isinstance(name, str) or not scenario._NAME.fullmatch(name):
-        raise UserError(f"name: expected letters, digits, '_', '-', '.', got {name!r}")
+    name = scenario._name(m.get("name", required=True), "name")
     m.get("base", None)
     over = m.get("overrides", {}) or {}
     if not isinstance(over, dict):
@@ -375,7 +378,7 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
             _validate(apply(base_data, {a.path: v}, w), base_path, f"{w} ({a.path} = {v!r})")
     sw_obj = Sweep(name, p, base_path, base_data, axes, mode, samples, seed, vsel, record,
                    metric, heat, text=text + f"\n# duration × {duration_scale!r}",
-                   duration_scale=duration_scale)
+                   duration_scale=duration_scale, base_text=base_text)
     sw_obj.members = expand(sw_obj)
     for mem in sw_obj.members:
         mem.sc = _validate(mem.data, base_path, f"member {mem.index} {mem.values}")
