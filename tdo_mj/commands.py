@@ -45,7 +45,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.pose_rate < 0:
         raise UserError(f"--pose-rate: must be ≥ 0, got {args.pose_rate:g}")
     sc, _, doc = service.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
-                                      mcap=not args.no_mcap, pose_rate=args.pose_rate)
+                                      mcap=not args.no_mcap, pose_rate=args.pose_rate,
+                                      large=args.large)
     print_table(sc, doc)
     d = f"{args.out}/{sc.name}"
     files = ["metrics.json"] + ([] if args.no_rrd else [f"{sc.name}.rrd"]) + (
@@ -64,6 +65,8 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-mcap", action="store_true", help="do not write the MCAP files")
     p.add_argument("--pose-rate", type=float, default=50.0, metavar="HZ",
                    help="rate of the 3D robot poses in the recordings (default 50; 0: none)")
+    p.add_argument("--large", action="store_true",
+                   help="run a scenario estimated to take hours (refused without it)")
     p.set_defaults(func=_run)
 
 
@@ -238,7 +241,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from tdo_mj import service
 
     res = service.run_sweep(args.file, args.out, args.executor, args.address, args.fresh,
-                            args.threads)
+                            args.threads, large=args.large)
     print_summary(res)
     return 0
 
@@ -254,6 +257,8 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fresh", action="store_true", help="ignore rows of an earlier run")
     p.add_argument("--threads", type=int, default=0,
                    help="MuJoCo batch threads (default 0: all CPUs)")
+    p.add_argument("--large", action="store_true",
+                   help="run a sweep estimated to take hours (refused without it)")
     p.set_defaults(func=_sweep)
 
 

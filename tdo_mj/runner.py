@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from tdo_mj import reference, registry
+from tdo_mj.errors import UserError
 from tdo_mj.loop import CHUNK, Loop, Parts
 from tdo_mj.models.robot import stack_params
 from tdo_mj.parts import Context
@@ -31,8 +32,8 @@ _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegr
                 "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
                 "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
-__all__ = ["CHUNK", "build", "group_key", "initial_state", "make_plant", "run", "run_lanes",
-           "run_variant"]
+__all__ = ["CHUNK", "budget", "build", "check_budget", "group_key", "initial_state",
+           "make_plant", "run", "run_lanes", "run_variant"]
 
 
 def make_plant(sc: Scenario) -> tuple:
@@ -58,6 +59,55 @@ def initial_state(sc: Scenario, params: object) -> np.ndarray:
     if isinstance(sc.initial_state, list):
         return np.array(sc.initial_state, dtype=float)
     return sc.robot.initial_states[sc.initial_state](params)
+
+
+LARGE_STEPS = 1e8  # physics steps: beyond this (ten minutes or more) a run needs --large
+MAX_STEPS = 1e12  # and beyond this it is refused (months)
+RAM_SHARE = 0.25  # a run's in-memory arrays (references) may take this share of the RAM
+
+
+def budget(sc: Scenario, lanes: int = 1) -> dict:
+    """in: a scenario, how many lanes run at once.  out: {"ticks", "steps" (physics steps
+    of all variants), "trace_bytes" (per variant, memory-mapped beyond 512 MB), "ram_bytes"
+    (the reference rows held in memory)} — computed from the schema, before anything is
+    built."""
+    r = sc.robot
+    dt = sc.plant.physics_dt or _mjcf_dt(sc)
+    from tdo_mj.sweep.execute import row_bytes
+
+    return {"ticks": sc.N, "steps": sc.N * sc.n_sub(dt) * len(sc.variants),
+            "trace_bytes": sc.N * row_bytes(r),
+            "ram_bytes": sc.N * r.q * (r.order + 1) * 8 * lanes}
+
+
+def _mjcf_dt(sc: Scenario) -> float:
+    return MujocoPlant(sc.plant.model).physics_dt
+
+
+def check_budget(sc: Scenario, large: bool = False) -> None:
+    """Refuse (UserError, one line with the estimate and the limit) a run that cannot fit
+    — the memory or temporary disk its arrays need, or more than MAX_STEPS physics steps
+    — and one that is merely large (more than LARGE_STEPS) unless ``large``."""
+    import os
+    import shutil
+    import tempfile
+
+    b = budget(sc)
+    ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if b["ram_bytes"] > RAM_SHARE * ram:
+        raise UserError(f"duration: {b['ticks']:.3g} ticks need {b['ram_bytes'] / 2**30:.3g} "
+                        f"GB of reference in memory; the limit is {RAM_SHARE * ram / 2**30:.3g}"
+                        f" GB ({RAM_SHARE:.0%} of this machine's)")
+    free = shutil.disk_usage(tempfile.gettempdir()).free
+    if b["trace_bytes"] > 0.9 * free:
+        raise UserError(f"duration: a variant's trace needs {b['trace_bytes'] / 2**30:.3g} GB; "
+                        f"the temporary folder has {free / 2**30:.3g} GB free")
+    if b["steps"] > MAX_STEPS:
+        raise UserError(f"duration: {b['steps']:.3g} physics steps; the limit is "
+                        f"{MAX_STEPS:.0e} (shorten the run or coarsen plant.physics_dt)")
+    if b["steps"] > LARGE_STEPS and not large:
+        raise UserError(f"duration: {b['steps']:.3g} physics steps (over {LARGE_STEPS:.0e}: "
+                        f"ten minutes or more); pass --large to run it anyway")
 
 
 def group_key(sc: Scenario, v: Variant) -> tuple:

@@ -443,6 +443,9 @@ def _check_timing(sc: Scenario, mjcf_dt: float) -> None:
     if sc.duration < L:
         raise UserError(f"duration: must be at least one control period ({L:g} s), "
                         f"got {sc.duration}")
+    if sc.sensor.delay >= sc.N:
+        raise UserError(f"sensor.delay: must be shorter than the run ({sc.N} ticks), got "
+                        f"{sc.sensor.delay}")
 
 
 

@@ -171,6 +171,8 @@ def num(v: Any, path: str, *, lo=None, hi=None, lo_open=False, hi_open=False,
                                                                   not isinstance(v, int)):
         raise UserError(f"{path}: expected {'an integer' if integer else 'a number'}, got "
                         f"{tname(v)} {short(v)}")
+    if isinstance(v, int) and abs(v) > 2**53:
+        raise UserError(f"{path}: {short(v, 30)} is too large")
     if v != v or v in (float("inf"), float("-inf")):
         raise UserError(f"{path}: must be finite, got {v}")
     bad_lo = lo is not None and (v < lo or (lo_open and v == lo))

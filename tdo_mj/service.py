@@ -31,10 +31,9 @@ def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
                          for name, tr in traces.items()}}
 
 
-@interrupt.deferred()
 def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
                  rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
-                 decimate: int = 1, base: str | Path | None = None
+                 decimate: int = 1, base: str | Path | None = None, large: bool = False
                  ) -> tuple[scenario.Scenario, dict, dict]:
     """in: scenario path, output folder (None: write nothing), which recordings, the folder
     its relative paths and plug-ins are looked up in (default: the file's own).
@@ -42,10 +41,18 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
     writing. SIGINT/SIGTERM stop the run between two ticks (:mod:`tdo_mj.interrupt`): the
     folder still gets every tick run so far (marked interrupted) before KeyboardInterrupt
     propagates. Any other failure (a plug-in's error) removes the partial folder, so the
-    previous run's folder is left as it was."""
+    previous run's folder is left as it was. A run beyond :func:`tdo_mj.runner.budget`'s
+    limits is refused; one that is merely large needs ``large=True``. Validation runs
+    before the graceful-stop mode (a Ctrl-C there stops at once)."""
     sc = scenario.load(path, base)
+    runner.check_budget(sc, large)
     if out is not None:
         writable(out)
+    with interrupt.deferred():
+        return _run_recorded(sc, path, out, progress, rrd, mcap, pose_rate, decimate)
+
+
+def _run_recorded(sc, path, out, progress, rrd, mcap, pose_rate, decimate) -> tuple:
     if out is None:
         traces = runner.run(sc, progress=progress)
         return sc, traces, metrics_doc(sc, path, traces)
@@ -101,13 +108,15 @@ def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
 
 def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
               address: str | None = None, fresh: bool = False, nthread: int = 0,
-              quiet: bool = False, duration_scale: float = 1.0, record: bool = True) -> dict:
+              quiet: bool = False, duration_scale: float = 1.0, record: bool = True,
+              large: bool = False) -> dict:
     """in: a sweep file, an output folder, where to run (``local`` batches or ``ray``),
     whether to ignore earlier rows.  out: {"folder", "rows", "files", "resumed", "sweep"}
     (:func:`tdo_mj.sweep.run.run_sweep`: batched, resumable, Ctrl-C keeps finished rows)."""
     from tdo_mj.sweep.run import run_sweep as run
 
-    return run(path, out, executor, address, fresh, nthread, quiet, duration_scale, record)
+    return run(path, out, executor, address, fresh, nthread, quiet, duration_scale, record,
+               large)
 
 
 def report(out: str | Path, duration_scale: float = 1.0, grid: tuple | None = None,

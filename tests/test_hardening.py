@@ -215,3 +215,110 @@ def test_a_disk_filling_during_a_run_stops_it_and_keeps_the_previous_output(smal
     assert_one_line_error(proc, "scara-tdc-paper", "left on the device")
     assert (out / "scara-tdc-paper" / "metrics.json").read_text() == before
     assert [x.name for x in out.iterdir()] == ["scara-tdc-paper"]
+
+
+# --- Defect 4: resource exhaustion foreseen ------------------------------------------------
+
+@pytest.mark.parametrize("duration,over,needle", [
+    (1e9, {}, "GB"),  # an 8 GB reference, refused with its estimate and the limit
+    (3.0, {"sensor.delay": 10**9}, "sensor.delay"),
+    (3.0, {"plant.physics_dt": 1e-9}, "--large"),  # 10^6 sub-steps a tick: merely large
+])
+def test_a_run_too_big_is_refused_with_its_estimate(duration, over, needle, tmp_path):
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, duration, **over)
+    assert_one_line_error(run_cli("run", str(p), "--out", str(tmp_path / "o"), timeout=60),
+                          needle)
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_a_plugin_interrupting_validation_stops_at_once(tmp_path):
+    """Ctrl-C during validation (here: a plug-in sending SIGINT as it is imported) stops
+    the command at once, exit 130, nothing written — validation is not in the graceful-stop
+    mode that defers signals to the next tick."""
+    p = _plugin_scenario(tmp_path, "ctrlc", """
+        import os
+        import signal
+
+        os.kill(os.getpid(), signal.SIGINT)
+
+        def law(k, t, obs, yd, y, u):
+            u[:] = 0.0
+        """)
+    proc = run_cli("run", str(p), "--out", str(tmp_path / "o"), timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+# --- Defects 8 and 9: a sweep folder held by one writer; left-overs swept ---------------------
+
+def _sweep_file(tmp_path):
+    import yaml
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump({"name": "lk", "base": str(SCEN / "scara-tdc-paper.yaml"),
+                                 "overrides": {"duration": 0.05}, "variants": ["actual"],
+                                 "axes": [{"path": "sensor.seed", "values": [0, 1, 2]}]}))
+    return f
+
+
+def test_a_second_sweep_into_a_busy_folder_is_refused(tmp_path):
+    import subprocess
+    import sys
+
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        folder = tmp_path / "o" / "lk"
+        folder.mkdir(parents=True)
+        (folder / ".lock").write_text(str(holder.pid))
+        assert_one_line_error(run_cli("sweep", str(_sweep_file(tmp_path)), "--out",
+                                      str(tmp_path / "o")), "another sweep", str(holder.pid))
+    finally:
+        holder.kill()
+        holder.wait()
+    # the holder is gone: its lock is taken over
+    assert run_cli("sweep", str(_sweep_file(tmp_path)), "--out",
+                   str(tmp_path / "o")).returncode == 0
+    assert not (tmp_path / "o" / "lk" / ".lock").exists()
+
+
+def test_resume_keeps_one_row_per_lane(tmp_path):
+    import pyarrow.parquet as pq
+
+    f = _sweep_file(tmp_path)
+    assert run_cli("sweep", str(f), "--out", str(tmp_path / "o")).returncode == 0
+    rows = tmp_path / "o" / "lk" / "rows.jsonl"
+    lines = rows.read_text().splitlines()
+    rows.write_text("\n".join(lines + lines[1:]) + "\n")  # two writers' worth of rows
+    assert run_cli("sweep", str(f), "--out", str(tmp_path / "o")).returncode == 0
+    assert pq.read_table(tmp_path / "o" / "lk" / "sweep.parquet").num_rows == 3
+
+
+def test_a_damaged_rows_file_is_run_again_not_a_traceback(tmp_path):
+    f = _sweep_file(tmp_path)
+    folder = tmp_path / "o" / "lk"
+    folder.mkdir(parents=True)
+    (folder / "rows.jsonl").write_bytes(b"\xff\xfe{not json\n[1, 2]\n")
+    proc = run_cli("sweep", str(f), "--out", str(tmp_path / "o"))
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_a_killed_runs_partial_folder_is_swept_at_the_next_run(tmp_path):
+    import subprocess
+    import sys
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    out = tmp_path / "o"
+    stale = out / f".scara-tdc-paper.partial-{dead.pid}"
+    stale.mkdir(parents=True)
+    (stale / "actual.mcap").write_bytes(b"half a file")
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.05)
+    assert run_cli("run", str(p), "--out", str(out)).returncode == 0
+    assert not stale.exists()
+    assert [x.name for x in out.iterdir()] == ["scara-tdc-paper"]
+
+
+def test_out_that_is_a_file_is_one_line(tmp_path):
+    (tmp_path / "f").write_text("x")
+    p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.05)
+    assert_one_line_error(run_cli("run", str(p), "--out", str(tmp_path / "f")), "is a file")

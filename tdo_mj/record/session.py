@@ -12,6 +12,7 @@ import errno
 import json
 import os
 import platform
+import re
 import shutil
 from pathlib import Path
 
@@ -38,6 +39,23 @@ def header(sc: Scenario) -> dict[str, str]:
             "platform": platform.platform()}
 
 
+_LEFTOVER = re.compile(r"^\..+\.(partial|old)-(\d+)$")
+
+
+def sweep_leftovers(out: Path) -> list[Path]:
+    """in: an output folder.  out: the hidden ``.<name>.partial-<pid>`` / ``.old-<pid>``
+    folders of runs whose process is gone (killed outright), now removed."""
+    from tdo_mj.sweep.output import alive
+
+    gone = []
+    for d in out.iterdir() if out.is_dir() else ():
+        m = _LEFTOVER.match(d.name)
+        if m and d.is_dir() and int(m.group(2)) != os.getpid() and not alive(int(m.group(2))):
+            shutil.rmtree(d, ignore_errors=True)
+            gone.append(d)
+    return gone
+
+
 class Recorder:
     """in: a scenario and an output folder.  out: ``DIR/<name>/{<name>.rrd, <variant>.mcap,
     metrics.json}``. Is the runner's sink (``begin``/``write``/``end`` per variant) and keeps
@@ -49,6 +67,7 @@ class Recorder:
 
         self.final = Path(out) / sc.name
         self.tmp = Path(out) / f".{sc.name}.partial-{os.getpid()}"
+        sweep_leftovers(Path(out))
         if self.tmp.exists():
             shutil.rmtree(self.tmp)
         self.tmp.mkdir(parents=True)

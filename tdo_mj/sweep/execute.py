@@ -78,6 +78,19 @@ def row(sw: Sweep, ln: Lane, sc: Scenario, tr: Trace) -> dict:
     return r
 
 
+def metric_names(sc: Scenario) -> list[str]:
+    """out: every numeric column of a lane's row (:func:`row`) for this scenario's robot —
+    what a sweep's ``metric`` and heat maps may name."""
+    r = sc.robot
+    out = ["tracking_rms", "diverged_at"]
+    keys = ("rms",) + (("overshoot_pct", "settling_time_s", "rise_time_s")
+                       if sc.reference.kind == "step" else ())
+    out += [f"tracking.{o}.{k}" for o in r.outputs for k in keys]
+    out += [f"estimation_rms.{z}" for z in r.z_names]
+    out += [f"estimation_rms.y{i + 1}_d{r.order}" for i in range(r.q)]
+    return out + [f"u_peak.{i + 1}" for i in range(r.q)]
+
+
 def _mean(vals):
     vals = [v for v in vals if v is not None]
     return sum(vals) / len(vals) if vals else None
@@ -124,7 +137,7 @@ def run_ray(sw: Sweep, todo: list[list[Lane]], on_rows: Callable,
 def _ray_shard(path: str, scale: float, lanes: list[tuple[int, str]]) -> list[dict]:
     from tdo_mj.sweep import spec
 
-    sw = spec.load(path, scale)
+    sw = spec.load(path, scale, large=True)  # the driver checked its size
     return run_shard(sw, [Lane(m, v) for m, v in lanes], nthread=1)
 
 

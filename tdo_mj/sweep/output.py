@@ -8,10 +8,13 @@ CSV fallback is needed; it keeps column types (floats, bools, nulls) that CSV lo
 
 import json
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from tdo_mj.errors import UserError
 from tdo_mj.sweep.execute import Lane
 
 
@@ -26,14 +29,23 @@ class Rows:
         self.discarded = False
         folder.mkdir(parents=True, exist_ok=True)
         if self.path.exists() and not fresh:
-            lines = self.path.read_text().splitlines()
-            head = json.loads(lines[0]) if lines else {}
+            lines = self.path.read_text(encoding="utf-8", errors="replace").splitlines()
+            try:
+                head = json.loads(lines[0]) if lines else {}
+            except json.JSONDecodeError:
+                head = {}
+            head = head if isinstance(head, dict) else {}
             if head.get("digest") == digest:
+                seen = set()
                 for ln in lines[1:]:
                     try:
-                        self.rows.append(json.loads(ln))
-                    except json.JSONDecodeError:  # a line cut by the interrupt
-                        break
+                        r = json.loads(ln)
+                        key = (r["member"], r["variant"])
+                    except (json.JSONDecodeError, TypeError, KeyError):  # a line cut by an
+                        break  # interrupt, or damaged: what follows is run again
+                    if key not in seen:  # a lane written twice is kept once
+                        seen.add(key)
+                        self.rows.append(r)
                 self.resumed = len(self.rows)
             else:
                 self.discarded = bool(lines)
@@ -52,6 +64,50 @@ class Rows:
             f.flush()
             os.fsync(f.fileno())
         self.rows += rows
+
+
+@contextmanager
+def locked(folder: Path) -> Iterator[None]:
+    """in: a sweep's output folder.  Holds ``folder/.lock`` (this process's id) while the
+    sweep writes: a second sweep into the folder is refused in one line; a lock left by a
+    process that is gone is taken over."""
+    lock = folder / ".lock"
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            break
+        except FileExistsError:
+            pid = _pid_in(lock)
+            if pid is not None and alive(pid):
+                raise UserError(f"{folder}: another sweep (process {pid}) is writing this "
+                                f"folder; wait for it or use another --out") from None
+            lock.unlink(missing_ok=True)  # its process is gone
+    else:
+        raise UserError(f"{folder}: cannot take the lock {lock}")
+    os.write(fd, str(os.getpid()).encode())
+    os.close(fd)
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _pid_in(lock: Path) -> int | None:
+    try:
+        return int(lock.read_text().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def alive(pid: int) -> bool:
+    """out: whether a process with this id exists."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def ordered(rows: list[dict], variant_order: list[str]) -> list[dict]:

@@ -12,16 +12,23 @@ from tdo_mj import interrupt
 from tdo_mj.sweep import execute, output, spec
 
 
-@interrupt.deferred()
 def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
               address: str | None = None, fresh: bool = False, nthread: int = 0,
-              quiet: bool = False, duration_scale: float = 1.0, record: bool = True) -> dict:
+              quiet: bool = False, duration_scale: float = 1.0, record: bool = True,
+              large: bool = False) -> dict:
     """in: a sweep file, an output folder.  out: {"folder", "rows", "files", "resumed"};
     writes ``DIR/<name>/`` (rows.jsonl, sweep.parquet, summary.json, heat maps, recordings
     of the members the file names). Resumes from rows.jsonl unless ``fresh``. SIGINT/SIGTERM
     stop it between batches (:mod:`tdo_mj.interrupt`), the finished rows kept."""
-    sw = spec.load(path, duration_scale)
-    folder = Path(out) / sw.name
+    from tdo_mj.service import writable
+
+    sw = spec.load(path, duration_scale, large)  # validation: a Ctrl-C stops it at once
+    folder = writable(Path(out) / sw.name, "--out")
+    with interrupt.deferred(), output.locked(folder):
+        return _run(sw, folder, executor, address, fresh, nthread, quiet, record)
+
+
+def _run(sw, folder: Path, executor, address, fresh, nthread, quiet, record) -> dict:
     rows = output.Rows(folder, sw.digest(), fresh)
     say = (lambda s: None) if quiet else (lambda s: print(s, file=sys.stderr))
     if rows.discarded:

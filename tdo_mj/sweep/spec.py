@@ -164,7 +164,7 @@ def apply(base: dict, values: dict[str, Any], where: str = "sweep",
     d = copy.deepcopy(base)
     derived = derived_axes()
     for path, v in values.items():
-        w = f"{where} ({path} = {v!r})"
+        w = f"{where} ({path} = {short(v)})"
         if path not in derived:
             _set(d, path, _per_output(d, path, v, folder), w)
             continue
@@ -235,6 +235,9 @@ def _axis(a: Any, i: int) -> Axis:
             raise UserError(f"{w}.values ({path}): expected a list")
         if not vals:
             raise UserError(f"{w}.values ({path}): empty axis")
+        if len(vals) > MAX_AXIS:
+            raise UserError(f"{w}.values ({path}): {len(vals)} values; the limit is "
+                            f"{MAX_AXIS} per axis")
         m.done()
         return Axis(path, list(vals))
     if "range" in a:
@@ -248,8 +251,11 @@ def _axis(a: Any, i: int) -> Axis:
         m.done()
         if (num is None) == (step is None):
             raise UserError(f"{w}.range ({path}): give num or step")
+        n = num if step is None else int(np.floor((stop - start) / step + 1e-9)) + 1
+        if n > MAX_AXIS:
+            raise UserError(f"{w}.range ({path}): {n:.3g} values; the limit is {MAX_AXIS} per "
+                            f"axis")
         if step is not None:
-            n = int(np.floor((stop - start) / step + 1e-9)) + 1
             if n < 1:
                 raise UserError(f"{w}.range ({path}): empty axis (stop < start)")
             vals = [start + j * step for j in range(n)]
@@ -288,10 +294,54 @@ def _draw(ax: Axis, rng: np.random.Generator):
     return float(rng.normal(mu, sd))
 
 
-def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
+MAX_AXIS = 10_000  # values on one axis
+LARGE_MEMBERS = 10_000  # members beyond this need the large flag (validating them takes long)
+MAX_MEMBERS = 1_000_000  # and beyond this a sweep is refused
+
+
+def _check_size(sw: "Sweep", base: scenario.Scenario, large: bool) -> None:
+    """Refuse, before the members are built, a sweep too big to validate or run (one line
+    with the estimate and the limit); a merely large one needs ``large``."""
+    from tdo_mj import runner
+
+    n = sw.samples if sw.mode == "monte_carlo" else int(np.prod([len(a.values)
+                                                               for a in sw.axes]))
+    if n > MAX_MEMBERS:
+        raise UserError(f"axes: {n:.3g} members; the limit is {MAX_MEMBERS:.0e}")
+    steps = n * runner.budget(base)["steps"]
+    if not large and n > LARGE_MEMBERS:
+        raise UserError(f"axes: {n} members (the limit without --large is {LARGE_MEMBERS})")
+    if steps > runner.MAX_STEPS:
+        raise UserError(f"axes: {steps:.3g} physics steps in all; the limit is "
+                        f"{runner.MAX_STEPS:.0e}")
+    if not large and steps > runner.LARGE_STEPS:
+        raise UserError(f"axes: {steps:.3g} physics steps in all (over "
+                        f"{runner.LARGE_STEPS:.0e}: ten minutes or more); pass --large to run "
+                        f"it anyway")
+
+
+def _check_metrics(sw: "Sweep", base: scenario.Scenario) -> None:
+    """The sweep's metric and its heat maps' name columns the rows will have."""
+    from tdo_mj.schema import unknown_key
+    from tdo_mj.sweep.execute import metric_names
+
+    names = metric_names(base)
+    wanted = [("metric", sw.metric)] + [(f"heatmaps[{i}].metric", h.get("metric"))
+                                        for i, h in enumerate(sw.heatmaps)
+                                        if isinstance(h, dict) and "metric" in h]
+    for key, m in wanted:
+        if m not in names:
+            hint = unknown_key("", str(m), names).split("(", 1)
+            extra = f" ({hint[1]}" if len(hint) > 1 else ""
+            raise UserError(f"{key}: {short(m)} is not a metric of the rows{extra}; e.g. "
+                            f"tracking_rms, estimation_rms.{base.robot.z_names[1]}")
+
+
+def load(path: str | Path, duration_scale: float = 1.0, large: bool = False) -> Sweep:
     """in: a sweep file, or a scenario with a ``sweep:`` section; a factor on the members'
-    duration (1: as written; the report's quick runs use less).  out: the validated Sweep
-    with every member's scenario parsed. Raises UserError naming the axis."""
+    duration (1: as written; the report's quick runs use less); whether a large sweep may
+    run.  out: the validated Sweep with every member's scenario parsed. Raises UserError
+    naming the axis."""
     p = Path(path)
     text, doc = scenario.read_yaml(p, "sweep")
     if not isinstance(doc, dict):
@@ -368,6 +418,12 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
     metric = m.get("metric", "tracking_rms")
     heat = m.get("heatmaps", []) or []
     m.done()
+    sw_obj = Sweep(name, p, base_path, base_data, axes, mode, samples, seed, vsel, record,
+                   metric, heat, text=text + f"\n# duration × {duration_scale!r}",
+                   duration_scale=duration_scale, base_text=base_text)
+    base_sc = _validate(base_data, base_path, "base")
+    _check_size(sw_obj, base_sc, large)
+    _check_metrics(sw_obj, base_sc)
     for i, a in enumerate(axes):  # each axis alone, on the base: errors name the axis
         w = f"sweep.axes[{i}]"
         if a.path not in derived_axes() and not _exists(base_data, a.path) and not _parent_exists(
@@ -375,10 +431,7 @@ def load(path: str | Path, duration_scale: float = 1.0) -> Sweep:
             raise UserError(f"{w}.path: unknown path {a.path!r} in the base scenario")
         probe = a.values if a.values is not None else [a.random["low"], a.random["high"]]
         for v in probe:
-            _validate(apply(base_data, {a.path: v}, w), base_path, f"{w} ({a.path} = {v!r})")
-    sw_obj = Sweep(name, p, base_path, base_data, axes, mode, samples, seed, vsel, record,
-                   metric, heat, text=text + f"\n# duration × {duration_scale!r}",
-                   duration_scale=duration_scale, base_text=base_text)
+            _validate(apply(base_data, {a.path: v}, w), base_path, f"{w} ({a.path} = {short(v)})")
     sw_obj.members = expand(sw_obj)
     for mem in sw_obj.members:
         mem.sc = _validate(mem.data, base_path, f"member {mem.index} {mem.values}")

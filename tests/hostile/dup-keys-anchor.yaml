@@ -1,0 +1,3 @@
+# hostile: an alias to an unknown key
+name: &a x
+name2: *a

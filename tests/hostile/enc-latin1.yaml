@@ -1,0 +1,2 @@
+# hostile: Latin-1 bytes
+name: café

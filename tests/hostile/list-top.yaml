@@ -1,0 +1,3 @@
+# hostile: a list, not a mapping
+- a
+- b

@@ -1,0 +1,2 @@
+# hostile: a python tag (the safe loader refuses it)
+name: !!python/object/apply:os.system ['echo pwned']

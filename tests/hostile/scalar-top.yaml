@@ -1,0 +1,2 @@
+# hostile: a number, not a mapping
+42

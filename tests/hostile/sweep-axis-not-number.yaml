@@ -1,0 +1,7 @@
+# hostile: a derived axis value that is not a number
+name: s
+base: ../../scenarios/scara-tdc-paper.yaml
+axes:
+- path: controller.pole_scale
+  values:
+  - abc

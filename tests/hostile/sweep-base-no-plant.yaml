@@ -1,0 +1,8 @@
+# hostile: a base without plant
+name: s
+base: sweep-base-no-plant-base.yaml
+axes:
+- path: sensor.seed
+  values:
+  - 0
+  - 1

@@ -1,0 +1,8 @@
+# hostile: a base that is a list
+name: s
+base: list-top.yaml
+axes:
+- path: sensor.seed
+  values:
+  - 0
+  - 1

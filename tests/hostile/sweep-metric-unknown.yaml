@@ -1,0 +1,9 @@
+# hostile: an unknown metric
+name: s
+base: ../../scenarios/scara-tdc-paper.yaml
+metric: tracking_rsm
+axes:
+- path: sensor.seed
+  values:
+  - 0
+  - 1

@@ -1,0 +1,10 @@
+# hostile: a sweep name ending in a newline
+name: 's
+
+  '
+base: ../../scenarios/scara-tdc-paper.yaml
+axes:
+- path: sensor.seed
+  values:
+  - 0
+  - 1

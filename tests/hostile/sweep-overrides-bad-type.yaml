@@ -1,0 +1,10 @@
+# hostile: an override of the wrong type
+name: s
+base: ../../scenarios/scara-tdc-paper.yaml
+overrides:
+  duration: long
+axes:
+- path: sensor.seed
+  values:
+  - 0
+  - 1

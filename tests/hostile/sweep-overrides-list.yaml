@@ -1,0 +1,11 @@
+# hostile: overrides that are a list
+name: s
+base: ../../scenarios/scara-tdc-paper.yaml
+overrides:
+- 1
+- 2
+axes:
+- path: sensor.seed
+  values:
+  - 0
+  - 1

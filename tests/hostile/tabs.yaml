@@ -1,0 +1,3 @@
+# hostile: tabs (not YAML indentation)
+name:	x
+	duration: 1

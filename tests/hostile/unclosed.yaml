@@ -1,0 +1,2 @@
+# hostile: an unclosed flow list
+name: [a, b
