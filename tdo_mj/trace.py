@@ -6,6 +6,7 @@ import shutil
 import tempfile
 import weakref
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -68,7 +69,10 @@ def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, 
         shapes["y_d"] = (q, n_deg + 1)
     full = {k: (B, N, *np.atleast_1d(s)) for k, s in shapes.items()}
     total = 8 * sum(int(np.prod(s)) for s in full.values())
-    folder = tempfile.mkdtemp(prefix="tdo_mj-trace-") if total > MEMMAP_BYTES else None
+    folder = None
+    if total > MEMMAP_BYTES:
+        _sweep_dead_trace_folders()
+        folder = tempfile.mkdtemp(prefix=f"tdo_mj-trace-{os.getpid()}-")
     if folder is None:
         bufs = {k: np.full(s, np.nan) for k, s in full.items()}
     else:
@@ -84,6 +88,19 @@ def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, 
         for tr in traces:
             tr.keep = anchor  # the folder lives as long as any trace does
     return traces, bufs
+
+
+def _sweep_dead_trace_folders() -> None:
+    """Remove the memory-mapped trace folders of processes that are gone (killed before
+    their finalizers ran)."""
+    import re
+
+    from tdo_mj.sweep.output import alive
+
+    for d in Path(tempfile.gettempdir()).glob("tdo_mj-trace-*"):
+        m = re.match(r"tdo_mj-trace-(\d+)-", d.name)
+        if m and int(m.group(1)) != os.getpid() and not alive(int(m.group(1))):
+            shutil.rmtree(d, ignore_errors=True)
 
 
 class _Folder:

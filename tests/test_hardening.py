@@ -322,3 +322,18 @@ def test_out_that_is_a_file_is_one_line(tmp_path):
     (tmp_path / "f").write_text("x")
     p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.05)
     assert_one_line_error(run_cli("run", str(p), "--out", str(tmp_path / "f")), "is a file")
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["golden", "scenarios/scara-tdc-paper.yaml", "--decimate", "0"], "--decimate"),
+    (["golden", "scenarios/scara-tdc-paper.yaml", "--decimate", "-3"], "--decimate"),
+    (["check-model", "assets/scara.xml", "--states", "0"], "--states"),
+    (["diff", "tests/golden/scara-tdc-paper", "tests/golden/scara-tdc-paper", "--rtol", "nan"],
+     "--rtol"),
+    (["report", "--grid", "nan", "--out", "/nonexistent-report"], "--grid"),
+])
+def test_bad_flag_values_are_one_line(args, needle, tmp_path):
+    """Defect 6: these were accepted (and wrote 2-message files, or checked nothing)."""
+    assert_one_line_error(run_cli(*args, "--out", str(tmp_path / "o")) if args[0] == "golden"
+                          else run_cli(*args), needle)
+    assert not (tmp_path / "o").exists()
