@@ -1,7 +1,8 @@
-"""The ``tdo-mj`` command. Each subcommand is a thin shell over a library function;
-a UserError becomes one line on stderr and exit status 2."""
+"""The ``tdo-mj`` command: each subcommand parses its arguments, calls a function of
+:mod:`tdo_mj.service` and prints; a UserError becomes one line on stderr and exit 2."""
 
 import argparse
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -19,7 +20,8 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # one line, exit 2, no usage block
-        raise UserError(f"{self.prog}: {message}")
+        sub = self.prog.removeprefix("tdo-mj").strip()
+        raise UserError(f"{sub}: {message}" if sub else message)
 
 
 def _check_model(args: argparse.Namespace) -> int:
@@ -31,9 +33,35 @@ def _check_model(args: argparse.Namespace) -> int:
     return checkmodel.run(args.model, n_states=args.states, seed=args.seed)
 
 
+DESCRIPTION = """Simulate observer-based control of stiff robots in MuJoCo at 1 kHz: run a
+scenario (robot, sensor, observers, controller) and record it, sweep it, linearise its
+sampled loop, reproduce Lee & Chang's time delay observer paper.
+
+start with:  tdo-mj run scenarios/flexarm-ioltdc-paper.yaml
+then:        tdo-mj view logs/flexarm-ioltdc-paper
+help:        tdo-mj COMMAND --help;  scenarios/README.md documents every scenario key"""
+
+EXAMPLES = {
+    "run": "tdo-mj run scenarios/scara-tdc-paper.yaml --out logs",
+    "sweep": "tdo-mj sweep sweeps/arm-alpha-noise.yaml --out logs",
+    "analyze": "tdo-mj analyze scenarios/flexarm-ioltdc-paper.yaml --json",
+    "view": "tdo-mj view logs/flexarm-ioltdc-paper",
+    "diff": "tdo-mj diff logs/scara-tdc-paper tests/golden/scara-tdc-paper --rtol 1e-9",
+    "golden": "tdo-mj golden scenarios/*.yaml --out tests/golden --decimate 20",
+    "report": "tdo-mj report --duration-scale 0.2   # a quick look",
+    "design-gains": "tdo-mj design-gains --poles -300 -100 -60 -40 -20 --L 0.001   # n + 1 = 5 "
+                    "poles: the arm and the single flexible joint (n = 4); 3 for the SCARA",
+    "check-model": "tdo-mj check-model assets/flexjoint.xml",
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="tdo-mj", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    from tdo_mj import __version__
+
+    p = _Parser(prog="tdo-mj", description=DESCRIPTION,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"tdo-mj {__version__}")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     c = sub.add_parser("check-model", help="identify a model's parameters and check its dynamics")
     c.add_argument("model", help="MJCF file (e.g. assets/flexarm.xml)")
     c.add_argument("--states", type=int, default=200, help="random states to compare at")
@@ -41,6 +69,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_check_model)
     for register in _extra_commands():
         register(sub)
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    for name, sp in sub.choices.items():  # each: its one-line description and an example
+        sp.description = helps.get(name)
+        sp.epilog = f"example:\n  {EXAMPLES[name]}" if name in EXAMPLES else None
+        sp.formatter_class = argparse.RawDescriptionHelpFormatter
     return p
 
 
@@ -53,8 +86,11 @@ def _extra_commands() -> list:
 
 def _mujoco_warning(msg: str) -> None:
     """MuJoCo's warnings go to stderr, not to stdout and ./MUJOCO_LOG.TXT (a run reports the
-    divergence they signal in its table and files)."""
-    print(f"MuJoCo warning: {msg}", file=sys.stderr)
+    divergence they signal in its table and files), naming the variant(s) running."""
+    from tdo_mj import loop
+
+    who = f" ({loop.RUNNING})" if loop.RUNNING else ""
+    print(f"MuJoCo warning{who}: {msg}", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -63,8 +99,18 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     mujoco.set_mju_user_warning(_mujoco_warning)
     try:
-        args = build_parser().parse_args(argv)
-        return int(args.func(args) or 0)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:  # no command: the usage, once
+            parser.print_help(sys.stderr)
+            return 2
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # inside the try: a reader gone before the flush is handled too
+        return code
+    except BrokenPipeError:  # the reader went away (| head): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except UserError as e:
         print(f"tdo-mj: error: {e}", file=sys.stderr)
         return 2

@@ -32,8 +32,12 @@ def _design_gains(args: argparse.Namespace) -> int:
 
 def add_design_gains(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("design-gains", help="TDO gains (α, K) from n + 1 desired error poles")
+    from tdo_mj.models import ROBOTS
+
+    need = ", ".join(f"{r.order + 1} for the {name} (n = {r.order})" for name, r in ROBOTS.items())
     p.add_argument("--poles", nargs="+", required=True, metavar="P",
-                   help="desired poles, complex as a+bj in conjugate pairs")
+                   help=f"the n + 1 desired error poles of one output, complex as a+bj in "
+                        f"conjugate pairs: {need}")
     p.add_argument("--L", type=float, required=True, help="sample time, s")
     p.add_argument("--json", action="store_true", help="print a JSON object")
     p.set_defaults(func=_design_gains)
@@ -49,6 +53,8 @@ def _run(args: argparse.Namespace) -> int:
                                       large=args.large)
     print_table(sc, doc)
     d = f"{args.out}/{sc.name}"
+    if doc.get("replaced"):
+        print(f"\nreplaced the earlier run in {d}/ ({doc['replaced']} files)")
     files = ["metrics.json"] + ([] if args.no_rrd else [f"{sc.name}.rrd"]) + (
         [] if args.no_mcap else [f"{v}.mcap" for v in doc["variants"]])
     print(f"\nwrote {d}/: {', '.join(files)}")
@@ -66,7 +72,7 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pose-rate", type=float, default=50.0, metavar="HZ",
                    help="rate of the 3D robot poses in the recordings (default 50; 0: none)")
     p.add_argument("--large", action="store_true",
-                   help="run a scenario estimated to take hours (refused without it)")
+                   help="run a scenario of more than 1e8 physics steps (refused without it)")
     p.set_defaults(func=_run)
 
 
@@ -152,7 +158,8 @@ def _golden(args: argparse.Namespace) -> int:
 def add_golden(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("golden", help="write decimated MCAP golden traces for regression tests")
     p.add_argument("scenarios", nargs="+", help="scenario files")
-    p.add_argument("--out", default="tests/golden", help="folder (default tests/golden)")
+    p.add_argument("--out", default="logs/golden",
+                   help="folder (default logs/golden; the regression set is --out tests/golden)")
     p.add_argument("--decimate", type=int, default=10, help="keep every N-th tick (default 10)")
     p.set_defaults(func=_golden)
 
@@ -258,7 +265,7 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=0,
                    help="MuJoCo batch threads (default 0: all CPUs)")
     p.add_argument("--large", action="store_true",
-                   help="run a sweep estimated to take hours (refused without it)")
+                   help="run a sweep of more than 1e4 members or 1e8 physics steps")
     p.set_defaults(func=_sweep)
 
 
@@ -308,13 +315,16 @@ def print_summary(res: dict) -> None:
           + (f" ({res['resumed']} resumed)" if res["resumed"] else ""))
     m = sw.metric
     for a in sw.axes:
-        print(f"\n{m} by {a.path} (mean over completed runs; diverged/total):")
+        print(f"\n{m} by {a.path} (median over the runs that completed, as in the heat "
+              f"maps; diverged/total):")
         summ = sweep_output.summary(rows, [a.path])[a.path]
         for var, levels in summ.items():
             cells = []
             for lv, s in levels.items():
                 v = s.get(m)
-                cells.append(f"{lv}: {'—' if v is None else format(v['mean'], '.3g')} "
-                             f"({s['diverged']}/{s['n']})")
+                cells.append(f"{lv}: {'—' if v is None else format(v['median'], '.3g')} "
+                             f"({s['diverged']}/{s['n']} diverged)")
             print(f"  {var:<10} " + "   ".join(cells))
+    for note in res.get("notes", ()):
+        print(f"\n{note}")
     print(f"\nwrote {res['folder']}/: " + ", ".join(str(Path(f).name) for f in res["files"]))

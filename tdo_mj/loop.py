@@ -25,6 +25,7 @@ from tdo_mj.trace import Trace, allocate_lanes
 
 CHUNK = 1000  # ticks per truth fill and per recording flush (fixed: traces never depend on
 # whether recordings are on)
+RUNNING = ""  # the variant(s) whose ticks run now (MuJoCo's warnings name them)
 
 
 @dataclass
@@ -149,7 +150,10 @@ class Loop:
         A KeyboardInterrupt (Ctrl-C, or a stop requested under :func:`interrupt.deferred`,
         which lands between ticks) ends the loop; the ticks run so far are flushed to the
         sink, the traces still running are marked ``interrupted`` and it propagates."""
+        global RUNNING
         p, stop = self.parts, interrupt.STOP
+        names = [tr.variant for tr in self.traces]
+        RUNNING = ", ".join(names) if len(names) <= 3 else f"{names[0]} … {len(names)} lanes"
         for tr in self.traces if sink is not None else ():
             sink.begin(tr)
         self.start()
@@ -173,6 +177,7 @@ class Loop:
                     self.traces[i].status = status
                 raise
             finally:
+                RUNNING = ""
                 self._finish(sink, k0, time.perf_counter() - t0)
         return self.traces
 

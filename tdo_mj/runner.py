@@ -208,16 +208,37 @@ def run_lanes(lanes: list[tuple[Scenario, Variant]], sink: object | None = None,
 
 def run_variant(sc: Scenario, v: Variant, progress: bool = False,
                 sink: object | None = None) -> Trace:
-    """in: scenario, variant, an optional sink.  out: its Trace (one lane)."""
-    show = progress and sys.stderr.isatty() and sc.N > 2000
+    """in: scenario, variant, whether to show progress (a tqdm bar with an ETA on a
+    terminal, nothing in a pipe), an optional sink.  out: its Trace (one lane). A Ctrl-C
+    says how far the variant got before it propagates."""
+    bar = progress_bar(sc.N, f"  {v.name}", "tick") if progress else None
+    done = [0]
 
     def on_block(k: int, N: int) -> None:
-        print(f"\r  {v.name}: {100 * k // N:3d}%", end="", file=sys.stderr, flush=True)
+        done[0] = k
+        if bar is not None:
+            bar.update(k - bar.n)
 
-    tr = run_lanes([(sc, v)], sink, on_block=on_block if show else None)[0]
-    if show:
-        print(f"\r  {v.name}: done in {tr.wall_s:.1f} s", file=sys.stderr)
+    try:
+        tr = run_lanes([(sc, v)], sink, on_block=on_block)[0]
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        print(f"  {v.name}: interrupted at t = {done[0] * sc.L:.4g} s of {sc.duration:g} s",
+              file=sys.stderr)
+        raise
+    if bar is not None:
+        bar.update(tr.n_written - bar.n)
+        bar.close()
     return tr
+
+
+def progress_bar(total: int, desc: str, unit: str):
+    """out: a tqdm bar on stderr with an ETA, disabled when stderr is not a terminal."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, unit_scale=True, leave=False,
+                disable=not sys.stderr.isatty(), file=sys.stderr, dynamic_ncols=True)
 
 
 def run(sc: Scenario, progress: bool = False, sink: object | None = None) -> dict:

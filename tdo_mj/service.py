@@ -72,7 +72,7 @@ def _run_recorded(sc, path, out, progress, rrd, mcap, pose_rate, decimate) -> tu
         raise
     doc = metrics_doc(sc, path, rec.traces)
     rec.finish(doc)
-    return sc, rec.traces, doc
+    return sc, rec.traces, {**doc, "replaced": rec.replaced}  # how many files it replaced
 
 
 def writable(out: str | Path, what: str = "--out") -> Path:

@@ -199,3 +199,19 @@ def test_long_members_make_smaller_batches(tmp_path, monkeypatch):
     row = execute.row_bytes(sw.members[0].sc.robot)
     monkeypatch.setattr(execute, "BATCH_BYTES", 3 * 401 * row)  # 0.4 s: 401 ticks
     assert [len(s) for s in execute.shards(sw)] == [3, 1]
+
+
+def test_the_summary_gives_the_diverged_fraction_beside_every_aggregate(tmp_path):
+    """Issue 13, Deliver 5: the text summary used means of the completed runs only (and the
+    heat maps medians); now both show the median, with the diverged share."""
+    f = _sweep(tmp_path, variants=["tdo", "tdo-ia"])
+    res = service.run_sweep(f, tmp_path / "o", quiet=True)
+    summ = json.loads((res["folder"] / "summary.json").read_text())
+    cell = summ["controller.model_scale"]["tdo"]["0.8"]
+    assert cell["diverged"] == cell["n"] == 2 and cell["diverged_fraction"] == 1.0
+    assert cell["tracking_rms"] is None  # no completed run: no aggregate pretends otherwise
+    ok = summ["controller.model_scale"]["tdo-ia"]["0.8"]
+    assert ok["diverged_fraction"] == 0.0 and set(ok["tracking_rms"]) >= {"median", "mean"}
+    proc = run_cli("sweep", f, "--out", str(tmp_path / "p"))
+    assert "median over the runs that completed" in proc.stdout
+    assert "(2/2 diverged)" in proc.stdout

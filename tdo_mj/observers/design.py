@@ -147,8 +147,26 @@ def design(poles: list[complex], L: float) -> list[Design]:
                      f"4·A2 = {4 * A[1]:.6g}" if A[0] ** 2 < 4 * A[1] else "")
         raise UserError(f"poles {' '.join(_fmt(p) for p in poles)}: no admissible solution — "
                         f"the constraint {constraint} has no real root c > 0 (roots: {rs})"
-                        f"{extra}")
+                        f"{extra}{_suggestion(poles, L)}")
     return out
+
+
+def _suggestion(poles: list[complex], L: float) -> str:
+    """out: a nearby admissible pole set, as text ('' if none is found): the fastest pole
+    moved further left (it acts as the observer's filter pole, c ≈ its magnitude)."""
+    i = int(np.argmax([abs(p) for p in poles]))
+    if poles[i].imag != 0:
+        return ""
+    for f in np.geomspace(1.25, 50, 40):
+        trial = list(poles)
+        trial[i] = poles[i] * f
+        try:
+            design(trial, L)
+        except UserError:
+            continue
+        return (f"; admissible, e.g.: {' '.join(_fmt(p) for p in trial)} (the fastest pole "
+                f"× {f:.3g})")
+    return ""
 
 
 def _check_poles(poles: list[complex], L: float) -> None:

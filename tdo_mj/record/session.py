@@ -130,7 +130,9 @@ class Recorder:
         if doc is not None:
             (self.tmp / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
         old = None
+        self.replaced = 0
         if self.final.exists():
+            self.replaced = sum(1 for _ in self.final.iterdir())
             old = self.final.with_name(f".{self.final.name}.old-{os.getpid()}")
             os.rename(self.final, old)
         os.rename(self.tmp, self.final)

@@ -4,7 +4,6 @@ instance per lane inside it),
 run here or on Ray. A shard is a pure function of its lanes, so the rows do not depend on
 which executor ran it or in which order."""
 
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -141,12 +140,9 @@ def _ray_shard(path: str, scale: float, lanes: list[tuple[int, str]]) -> list[di
     return run_shard(sw, [Lane(m, v) for m, v in lanes], nthread=1)
 
 
-def progress(done: int, total: int) -> None:
-    """A progress bar on stderr (only on a terminal)."""
-    if sys.stderr.isatty():
-        w = 30
-        f = int(w * done / max(total, 1))
-        print(f"\r  sweep [{'#' * f}{'.' * (w - f)}] {done}/{total} lanes", end="",
-              file=sys.stderr, flush=True)
-        if done >= total:
-            print(file=sys.stderr)
+def progress(total: int):
+    """out: a tqdm bar over the sweep's lanes (with an ETA; silent when stderr is not a
+    terminal)."""
+    from tdo_mj.runner import progress_bar
+
+    return progress_bar(total, "  sweep", "lane")

@@ -135,8 +135,9 @@ def write_parquet(rows: list[dict], path: Path) -> None:
 
 
 def summary(rows: list[dict], axes: list[str]) -> dict:
-    """out: {axis: {variant: {level: {metric: {mean, min, max, n, diverged}}}}}; random
-    axes are binned into quintiles."""
+    """out: {axis: {variant: {level: {n, diverged, diverged_fraction, metric: {median, mean,
+    min, max} over the runs that completed}}}}; random axes are binned into quintiles. The
+    median is the statistic the text summary and the heat maps show."""
     metrics_ = [k for k in rows[0] if k.startswith(("tracking", "estimation_rms", "u_peak"))]
     out: dict = {}
     for ax in axes:
@@ -164,12 +165,13 @@ def summary(rows: list[dict], axes: list[str]) -> dict:
 
 
 def _stats(rs: list[dict], metrics_: list[str]) -> dict:
-    s = {"n": len(rs), "diverged": sum(bool(r["diverged"]) for r in rs)}
+    div = sum(bool(r["diverged"]) for r in rs)
+    s = {"n": len(rs), "diverged": div, "diverged_fraction": div / max(len(rs), 1)}
     for m in metrics_:
-        v = np.array([r[m] for r in rs if r.get(m) is not None], float)
+        v = np.array([r[m] for r in rs if not r["diverged"] and r.get(m) is not None], float)
         v = v[np.isfinite(v)]
-        s[m] = None if not len(v) else {"mean": float(v.mean()), "min": float(v.min()),
-                                        "max": float(v.max())}
+        s[m] = None if not len(v) else {"median": float(np.median(v)), "mean": float(v.mean()),
+                                        "min": float(v.min()), "max": float(v.max())}
     return s
 
 

@@ -2,6 +2,7 @@
 the table, summary and heat maps written (``tdo-mj sweep`` prints :func:`run_sweep`'s
 result)."""
 
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -38,15 +39,27 @@ def _run(sw, folder: Path, executor, address, fresh, nthread, quiet, record) -> 
     if rows.resumed:
         say(f"  resuming: {rows.resumed} of {total} lanes already done")
 
+    bar = None if quiet else execute.progress(total)
+    if bar is not None:
+        bar.update(rows.resumed)
+
     def on_rows(rs, i, n):
         rows.add(rs)
-        if not quiet:
-            execute.progress(len(rows.rows), total)
+        if bar is not None:
+            bar.update(len(rs))
 
-    if executor == "ray":
-        execute.run_ray(sw, todo, on_rows, address)
-    else:
-        execute.run_local(sw, todo, on_rows, nthread)
+    try:
+        if executor == "ray":
+            execute.run_ray(sw, todo, on_rows, address)
+        else:
+            execute.run_local(sw, todo, on_rows, nthread)
+    except KeyboardInterrupt:
+        say(f"  sweep interrupted: {len(rows.rows)} of {total} lanes done (kept; run it again "
+            f"to resume)")
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
     variant_order = [v.name for v in sw.members[0].sc.variants]
     allrows = output.ordered(rows.rows, variant_order)
     files = [folder / "rows.jsonl"]
@@ -56,10 +69,14 @@ def _run(sw, folder: Path, executor, address, fresh, nthread, quiet, record) -> 
     (folder / "summary.json").write_text(json.dumps(summ, indent=1) + "\n")
     files.append(folder / "summary.json")
     files += _heatmaps(sw, allrows, folder, variant_order)
+    notes = []
+    if sw.heatmaps and importlib.util.find_spec("matplotlib") is None:
+        notes.append(f"heat maps skipped ({len(sw.heatmaps)} asked for): they need matplotlib, "
+                     f"pip install 'tdo-mj[report]'")
     if record:
         files += _record(sw, allrows, folder, variant_order)
     return {"folder": folder, "rows": allrows, "files": files, "resumed": rows.resumed,
-            "sweep": sw}
+            "sweep": sw, "notes": notes}
 
 
 def _heatmaps(sw, rows, folder: Path, variants) -> list[Path]:
