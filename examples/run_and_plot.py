@@ -15,7 +15,8 @@ from tdo_mj import runner, scenario
 
 HERE = Path(__file__).resolve().parent
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-ap.add_argument("png", nargs="?", default=str(HERE / "trace.png"), help="the PNG to write")
+ap.add_argument("png", nargs="?", default=str(HERE.parent / "logs" / "trace.png"),
+                help="the PNG to write (default logs/trace.png)")
 ap.add_argument("--scenario", default=str(HERE / "scara-plugins.yaml"))
 ap.add_argument("--output", type=int, default=0, help="which output (0-based)")
 args = ap.parse_args()

@@ -1,4 +1,4 @@
-# The paper's Fig. 6 experiment (docs/theory.md §8, §5): TDC on the SCARA, 60° steps on both
+# The paper's Fig. 6 experiment (docs/theory.md §7.4, §8): TDC on the SCARA, 60° steps on both
 # joints, motor-side 4096-count resolvers through the 100:1 and 80:1 harmonic drives.
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)

@@ -3,6 +3,7 @@ paper's, run the transformability check and compare MuJoCo's dynamics with the e
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from tdo_mj import checks
@@ -16,7 +17,7 @@ def run(path: str | Path, n_states: int = 200, seed: int = 0) -> int:
     own = checks.identified(plant)
     paper = checks.paper_parameters(plant.kind)
     print(f"model {path}: {plant.kind}, physics step {plant.physics_dt:g} s, "
-          f"integrator {plant.model.opt.integrator}")
+          f"integrator {mujoco.mjtIntegrator(plant.model.opt.integrator).name}")
     print(f"\n{'parameter':<10}{'model':>16}{'paper':>16}{'rel. diff':>12}")
     for name, val in own.as_dict().items():
         ref = paper.as_dict()[name]

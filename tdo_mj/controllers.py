@@ -189,7 +189,8 @@ def _register() -> None:
                                   "controller's model (docs/theory.md §6.1)"),
             ("ioltdc", _build_tde, "IOLC with time delay estimation of a: u = (v − Ĥ) / b̄(y) "
                                    "(docs/theory.md §6.2)"),
-            ("tdc", _build_tde, "time delay control with a constant M̄ (docs/theory.md §7)")):
+            ("tdc", _build_tde, "time delay control with a constant M̄ (docs/theory.md §6.3, "
+                              "§7.3)")):
         register(Kind("controller", name, doc, (poles,), build, axes=axes,
                       for_robot=lambda r, name=name: name in r.controllers))
 

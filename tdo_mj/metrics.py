@@ -31,7 +31,12 @@ def step_metrics(t: np.ndarray, y: np.ndarray, y0: float, target: float) -> dict
         float(t[outside[-1] + 1]) if len(outside) else 0.0)
     i10, i90 = np.argmax(s >= 0.1), np.argmax(s >= 0.9)
     rise = float(t[i90] - t[i10]) if s.max() >= 0.9 else None
-    return {"overshoot_pct": over, "settling_time_s": settle, "rise_time_s": rise}
+    return {"overshoot_pct": over, "settling_time_s": _time(settle), "rise_time_s": _time(rise)}
+
+
+def _time(t: float | None) -> float | None:
+    """out: a time k·L as the decimal it is (0.026, not 0.026000000000000002)."""
+    return None if t is None else round(float(t), 12)
 
 
 def metrics(tr: Trace, kind: str, target: list[float] | None) -> dict:
@@ -53,9 +58,9 @@ def metrics(tr: Trace, kind: str, target: list[float] | None) -> dict:
             est[name] = _rms(tr.z_hat[:n, j] - tr.z_true[:n, j])
         d_err = tr.d_hat[1:n] - tr.d_true[1:n]
         for i in range(robot.q):
-            est[f"y{i + 1}_d{robot.order}"] = _rms(d_err[:, i])
+            est[f"{robot.outputs[i]}_d{robot.order}"] = _rms(d_err[:, i])  # as recordings
         peak = np.nanmax(np.abs(tr.u[:n]), 0) if n else np.full(tr.u.shape[1], np.nan)
     sim_s = float(t[-1]) if n else 0.0
-    return {"diverged": tr.diverged, "diverged_at": tr.diverged_at, "tracking": tracking,
+    return {"diverged": tr.diverged, "diverged_at": _time(tr.diverged_at), "tracking": tracking,
             "estimation_rms": est, "u_peak": [_f(v) for v in peak],
             "realtime_factor": _f(sim_s / tr.wall_s) if tr.wall_s > 0 else None}

@@ -107,3 +107,17 @@ def test_progress_shows_on_a_terminal_and_not_in_a_pipe(tmp_path):
     assert b"%|" in seen and b"tick" in seen, seen[-500:]
     piped = run_cli(*cmd[3:])
     assert piped.returncode == 0 and "%|" not in piped.stderr
+
+
+def test_times_in_metrics_json_read_as_decimals(tmp_path):
+    import json
+
+    from conftest import ROOT, short_scenario
+
+    p = short_scenario(ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml", tmp_path, 0.1,
+                       variants=[{"name": "numdiff", "observer": {"kind": "numdiff"}}])
+    assert run_cli("run", str(p), "--out", str(tmp_path / "o"), "--no-rrd",
+                   "--no-mcap").returncode == 0
+    text = (tmp_path / "o" / "flexarm-ioltdc-paper" / "metrics.json").read_text()
+    assert json.loads(text)["variants"]["numdiff"]["diverged_at"] == 0.026
+    assert "0.026000000000000002" not in text

@@ -151,7 +151,7 @@ def _part_checks(claim: int, run: Run, form: str, base: Run | None) -> list[tupl
             f"{_num(nd['tracking'][o]['overshoot_pct'], ' %')} / "
             f"{_num(nd['tracking'][o]['rise_time_s'], ' s')}" for o in outs)))
         e_t, e_n = t["estimation_rms"], nd["estimation_rms"]
-        keys = ["q1_dot", "q2_dot", "y1_d2", "y2_d2"]
+        keys = ["q1_dot", "q2_dot", "joint1_d2", "joint2_d2"]
         smooth = _ok(t) and all((e_t[k] or 1e99) < (e_n[k] or 1e99) for k in keys)
         res.append(("b", bool(smooth), "estimation RMS " + ", ".join(
             f"{k} {_num(e_t[k])} vs {_num(e_n[k])}" for k in keys)))

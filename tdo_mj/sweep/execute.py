@@ -86,7 +86,7 @@ def metric_names(sc: Scenario) -> list[str]:
                        if sc.reference.kind == "step" else ())
     out += [f"tracking.{o}.{k}" for o in r.outputs for k in keys]
     out += [f"estimation_rms.{z}" for z in r.z_names]
-    out += [f"estimation_rms.y{i + 1}_d{r.order}" for i in range(r.q)]
+    out += [f"estimation_rms.{o}_d{r.order}" for o in r.outputs]
     return out + [f"u_peak.{i + 1}" for i in range(r.q)]
 
 
