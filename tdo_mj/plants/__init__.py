@@ -1,7 +1,9 @@
 """Plants: the MuJoCo model and the analytic reference, behind one interface.
 
-``Plant`` (in: motor torques u; out: state x in the paper's order, link angles y) is
-kept by :class:`MujocoPlant` and :class:`AnalyticPlant`; :func:`make_plant` builds either.
+``Plant`` (in: motor torques u; out: state x in the robot's order, link angles y) — one
+simulation, 1-D arrays — is kept by :class:`MujocoPlant` and :class:`AnalyticPlant`;
+:func:`tdo_mj.runner.make_plant` builds either, :mod:`tdo_mj.plants.lanes` runs them as the
+loop's lanes (:class:`tdo_mj.parts.Plant`).
 """
 
 from tdo_mj.plants.analytic import AnalyticPlant

@@ -1,4 +1,6 @@
-"""The plant contract shared by the MuJoCo and analytic backends."""
+"""The contract of one simulation, shared by the MuJoCo and analytic backends (1-D arrays:
+what a script or a check drives by hand). The loop runs plants through the lane-shaped
+contract :class:`tdo_mj.parts.Plant`; :mod:`tdo_mj.plants.lanes` adapts one to the other."""
 
 from typing import Protocol
 
