@@ -28,7 +28,7 @@ class Trace:
     u: np.ndarray  # (N, p) control applied over [t, t + L)
     y_d: np.ndarray  # (N, q, n + 1) desired response and its derivatives
     z_true: np.ndarray | None = None  # (N, Σn_i), filled after the loop
-    d_true: np.ndarray | None = None  # (N, q) true y⁽ⁿ⁾ at t − L
+    d_true: np.ndarray | None = None  # (N, q) true y⁽ⁿ⁾ at t − L (NaN at t = 0)
     n_written: int = 0  # ticks written (N unless the run stopped early)
     diverged: bool = False
     diverged_at: float | None = None
