@@ -71,7 +71,9 @@ def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, 
     total = 8 * sum(int(np.prod(s)) for s in full.values())
     folder = None
     if total > MEMMAP_BYTES:
-        _sweep_dead_trace_folders()
+        from tdo_mj.leftovers import remove_dead  # those of processes killed outright
+
+        remove_dead(Path(tempfile.gettempdir()), r"tdo_mj-trace-(?P<pid>\d+)-.*")
         folder = tempfile.mkdtemp(prefix=f"tdo_mj-trace-{os.getpid()}-")
     if folder is None:
         bufs = {k: np.full(s, np.nan) for k, s in full.items()}
@@ -88,19 +90,6 @@ def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, 
         for tr in traces:
             tr.keep = anchor  # the folder lives as long as any trace does
     return traces, bufs
-
-
-def _sweep_dead_trace_folders() -> None:
-    """Remove the memory-mapped trace folders of processes that are gone (killed before
-    their finalizers ran)."""
-    import re
-
-    from tdo_mj.sweep.output import alive
-
-    for d in Path(tempfile.gettempdir()).glob("tdo_mj-trace-*"):
-        m = re.match(r"tdo_mj-trace-(\d+)-", d.name)
-        if m and int(m.group(1)) != os.getpid() and not alive(int(m.group(1))):
-            shutil.rmtree(d, ignore_errors=True)
 
 
 class _Folder:

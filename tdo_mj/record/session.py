@@ -12,7 +12,6 @@ import errno
 import json
 import os
 import platform
-import re
 import shutil
 from pathlib import Path
 
@@ -39,21 +38,12 @@ def header(sc: Scenario) -> dict[str, str]:
             "platform": platform.platform()}
 
 
-_LEFTOVER = re.compile(r"^\..+\.(partial|old)-(\d+)$")
-
-
 def sweep_leftovers(out: Path) -> list[Path]:
     """in: an output folder.  out: the hidden ``.<name>.partial-<pid>`` / ``.old-<pid>``
     folders of runs whose process is gone (killed outright), now removed."""
-    from tdo_mj.sweep.output import alive
+    from tdo_mj.leftovers import remove_dead
 
-    gone = []
-    for d in out.iterdir() if out.is_dir() else ():
-        m = _LEFTOVER.match(d.name)
-        if m and d.is_dir() and int(m.group(2)) != os.getpid() and not alive(int(m.group(2))):
-            shutil.rmtree(d, ignore_errors=True)
-            gone.append(d)
-    return gone
+    return remove_dead(out, r"\..+\.(partial|old)-(?P<pid>\d+)")
 
 
 class Recorder:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from tdo_mj.errors import UserError
+from tdo_mj.leftovers import alive
 from tdo_mj.sweep.execute import Lane
 
 
@@ -97,17 +98,6 @@ def _pid_in(lock: Path) -> int | None:
         return int(lock.read_text().strip())
     except (OSError, ValueError):
         return None
-
-
-def alive(pid: int) -> bool:
-    """out: whether a process with this id exists."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def ordered(rows: list[dict], variant_order: list[str]) -> list[dict]:

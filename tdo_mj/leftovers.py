@@ -1,0 +1,33 @@
+"""What a process killed outright leaves behind (a hidden partial run folder, memory-mapped
+trace files, a sweep's lock): whether its owner is still alive, and removing the folders
+of processes that are gone. Each carries its owner's process id."""
+
+import os
+import re
+import shutil
+from pathlib import Path
+
+
+def alive(pid: int) -> bool:
+    """in: a process id.  out: whether a process with it exists."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_dead(folder: Path, pattern: str) -> list[Path]:
+    """in: a folder, a regular expression whose group ``pid`` is the owner's process id.
+    out: the sub-folders it matches whose owner (not this process) is gone, now removed."""
+    rx = re.compile(pattern)
+    gone = []
+    for d in folder.iterdir() if folder.is_dir() else ():
+        m = rx.fullmatch(d.name)
+        if m and d.is_dir() and int(m.group("pid")) != os.getpid() \
+                and not alive(int(m.group("pid"))):
+            shutil.rmtree(d, ignore_errors=True)
+            gone.append(d)
+    return gone
