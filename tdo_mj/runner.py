@@ -49,8 +49,7 @@ def make_plant(sc: Scenario) -> tuple:
         return plant, sc.robot.identify(plant.model)
     mp = MujocoPlant(pl.model)
     params = sc.robot.paper if pl.params == "paper" else sc.robot.identify(mp.model)
-    dt = pl.physics_dt if pl.physics_dt is not None else mp.physics_dt
-    return AnalyticPlant(sc.kind, params, dt), params
+    return AnalyticPlant(sc.kind, params, sc.physics_dt), params
 
 
 def initial_state(sc: Scenario, params: object) -> np.ndarray:
@@ -71,17 +70,12 @@ def budget(sc: Scenario, lanes: int = 1) -> dict:
     of all variants), "trace_bytes" (per variant, memory-mapped beyond 512 MB), "ram_bytes"
     (the reference rows held in memory)} — computed from the schema, before anything is
     built."""
-    r = sc.robot
-    dt = sc.plant.physics_dt or _mjcf_dt(sc)
     from tdo_mj.sweep.execute import row_bytes
 
-    return {"ticks": sc.N, "steps": sc.N * sc.n_sub(dt) * len(sc.variants),
+    r = sc.robot
+    return {"ticks": sc.N, "steps": sc.N * sc.n_sub(sc.physics_dt) * len(sc.variants),
             "trace_bytes": sc.N * row_bytes(r),
             "ram_bytes": sc.N * r.q * (r.order + 1) * 8 * lanes}
-
-
-def _mjcf_dt(sc: Scenario) -> float:
-    return MujocoPlant(sc.plant.model).physics_dt
 
 
 def check_budget(sc: Scenario, large: bool = False) -> None:

@@ -245,6 +245,7 @@ class Scenario:
     source: str = ""  # the YAML text as given
     path: Path | None = None
     kind: str = ""  # the robot, from the model (a key of models.ROBOTS)
+    model_dt: float = 0.0  # the MJCF's own physics step, read when the model was compiled
 
     @property
     def robot(self) -> Robot:
@@ -259,6 +260,11 @@ class Scenario:
     def N(self) -> int:
         """out: the number of ticks (t = 0 … duration)."""
         return round(self.duration / self.L) + 1
+
+    @property
+    def physics_dt(self) -> float:
+        """out: the physics step the run uses: plant.physics_dt, or the MJCF's."""
+        return self.plant.physics_dt if self.plant.physics_dt is not None else self.model_dt
 
     def n_sub(self, physics_dt: float) -> int:
         """out: physics steps per control period (validated to be whole at load)."""
@@ -388,8 +394,9 @@ def parse(data: Any, base: Path | None = None, source: str = "",
     sc = schema.read(Scenario, data, "", registry.Where(robot, 1.0 / ctl.rate, base))
     sc.plant.model = model_path
     sc.kind, sc.source, sc.path = robot.name, source, path
+    sc.model_dt = float(model.opt.timestep)
     _plant(sc.plant)
-    _check_timing(sc, float(model.opt.timestep))
+    _check_timing(sc)
     sc.reference.check()
     sen = sc.sensor
     if sen.resolver is not None and sen.resolver.gear is None:
@@ -433,9 +440,8 @@ def _plant(pl: PlantSection) -> None:
         raise UserError("plant.friction: only the mujoco backend models friction")
 
 
-def _check_timing(sc: Scenario, mjcf_dt: float) -> None:
-    L = sc.L
-    dt = sc.plant.physics_dt if sc.plant.physics_dt is not None else mjcf_dt
+def _check_timing(sc: Scenario) -> None:
+    L, dt = sc.L, sc.physics_dt
     n_sub = L / dt
     if abs(n_sub - round(n_sub)) > 1e-9 * n_sub or round(n_sub) < 1:
         raise UserError(f"plant.physics_dt: must divide the control period 1/rate = {L:g} s "
