@@ -132,7 +132,8 @@ class LoopMap:
                 raise UserError(f"{v.name}: the {what} ({name}) cannot be "
                                 f"linearised: it exposes no get_state/set_state")
         p.sensor, p.N, p.bound = ExactSensor(), 2, np.inf
-        p.Yd = [np.zeros((2, sc.robot.q, sc.robot.order + 1))]
+        self._yd = np.zeros((2, sc.robot.q, sc.robot.order + 1))  # tick 1's row is set
+        p.Yd = [self._yd]  # per linearisation, the loop reads it
         self.sc, self.v, self.parts = sc, v, p
         self.loop = Loop(p, [v.name])
         self.robot = sc.robot
@@ -155,7 +156,7 @@ class LoopMap:
         self.obs.set_state(so[None])
         self.ctl.set_state(scl[None])
         lp.u_prev[0] = u_prev
-        lp._Y[0, 1] = yd
+        self._yd[1] = yd
         lp.active[:], lp.all_active = True, True
         lp.tick(1)
         return np.concatenate([self.parts.plant.state(lp.x)[0], self.obs.get_state()[0],

@@ -161,7 +161,7 @@ def _pole_scale_axis(entry: dict, value, where) -> dict:
     return {**entry, "poles": [float(p) * float(value) for p in entry["poles"]]}
 
 
-def _limit(params: list[dict], ctx):
+def _limit(ctx):
     lims = ctx.torque_limits
     if all(lim is None for lim in lims):
         return None
@@ -170,12 +170,12 @@ def _limit(params: list[dict], ctx):
 
 def _build_iolc(params: list[dict], ctx) -> IOLC:
     return IOLC(np.array([p["poles"] for p in params]), ctx.robot, ctx.model,
-                _limit(params, ctx))
+                _limit(ctx))
 
 
 def _build_tde(params: list[dict], ctx) -> TDE:
     return TDE(np.array([p["poles"] for p in params]), ctx.q, ctx.robot.input_gain(ctx.model),
-               _limit(params, ctx))
+               _limit(ctx))
 
 
 def _register() -> None:

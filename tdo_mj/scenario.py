@@ -302,14 +302,6 @@ class _Map:
             return v
         return _num(v, self._p(key), lo=lo, hi=hi, lo_open=lo_open, integer=integer)
 
-    def nums(self, key: str, default: Any = ..., *, length=None, lo=None, lo_open=False,
-             hi=None, hi_open=False) -> Any:
-        v = self.get(key, default)
-        if v is None or v is default:
-            return v
-        return _nums(v, self._p(key), length=length, lo=lo, lo_open=lo_open, hi=hi,
-                     hi_open=hi_open)
-
     def choice(self, key: str, options: tuple[str, ...], default: Any = ...) -> Any:
         v = self.get(key, default)
         if v is default and default is not ...:

@@ -37,12 +37,6 @@ class Trace:
     meta: dict = field(default_factory=dict)
     keep: object = field(default=None, repr=False, compare=False)  # what its buffers need
 
-    @classmethod
-    def allocate(cls, variant: str, N: int, L: float, n_state: int, q: int, nz: int, p: int,
-                 n_deg: int) -> "Trace":
-        """out: a trace of N ticks, every signal NaN (:func:`allocate_lanes` for one)."""
-        return allocate_lanes([variant], N, L, n_state, q, nz, p, n_deg)[0]
-
     def signals(self) -> dict[str, np.ndarray]:
         """out: every array signal by name, cut to the ticks written."""
         n = self.n_written
