@@ -337,12 +337,11 @@ def _check_metrics(sw: "Sweep", base: scenario.Scenario) -> None:
                             f"tracking_rms, estimation_rms.{base.robot.z_names[1]}")
 
 
-def load(path: str | Path, duration_scale: float = 1.0, large: bool = False) -> Sweep:
-    """in: a sweep file, or a scenario with a ``sweep:`` section; a factor on the members'
-    duration (1: as written; the report's quick runs use less); whether a large sweep may
-    run.  out: the validated Sweep with every member's scenario parsed. Raises UserError
-    naming the axis."""
-    p = Path(path)
+def _documents(p: Path) -> tuple:
+    """in: a sweep file's path.  out: (its text, its document, the sweep mapping, the base
+    scenario's path, its document (without a sweep section), its text ('' when the sweep is
+    a section of the scenario itself)). UserError for a base that is missing, the sweep
+    itself, a sweep, or not a scenario with a plant.model."""
     text, doc = scenario.read_yaml(p, "sweep")
     if not isinstance(doc, dict):
         raise UserError(f"{p}: expected a sweep (a YAML mapping)")
@@ -375,6 +374,31 @@ def load(path: str | Path, duration_scale: float = 1.0, large: bool = False) -> 
     if not isinstance(base_data.get("plant"), dict) or not isinstance(
             base_data["plant"].get("model"), str):
         raise UserError("base: the scenario has no plant.model (the MJCF it runs)")
+    return text, doc, sw, base_path, base_data, base_text
+
+
+def _check_record_and_heatmaps(sw: "Sweep") -> None:
+    """The members ``record`` names and the axes the heat maps name exist."""
+    record, heat, axes = sw.record, sw.heatmaps, sw.axes
+    for i, r in enumerate(record):
+        if not (r in ("best", "worst") or (isinstance(r, int) and 0 <= r < len(sw.members))):
+            raise UserError(f"record[{i}]: expected best, worst or a member index "
+                            f"0…{len(sw.members) - 1}, got {r!r}")
+    for i, h in enumerate(heat):
+        if not isinstance(h, dict) or {"x", "y"} - set(h):
+            raise UserError(f"heatmaps[{i}]: expected {{x: axis, y: axis, metric: …}}")
+        for k in ("x", "y"):
+            if h[k] not in [a.path for a in axes]:
+                raise UserError(f"heatmaps[{i}].{k}: {h[k]!r} is not an axis of this sweep")
+
+
+def load(path: str | Path, duration_scale: float = 1.0, large: bool = False) -> Sweep:
+    """in: a sweep file, or a scenario with a ``sweep:`` section; a factor on the members'
+    duration (1: as written; the report's quick runs use less); whether a large sweep may
+    run.  out: the validated Sweep with every member's scenario parsed. Raises UserError
+    naming the axis."""
+    p = Path(path)
+    text, doc, sw, base_path, base_data, base_text = _documents(p)
     m = scenario._Map(sw, "sweep" if "sweep" in doc else "")
     name = scenario._name(m.get("name", required=True), "name")
     m.get("base", None)
@@ -435,16 +459,7 @@ def load(path: str | Path, duration_scale: float = 1.0, large: bool = False) -> 
     sw_obj.members = expand(sw_obj)
     for mem in sw_obj.members:
         mem.sc = _validate(mem.data, base_path, f"member {mem.index} {mem.values}")
-    for i, r in enumerate(record):
-        if not (r in ("best", "worst") or (isinstance(r, int) and 0 <= r < len(sw_obj.members))):
-            raise UserError(f"record[{i}]: expected best, worst or a member index "
-                            f"0…{len(sw_obj.members) - 1}, got {r!r}")
-    for i, h in enumerate(heat):
-        if not isinstance(h, dict) or {"x", "y"} - set(h):
-            raise UserError(f"heatmaps[{i}]: expected {{x: axis, y: axis, metric: …}}")
-        for k in ("x", "y"):
-            if h[k] not in [a.path for a in axes]:
-                raise UserError(f"heatmaps[{i}].{k}: {h[k]!r} is not an axis of this sweep")
+    _check_record_and_heatmaps(sw_obj)
     return sw_obj
 
 
