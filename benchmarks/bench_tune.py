@@ -1,5 +1,6 @@
 """Wall time of one ``tdo-mj tune`` of the Fig. 4 case (arm IOLTDC, the input-aware TDO,
-default budget of 300 linearisations, model scales 0.7 / 1 / 1.3, 3 candidates verified by
+default budget of 800 linearisations — the TDO's pole family × tracking-pole scale —, model
+scales 0.7 / 1 / 1.3, 3 candidates verified by
 batched 3 s simulations), split into the search (linearisation) and the verification
 (simulation) — docs/theory.md §13. Aim (issue [design]): a full tune of one case under two
 minutes on this machine.
@@ -21,7 +22,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml"))
     ap.add_argument("--variant", default="tdo-ia")
-    ap.add_argument("--budget", type=int, default=300)
+    ap.add_argument("--budget", type=int, default=800)
     a = ap.parse_args()
     t0 = time.perf_counter()
     res = service.tune(a.scenario, a.variant, budget=a.budget)

@@ -8,9 +8,12 @@ own observer and controller classes, as a matrix, and its eigenvalues.
   MuJoCo or analytic plant over one period, the observer, the controller and their
   one-sample delays), linearised by central differences about its rest point at an output
   (found by Newton's method, so unstable rest points are found too).
+- :func:`participation` / :func:`dominant_modes` (docs/theory.md §11.3): where a mode of the
+  map lives — its participation factors, summed over the loop's blocks (plant, observer,
+  controller, u(k−1)).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -87,6 +90,70 @@ def spectral_radius(J: np.ndarray) -> float:
     return float(np.abs(np.linalg.eigvals(J)).max())
 
 
+# --- Where a mode lives: participation factors (docs/theory.md §11.3) ----------------------
+
+BLOCKS = ("plant", "observer", "controller", "u(k-1)")
+
+
+def participation(J: np.ndarray, lam: complex) -> np.ndarray:
+    """in: a square matrix J, one of its (simple) eigenvalues λ.  out: the participation
+    factors of λ's mode, ``p_k = |l_k r_k| / Σ_j |l_j r_j|`` (non-negative, sum 1), with r, l
+    the right and left eigenvectors (J r = λ r, l J = λ l) — the null vectors of J − λI from
+    its singular value decomposition. Invariant under any diagonal change of units
+    (D J D⁻¹ has r' = D r, l' = l D⁻¹)."""
+    J = np.asarray(J)
+    U, _, Vh = np.linalg.svd(J - lam * np.eye(len(J)))
+    w = np.abs(U[:, -1].conj() * Vh[-1].conj())
+    return w / w.sum()
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue of a loop's one-tick map and the share of each block in its mode."""
+
+    eigenvalue: complex
+    shares: dict  # block name → summed participation factor (they sum to 1)
+    factors: tuple = ()  # the participation factor of each state (:func:`participation`)
+
+    @property
+    def block(self) -> str:
+        """out: the block with the largest share (where the mode lives)."""
+        return max(self.shares, key=self.shares.get)
+
+    def as_json(self) -> dict:
+        """out: {eigenvalue [re, im], modulus, shares, lives_in}."""
+        e = self.eigenvalue
+        return {"eigenvalue": [float(e.real), float(e.imag)], "modulus": float(abs(e)),
+                "shares": {k: float(v) for k, v in self.shares.items()}, "lives_in": self.block}
+
+
+def modes(J: np.ndarray, blocks: dict, count: int = 3) -> list[Mode]:
+    """in: a square matrix, {block name: slice of the state}, how many modes.  out: the
+    ``count`` eigenvalues of largest modulus (one of each conjugate pair, the one with
+    Im ≥ 0), each with its participation factors summed per block (:func:`participation`)."""
+    ev = np.linalg.eigvals(J)
+    ev = ev[np.argsort(-np.abs(ev), kind="stable")]
+    out: list[Mode] = []
+    for e in ev:
+        up = complex(e.real, abs(e.imag))
+        if len(out) == count:
+            break
+        if e.imag != 0 and any(abs(m.eigenvalue - up) < 1e-9 * max(1.0, abs(e)) for m in out):
+            continue  # the conjugate of one already listed
+        p = participation(J, e)
+        out.append(Mode(up, {b: float(p[sl].sum()) for b, sl in blocks.items()},
+                        tuple(float(x) for x in p)))
+    return out
+
+
+def dominant_modes(lm: "LoopMap", J: np.ndarray, count: int = 3) -> list[Mode]:
+    """in: a LoopMap and its one-tick Jacobian (at a rest point), how many modes.  out:
+    the ``count`` eigenvalues of largest modulus and which part of the loop each lives in:
+    shares of the blocks plant (x), observer (its state), controller (its state) and u(k−1),
+    split by the LoopMap's ``nx``/``no``/``nc`` (docs/theory.md §11.3)."""
+    return modes(J, lm.blocks(), count)
+
+
 # --- The real loop of a scenario variant, linearised about an equilibrium -----------------
 
 @dataclass
@@ -98,10 +165,20 @@ class Linearisation:
     y: np.ndarray
     eigenvalues: np.ndarray  # sorted by modulus, largest first
     residual: float  # |F(s*) − s*| at the rest point found (relative)
+    modes: list = field(default_factory=list)  # Mode: the largest few and where they live
+    jacobian: np.ndarray | None = field(default=None, repr=False)  # ∂F/∂s at the rest point
 
     @property
     def radius(self) -> float:
         return float(np.abs(self.eigenvalues[0]))
+
+    @property
+    def lives_in(self) -> tuple[str, float] | None:
+        """out: (the block the dominant mode lives in, its share), None without modes."""
+        if not self.modes:
+            return None
+        m = self.modes[0]
+        return m.block, m.shares[m.block]
 
     @property
     def stable(self) -> bool:
@@ -111,21 +188,23 @@ class Linearisation:
         return {"variant": self.variant, "point": self.point, "y": self.y.tolist(),
                 "spectral_radius": self.radius, "stable": self.stable,
                 "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues[:8]],
-                "residual": self.residual}
+                "residual": self.residual, "modes": [m.as_json() for m in self.modes]}
 
 
 class LoopMap:
     """in: a scenario variant.  out: its one-tick map s(k) → s(k+1) — the loop's own tick
     (:meth:`tdo_mj.loop.Loop.tick`) on its own parts, one lane, with the loop state
     ``s = [x, observer state, controller state, u(k−1)]``. The sensor is taken as exact
-    (quantisation, noise and delay are not part of the linear model)."""
+    (quantisation, noise and delay are not part of the linear model). ``shared``: an
+    existing (plant, true parameters) to use instead of the scenario's own (e.g. a compiled
+    model with a parameter changed; the controller's model is built from those parameters)."""
 
-    def __init__(self, sc: Scenario, v: Variant):
+    def __init__(self, sc: Scenario, v: Variant, *, shared: tuple | None = None):
         from tdo_mj import runner
         from tdo_mj.loop import Loop
         from tdo_mj.sensors import ExactSensor
 
-        p = runner.build([(sc, v)])
+        p = runner.build([(sc, v)], shared=shared)
         for part, what in ((p.observer, "observer"), (p.controller, "controller")):
             if not isinstance(part, Linearisable):
                 name = getattr(part, "name", type(part).__name__)
@@ -142,6 +221,13 @@ class LoopMap:
         self.obs.reset(self.robot.outputs_of(p.x0), p.x0)
         self.no = self.obs.get_state().shape[1]
         self.nc = self.ctl.get_state().shape[1]
+
+    def blocks(self) -> dict:
+        """out: {block: slice of the loop state} — plant, observer, controller, u(k−1)."""
+        nx, no, nc = self.nx, self.no, self.nc
+        return dict(zip(BLOCKS, (slice(0, nx), slice(nx, nx + no),
+                                 slice(nx + no, nx + no + nc), slice(nx + no + nc, None)),
+                        strict=True))
 
     def _split(self, s: np.ndarray):
         nx, no, nc = self.nx, self.no, self.nc
@@ -220,9 +306,14 @@ class LoopMap:
                     break
             else:
                 break
-        ev = np.linalg.eigvals(self.jacobian(s, yd))
+        J = self.jacobian(s, yd)
+        ev = np.linalg.eigvals(J)
         ev = ev[np.argsort(-np.abs(ev), kind="stable")]
-        return Linearisation(self.v.name, point, np.asarray(y, float), ev, r0)  # r0 = res(s)
+        return Linearisation(self.v.name, point, np.asarray(y, float), ev, r0,  # r0 = res(s)
+                             dominant_modes(self, J, MODES), J)
+
+
+MODES = 3  # modes a Linearisation carries with their block shares
 
 
 def _central_jacobian(f, s: np.ndarray, rel: float) -> np.ndarray:

@@ -248,13 +248,17 @@ def _analyze(args: argparse.Namespace) -> int:
           f" sampled loop linearised at rest (sensor taken exact: no quantisation, noise or"
           f" delay)")
     print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius':>10}  {'':<10}"
-          f"largest eigenvalues")
+          f"{'lives in':<18}largest eigenvalues")
     for r in res:
         ev = ", ".join(_eig(e) for e in _conj_once(r.eigenvalues)[:3])
         y = "[" + ", ".join(f"{v:.4g}" for v in r.y) + "]"
         flag = "" if r.residual < 1e-6 else f"  (no exact rest point: residual {r.residual:.1e})"
+        home = f"{r.lives_in[0]} {r.lives_in[1]:.2f}" if r.lives_in else "—"
         print(f"{r.variant:<12}{r.point:<8}{y:<22}{r.radius:>10.5f}  "
-              f"{'stable' if r.stable else 'UNSTABLE':<10}{ev}{flag}")
+              f"{'stable' if r.stable else 'UNSTABLE':<10}{home:<18}{ev}{flag}")
+    print("\nlives in: the block of the loop state (plant, observer, controller, u(k-1)) with "
+          "the largest share of the dominant mode's participation factors (docs/theory.md "
+          "§11.3)")
     pred = ", ".join(f"{r.variant} {'stable' if r.stable else 'unstable'}" for r in res
                      if r.point == "target")
     print(f"\nprediction (at the target, where the loop settles): {pred}")
@@ -318,16 +322,28 @@ def _tune(args: argparse.Namespace) -> int:
     from tdo_mj import service
     from tdo_mj import tune as T
 
-    res = service.tune(args.scenario, args.variant, args.budget, tuple(args.model_scales),
-                       args.verify, args.out, progress=not args.json)
+    names = args.variant or [None]
+    kw = dict(budget=args.budget, model_scales=tuple(args.model_scales), verify=args.verify,
+              out=args.out, progress=not args.json, poses=tuple(args.poses),
+              keep_poles=args.keep_poles)
+    if len(names) == 1:
+        one = service.tune(args.scenario, names[0], **kw)
+        doc = {"results": [one], "written": one["written"]}
+    else:
+        doc = service.tune_many(args.scenario, names, **kw)
+    written = doc["written"] and str(doc["written"])
     if args.json:
-        print(json.dumps({**T.as_json(res), "written": res["written"] and str(res["written"])}))
+        js = [T.as_json(r) for r in doc["results"]]
+        print(json.dumps({**js[0], "written": written} if len(js) == 1 else
+                         {"variants": js, "written": written}))
         return 0
-    T.print_table(res)
-    t = res["times"]
-    print(f"\nsearch {t['search_s']:.1f} s, simulation {t['simulate_s']:.1f} s", file=sys.stderr)
-    if res["written"]:
-        print(f"\nwrote {res['written']}")
+    for res in doc["results"]:
+        T.print_table(res)
+        t = res["times"]
+        print(f"\nsearch {t['search_s']:.1f} s, simulation {t['simulate_s']:.1f} s\n",
+              file=sys.stderr)
+    if written:
+        print(f"wrote {written}")
     return 0
 
 
@@ -336,15 +352,22 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
                                     "for the smallest worst spectral radius; write the tuned "
                                     "scenario")
     p.add_argument("scenario", help="scenario file")
-    p.add_argument("--variant", default=None,
-                   help="the variant to tune (default: the first whose observer has a tune key)")
+    p.add_argument("--variant", nargs="+", default=None, metavar="V",
+                   help="the variant(s) to tune (default: the first whose observer has a tune "
+                        "key); with several, the first is tuned with the tracking poles and "
+                        "the others with the poles it chose kept")
     p.add_argument("--out", default=None, metavar="FILE.yaml", help="write the tuned scenario")
     p.add_argument("--json", action="store_true", help="print a JSON object")
-    p.add_argument("--budget", type=int, default=300, metavar="N",
-                   help="at most N linearisations (default 300)")
+    p.add_argument("--budget", type=int, default=800, metavar="N",
+                   help="at most N linearisations (default 800)")
+    p.add_argument("--poses", nargs="+", default=["start", "path", "target"],
+                   metavar="WHERE", help="the operating points the worst case is taken over: "
+                   "start, path (three poses along the reference), target (default: all)")
     p.add_argument("--model-scales", type=float, nargs="+", default=[0.7, 1.0, 1.3],
                    metavar="M", help="controller model scales the worst case is taken over "
                                      "(default 0.7 1.0 1.3)")
+    p.add_argument("--keep-poles", action="store_true",
+                   help="keep the controller's tracking poles as given (tune the observer only)")
     p.add_argument("--verify", type=int, default=3, metavar="K",
                    help="simulate the K best candidates (default 3)")
     p.set_defaults(func=_tune)

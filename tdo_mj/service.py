@@ -106,24 +106,49 @@ def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
     return sc, analysis.analyze(sc)
 
 
-def tune(path: str | Path, variant: str | None = None, budget: int = 300,
+def tune(path: str | Path, variant: str | None = None, budget: int = 800,
          model_scales: tuple = (0.7, 1.0, 1.3), verify: int = 3, out: str | Path | None = None,
-         progress: bool = False) -> dict:
+         progress: bool = False, poses: tuple = ("start", "path", "target"),
+         keep_poles: bool = False) -> dict:
     """in: a scenario path, the variant to tune (None: the first with a tune key), the cap
     on linearisations, the controller model scales, how many candidates to simulate, a
-    .yaml path for the tuned scenario (None: none).  out: :func:`tdo_mj.tune.tune`'s result
+    .yaml path for the tuned scenario (None: none), which poses, whether the tracking poles
+    are kept.  out:
+    :func:`tdo_mj.tune.tune`'s result
     (+ ``"written"``): the observer's parameters and the tracking poles that minimise the
     worst spectral radius over poses and model scales, verified by batched simulation
     (docs/theory.md §13)."""
     from tdo_mj import tune as T
 
+    _check_out(out)
+    res = T.tune(path, variant, budget, model_scales, verify, progress, poses, keep_poles)
+    res["written"] = None if out is None else T.write(res, path, out)
+    return res
+
+
+def tune_many(path: str | Path, variants: list[str], budget: int = 800,
+              model_scales: tuple = (0.7, 1.0, 1.3), verify: int = 3,
+              out: str | Path | None = None, progress: bool = False,
+              poses: tuple = ("start", "path", "target"), keep_poles: bool = False) -> dict:
+    """in: as :func:`tune`, with several variants (the first tuned with the tracking poles,
+    the others with the poles it chose kept; docs/theory.md §13).  out: {"results": one
+    :func:`tdo_mj.tune.tune` result per variant, "written": the tuned scenario's path or
+    None}."""
+    from tdo_mj import tune as T
+
+    _check_out(out)
+    if len(set(variants)) != len(variants):
+        raise UserError(f"--variant: each variant once, got {' '.join(variants)}")
+    res = T.tune_many(path, variants, budget, model_scales, verify, progress, poses,
+                      keep_poles)
+    return {"results": res, "written": None if out is None else T.write(res, path, out)}
+
+
+def _check_out(out: str | Path | None) -> None:
     if out is not None and Path(out).suffix.lower() not in (".yaml", ".yml"):
         raise UserError(f"--out {short(str(out), 80)}: expected a .yaml file")
     if out is not None and not Path(out).resolve().parent.is_dir():
         raise UserError(f"--out {short(str(out), 80)}: its folder does not exist")
-    res = T.tune(path, variant, budget, model_scales, verify, progress)
-    res["written"] = None if out is None else T.write(res, path, out)
-    return res
 
 
 def analyze_rates(path: str | Path, rates: list[float]) -> tuple[scenario.Scenario, dict]:

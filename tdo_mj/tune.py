@@ -30,12 +30,19 @@ from tdo_mj.compare.estimators import tune_key, with_value
 from tdo_mj.errors import UserError
 from tdo_mj.scenario import ControllerSection, ObserverSpec, Scenario, Variant
 
-OBS_ALPHA = "observer.alpha"
 CTL_SCALE = "controller.pole_scale"
-CTL_RANGE = (0.5, 4.0)  # tracking-pole scales searched (docs/theory.md §13: ±30 % model
+CTL_RANGE = (0.5, 8.0)  # tracking-pole scales searched (docs/theory.md §13: ±30 % model
 # error needs faster poles even with true states)
-ALPHAS = (0.3, 0.6, 0.9)  # TDO α grid (the poles scaled and the gains redesigned, then α set)
+# The TDO's error poles as the geometric family −ω·rʲ (docs/theory.md §13.2): ratios r
+# (below 2 the design admits no gains for n = 4), slowest-pole magnitudes ω (rad/s), and the
+# design's solutions (one α per real root c > 0 of its constraint).
+OBS_RATIO, OBS_BASE, OBS_PICK = "observer.pole_ratio", "observer.pole_base", "observer.pick"
+RATIOS = (2.0, 2.5, 3.0, 4.0)
+BASE_RANGE = (5.0, 250.0)
+PICKS = (0, 1, 2, 3)
+EULER_LIMIT = 2.0  # |p| L beyond which a forward-Euler observer mode leaves the unit circle
 MODEL_SCALES = (0.7, 1.0, 1.3)
+BUDGET = 800  # linearisations (≈ 70 ms each on the arm)
 PATH_FRACTIONS = (0.25, 0.5, 0.75)  # poses along the reference path, by arc length
 
 
@@ -73,8 +80,9 @@ class Setup:
     entry: dict
     poses: list
     scales: tuple
-    axes: dict  # axis path → grid values (coarse)
+    axes: dict  # axis path → grid values (coarse), in the order they are applied
     log_axes: set
+    discrete: set  # axes not refined (a choice among solutions)
     where: registry.Where
 
 
@@ -98,8 +106,8 @@ class Budget:
 
 def pick_variant(sc: Scenario, name: str | None) -> Variant:
     """in: a scenario, a variant name (None: the first whose observer kind has a tune
-    key).  out: that variant; UserError (one line) for an unknown name or a kind with
-    nothing to tune."""
+    key).  out: that variant (one whose observer has nothing to tune gets the tracking poles
+    searched alone); UserError (one line) for an unknown name."""
     table = registry.kinds("observer")
     if name is None:
         v = next((v for v in sc.variants if table[v.observer.kind].tune is not None), None)
@@ -110,9 +118,6 @@ def pick_variant(sc: Scenario, name: str | None) -> Variant:
     if v is None:
         raise UserError(f"--variant: {name!r} is not a variant of {sc.name}; expected one of "
                         f"{', '.join(x.name for x in sc.variants)}")
-    if table[v.observer.kind].tune is None:
-        raise UserError(f"--variant {name}: its observer ({v.observer.kind}) has no tune key "
-                        f"(nothing to tune)")
     return v
 
 
@@ -142,25 +147,41 @@ def poses(sc: Scenario, y0: np.ndarray, fractions=PATH_FRACTIONS) -> list:
 
 def axes_of(kind: registry.Kind, entry: dict, where: registry.Where, coarse: int) -> tuple:
     """in: the observer kind, its entry, roughly how many coarse candidates.  out: ({axis:
-    grid}, the axes searched in log) — the kind's tune key (log between its bounds),
-    ``controller.pole_scale`` (log in CTL_RANGE), and α for a kind that derives it."""
-    t = kind.tune
-    key = tune_key(kind)
+    grid}, the axes searched in log, the discrete axes) — for a TDO the geometric error-pole
+    family (ratio r, slowest pole ω, design solution; docs/theory.md §13.2), for any other
+    kind its tune key (log between its bounds); then ``controller.pole_scale`` (log in
+    CTL_RANGE). Axes are applied in this order."""
     n_ctl = 5
-    ax: dict = {}
-    if OBS_ALPHA in kind.axes and key != OBS_ALPHA:
-        ax[OBS_ALPHA] = list(ALPHAS)
-    n_obs = int(np.clip(coarse // (n_ctl * len(ax.get(OBS_ALPHA, [1]))), 3, 25))
+    ctl = {CTL_SCALE: [float(v) for v in np.geomspace(*CTL_RANGE, n_ctl)]}
+    if OBS_RATIO in kind.axes:
+        n_base = int(np.clip(coarse // (n_ctl * len(RATIOS) * len(PICKS) // 2), 4, 12))
+        ax = {OBS_RATIO: list(RATIOS),
+              OBS_BASE: [float(v) for v in np.geomspace(*BASE_RANGE, n_base)],
+              OBS_PICK: list(PICKS), **ctl}
+        return ax, {OBS_RATIO, OBS_BASE, CTL_SCALE}, {OBS_PICK}
+    t = kind.tune
+    if t is None:  # nothing to tune in the observer (true states): the tracking poles only
+        return ctl, {CTL_SCALE}, set()
+    key = tune_key(kind)
+    n_obs = int(np.clip(coarse // n_ctl, 3, 25))
     g = np.geomspace(t.lo, t.hi, n_obs)
-    ax = {key: sorted({round(v) for v in g}) if t.integer else [float(v) for v in g],
-          **ax, CTL_SCALE: [float(v) for v in np.geomspace(*CTL_RANGE, n_ctl)]}
-    return ax, {key, CTL_SCALE}
+    ax = {key: sorted({round(v) for v in g}) if t.integer else [float(v) for v in g], **ctl}
+    return ax, {key, CTL_SCALE}, set()
 
 
-def setup(path: str | Path, variant: str | None, scales, coarse: int) -> Setup:
-    """in: the scenario path, the variant, model scales, the coarse grid's size.
-    out: the :class:`Setup` (UserError for bad input)."""
-    sc = scenario.load(path)
+POSE_GROUPS = ("start", "path", "target")
+
+
+def setup(path: "str | Path | Scenario", variant: str | None, scales, coarse: int,
+          which: tuple = POSE_GROUPS, keep_poles: bool = False) -> Setup:
+    """in: the scenario path, the variant, model scales, the coarse grid's size, which
+    poses (of POSE_GROUPS), whether the tracking poles stay as given.  out: the
+    :class:`Setup` (UserError for bad input)."""
+    bad = [w for w in which if w not in POSE_GROUPS]
+    if bad or not which:
+        raise UserError(f"--poses: expected some of {', '.join(POSE_GROUPS)}, got "
+                        f"{' '.join(map(str, which)) or 'nothing'}")
+    sc = path if isinstance(path, Scenario) else scenario.load(path)
     v = pick_variant(sc, variant)
     if not scales or any(not (s > 0 and math.isfinite(s)) for s in scales):
         raise UserError(f"--model-scales: expected positive numbers, got {scales}")
@@ -170,8 +191,15 @@ def setup(path: str | Path, variant: str | None, scales, coarse: int) -> Setup:
     analysis.LoopMap(one, v)  # UserError now when the observer exposes no state
     params = runner.make_plant(sc)[1]
     y0 = sc.robot.outputs_of(runner.initial_state(sc, params))
-    ax, logs = axes_of(kind, dict(v.observer.entry), where, coarse)
-    return Setup(one, dict(v.observer.entry), poses(sc, y0), tuple(scales), ax, logs, where)
+    ax, logs, discrete = axes_of(kind, dict(v.observer.entry), where, coarse)
+    if keep_poles:
+        ax.pop(CTL_SCALE)
+        if not ax:
+            raise UserError(f"--keep-poles: variant {v.name}'s observer ({v.observer.kind}) "
+                            f"has nothing to tune, and the tracking poles are kept")
+    ps = [(lb, y) for lb, y in poses(sc, y0)
+          if (lb if lb in ("start", "target") else "path") in which]
+    return Setup(one, dict(v.observer.entry), ps, tuple(scales), ax, logs, discrete, where)
 
 
 # --- candidates and their scores ---------------------------------------------------------
@@ -182,22 +210,35 @@ def candidate(st: Setup, values: dict) -> Candidate:
     — then α set with K kept); an entry the design admits none of (a pole set without an
     admissible solution, an α outside (0, 1)) is marked with the error: it scores +inf."""
     kind = registry.kinds("observer")[st.entry["kind"]]
-    key = tune_key(kind)
+    key = tune_key(kind) if kind.tune is not None else None
     ctl = {"kind": st.sc.controller.kind, **st.sc.controller.params}
     if CTL_SCALE in values:
         ctl = registry.kinds("controller")[ctl["kind"]].axes[CTL_SCALE](
             ctl, values[CTL_SCALE], st.where)
     try:
         e = dict(st.entry)
-        if key in values:
-            e = with_value(e, values[key], st.where)
-        if OBS_ALPHA in values:
-            e = kind.axes[OBS_ALPHA](e, values[OBS_ALPHA], st.where)
+        for a in st.axes:
+            if a == CTL_SCALE or a not in values:
+                continue
+            e = with_value(e, values[a], st.where) if a == key else kind.axes[a](
+                e, values[a], st.where)
         registry.parse_params(kind, {k: x for k, x in e.items() if k != "kind"}, "observer",
                               st.where)
+        _euler_check(e, st.where.L)
     except (UserError, ValueError) as err:
         return Candidate(values, None, ctl, str(err))
     return Candidate(values, e, ctl)
+
+
+def _euler_check(entry: dict, L: float) -> None:
+    """UserError when a TDO entry's error poles (given as poles) have |p| L > EULER_LIMIT:
+    its forward-Euler update is unstable on its own (docs/theory.md §13.2)."""
+    g = entry.get("gains")
+    if isinstance(g, dict) and "poles" in g:
+        fast = max(abs(complex(p)) for pp in g["poles"] for p in pp)
+        if fast * L > EULER_LIMIT:
+            raise UserError(f"fastest error pole {fast:.4g} rad/s: |p|·L = {fast * L:.3g} > "
+                            f"{EULER_LIMIT:g}")
 
 
 def scenario_of(st: Setup, c: Candidate, scale: float, name: str | None = None) -> Scenario:
@@ -299,7 +340,7 @@ def _neighbours(st: Setup, values: dict) -> list[dict]:
     steps = []
     for a, g in st.axes.items():
         v = values[a]
-        if len(g) < 2:
+        if len(g) < 2 or a in st.discrete:
             steps.append([v])
             continue
         if a in st.log_axes:
@@ -351,16 +392,19 @@ def simulate(st: Setup, cands: list, progress: bool = False) -> list[list[dict]]
 
 # --- the command ---------------------------------------------------------------------------
 
-def tune(path: str | Path, variant: str | None = None, budget: int = 300,
-         model_scales=MODEL_SCALES, verify: int = 3, progress: bool = False) -> dict:
+def tune(path: "str | Path | Scenario", variant: str | None = None, budget: int = BUDGET,
+         model_scales=MODEL_SCALES, verify: int = 3, progress: bool = False,
+         which: tuple = POSE_GROUPS, keep_poles: bool = False) -> dict:
     """in: a scenario path, the variant (None: the first with a tune key), the cap on
-    linearisations, the controller model scales, how many candidates to simulate.
+    linearisations, the controller model scales, how many candidates to simulate, which
+    poses (start, path, target), whether the tracking poles are kept (not searched).
     out: {"setup", "baseline", "best" (candidates, best first, ≤ verify), "sim" (per
     [baseline, *best], per model scale), "stats", "times"} (docs/theory.md §13)."""
     if budget < 1 or verify < 1:
         raise UserError(f"--budget and --verify: must be ≥ 1, got {budget}, {verify}")
     t0 = time.perf_counter()
-    st = setup(path, variant, tuple(model_scales), max(budget // 3, 15))
+    st = setup(path, variant, tuple(model_scales), max(budget // 3, 15), tuple(which),
+               keep_poles)
     bar = runner.progress_bar(budget, "  tune: linearise", "lin") if progress else None
     b = Budget(budget, bar)
     try:
@@ -378,6 +422,44 @@ def tune(path: str | Path, variant: str | None = None, budget: int = 300,
     return {"setup": st, "baseline": base, "best": best, "sim": sim, "stats": stats,
             "verified": ok, "chosen": chosen,
             "times": {"search_s": t1 - t0, "simulate_s": t2 - t1}}
+
+
+def tune_many(path: str | Path, variants: list, budget: int = BUDGET,
+              model_scales=MODEL_SCALES, verify: int = 3, progress: bool = False,
+              which: tuple = POSE_GROUPS, keep_poles: bool = False) -> list[dict]:
+    """in: a scenario path, the variants to tune in order, the rest as :func:`tune` (the
+    budget per variant).  out: one :func:`tune` result per variant — the first searched
+    together with the tracking poles (unless ``keep_poles``), each later one with the
+    tracking poles the first chose kept (the controller is shared by every variant)."""
+    sc = scenario.load(path)
+    out = []
+    for i, name in enumerate(variants):
+        if progress and len(variants) > 1:
+            print(f"tune {i + 1}/{len(variants)}: {name}", file=sys.stderr)
+        out.append(tune(sc, name, budget, model_scales, verify, progress, which,
+                        keep_poles or i > 0))
+        c = chosen(out[0])
+        if i == 0 and c is not None and not keep_poles:
+            sc = _with_controller(sc, c.ctl, out[0]["setup"].where)
+    return out
+
+
+def chosen(res: dict) -> "Candidate | None":
+    """out: the candidate ``--out`` writes (None when there is none that beats the
+    scenario as it is)."""
+    i = res["chosen"]
+    if i is None or res["best"][i].worst >= res["baseline"].worst * (1 - 1e-9):
+        return None
+    return res["best"][i]
+
+
+def _with_controller(sc: Scenario, ctl: dict, where: registry.Where) -> Scenario:
+    """out: the scenario with the controller's entry ``ctl`` (its model scale kept)."""
+    ck = registry.kinds("controller")[ctl["kind"]]
+    cp = registry.parse_params(ck, {k: x for k, x in ctl.items() if k != "kind"},
+                               "controller", where)
+    return dataclasses.replace(sc, controller=ControllerSection(
+        ck.name, sc.controller.model_scale, cp))
 
 
 def verified(base: list[dict], sims: list[list[dict]]) -> list[bool]:
@@ -430,41 +512,55 @@ def _as_json(res: dict) -> dict:
             "stats": res["stats"], "times": res["times"]}
 
 
-def write(res: dict, source: str | Path, out: str | Path) -> Path:
-    """in: :func:`tune`'s result, the scenario it tuned, a .yaml path.  out: the path: the
-    scenario document with the variant's observer entry and the controller's poles replaced
-    by the best candidate's, its radii and margins 1 − ρ as comments. UserError when there
-    is no candidate or the file cannot be written."""
-    st = res["setup"]
-    if res["chosen"] is None:
-        raise UserError("tune: no candidate was evaluated completely; raise --budget")
-    c = res["best"][res["chosen"]]
-    if c.worst >= res["baseline"].worst:
+def write(results: "dict | list[dict]", source: str | Path, out: str | Path,
+          label: str | None = None) -> Path:
+    """in: :func:`tune`'s result (or :func:`tune_many`'s list), the scenario it tuned, a
+    .yaml path, how the comments name the source (default its path).  out: the path: the
+    scenario document with each tuned variant's observer
+    entry replaced by its chosen candidate's, the controller's poles by the first's, their
+    radii and margins 1 − ρ as comments. UserError when no variant has a candidate that
+    beats the scenario as it is, or the file cannot be written."""
+    results = [results] if isinstance(results, dict) else list(results)
+    if all(chosen(r) is None for r in results):
+        r = next((r for r in results if r["chosen"] is None), None)
+        if r is not None:
+            raise UserError(f"tune {r['setup'].sc.variants[0].name}: no candidate was "
+                            f"evaluated completely; raise --budget")
         raise UserError(f"tune: no candidate beats the scenario as it is (worst radius "
-                        f"{res['baseline'].worst:.6f}); nothing written")
+                        f"{results[0]['baseline'].worst:.6f}); nothing written")
     src = Path(source)
     _, doc = scenario.read_yaml(src)
     doc = copy.deepcopy(doc)
-    name = st.sc.variants[0].name
-    for v in doc["variants"]:
-        if v.get("name") == name:
-            v["observer"] = _plain(c.obs)
-    doc["controller"] = {**doc["controller"], "poles": _plain(c.ctl["poles"])}
+    for res in results:
+        c = chosen(res)
+        if c is None:
+            continue
+        for v in doc["variants"]:
+            if v.get("name") == res["setup"].sc.variants[0].name:
+                v["observer"] = _plain(c.obs)
+    doc["controller"] = {**doc["controller"], "poles": _plain(
+        (chosen(results[0]) or results[0]["baseline"]).ctl["poles"])}
     out = Path(out)
-    model = scenario.resolve(doc["plant"]["model"], src.parent)
-    try:
-        rel = os.path.relpath(model, out.resolve().parent)
-    except ValueError:  # another drive
-        rel = str(model)
-    rel = str(model) if rel.startswith("..") else rel
-    doc["plant"] = {**doc["plant"], "model": rel}
-    text = _header(res, src) + yaml.safe_dump(doc, allow_unicode=True, sort_keys=False,
-                                              width=100)
+    doc["plant"] = {**doc["plant"], "model": _model_path(doc["plant"]["model"], src, out)}
+    text = "".join(_header(r, label or src) for r in results) + yaml.safe_dump(
+        doc, allow_unicode=True, sort_keys=False, width=100, default_flow_style=None)
     try:
         out.write_text(text, encoding="utf-8")
     except OSError as e:
         raise UserError(f"--out {out}: cannot write ({e.strerror or e})") from None
     return out
+
+
+def _model_path(model: str, src: Path, out: Path) -> str:
+    """out: the MJCF path as the written file must give it: relative to its folder when
+    the two share that folder's parent (``../assets/x.xml`` beside ``scenarios/``), else
+    absolute."""
+    m = Path(os.path.normpath(scenario.resolve(model, src.parent).resolve()))
+    try:
+        rel = os.path.relpath(m, out.resolve().parent)
+    except ValueError:  # another drive
+        return str(m)
+    return str(m) if rel.startswith(("../..", "..\\..")) else rel
 
 
 def _plain(x):
@@ -478,28 +574,35 @@ def _plain(x):
     return x
 
 
-def _header(res: dict, src: Path) -> str:
-    st, b, i = res["setup"], res["baseline"], res["chosen"]
-    c = res["best"][i]
-    vals = ", ".join(f"{k} = {v:.6g}" for k, v in c.values.items())
+def _header(res: dict, src: "Path | str") -> str:
+    """out: the comment block of one tuned variant: what was replaced, its worst radius and
+    where, the shipped one's, and ρ and 1 − ρ at every pose and model scale."""
+    st, b, c = res["setup"], res["baseline"], chosen(res)
+    name = st.sc.variants[0].name
+    what = ("the controller's poles (shared by every variant)" if list(st.axes) == [CTL_SCALE]
+            else "its observer and the controller's poles (shared by every variant)"
+            if CTL_SCALE in st.axes else "its observer (the tracking poles kept)")
+    lines = [f"# `tdo-mj tune {src} --variant {name}` (docs/theory.md §13): {what}"]
+    if c is None:
+        lines.append(f"#   left as it was: no candidate beats its worst radius {b.worst:.6f} "
+                     f"at {b.where[0]}, model_scale {b.where[1]:g}")
+        return "\n".join(lines) + "\n"
+    i = res["chosen"]
     ver = (f"candidate #{i + 1} by radius, the first whose simulations completed with a "
            f"tracking RMS within the shipped one's" if res["verified"][i] else
            "candidate #1 by radius: NOT verified (no candidate's simulations completed "
            "within the shipped tracking RMS)")
-    lines = [f"# written by `tdo-mj tune {src} --variant {st.sc.variants[0].name}`",
-             f"# (docs/theory.md §13): variant {st.sc.variants[0].name}'s observer and the "
-             f"controller's poles",
-             "# (shared by every variant) replaced by the best found:",
-             f"#   {vals}", f"#   ({ver})",
-             f"# worst spectral radius of the linearised loop {c.worst:.6f} at {c.where[0]}, "
-             f"model_scale {c.where[1]:g}",
-             f"#   (as shipped: {b.worst:.6f} at {b.where[0]}, model_scale {b.where[1]:g})",
-             "# radius ρ and margin 1 − ρ per pose and controller model_scale:"]
+    lines += [f"#   replaced by: {', '.join(f'{k} = {v:.6g}' for k, v in c.values.items())}",
+              f"#   ({ver})",
+              f"#   worst spectral radius of the linearised loop {c.worst:.6f} at {c.where[0]}"
+              f", model_scale {c.where[1]:g} (as shipped: {b.worst:.6f} at {b.where[0]}, "
+              f"model_scale {b.where[1]:g})",
+              "#   radius ρ and margin 1 − ρ per pose and controller model_scale:"]
     for p, y in st.poses:
         cells = "  ".join(f"m={s:g}: {c.radii[(p, s)]:.6f} ({1 - c.radii[(p, s)]:+.2e})"
                           for s in st.scales)
         ys = ", ".join(f"{v:.4g}" for v in y)
-        lines.append(f"#   {p:<8} y=[{ys}]  {cells}")
+        lines.append(f"#     {p:<8} y=[{ys}]  {cells}")
     return "\n".join(lines) + "\n"
 
 

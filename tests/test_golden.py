@@ -24,7 +24,7 @@ def _golden(name: str) -> dict:
 
 
 def test_every_shipped_scenario_has_a_golden_trace():
-    assert sorted(p.name for p in GOLDEN.iterdir() if p.is_dir()) == [p.stem for p in SHIPPED]
+    assert sorted(p.name for p in GOLDEN.iterdir() if p.is_dir()) == sorted(p.stem for p in SHIPPED)
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)

@@ -293,7 +293,7 @@ def test_batched_lanes_with_different_q_equal_single_runs():
     """B = 3 lanes with their own q, process and measurement variance give exactly the
     single-lane filters' estimates."""
     rng = np.random.default_rng(4)
-    ps = [_params(1e12), _params([1e16, 1e9], "held"), _params(1e20, "increment", r=1e-9)]
+    ps = [_params(1e12), _params([1e16, 1e9], "held"), _params(1e20, "increment", r=3e-5)]
     ms = np.array([[4e-4, 4e-4], [1e-3, 2e-4], [0.0, 0.0]])
     batch = KF.build(ps, _ctx((4, 4), 3, ms))
     singles = [KF.build([p], _ctx((4, 4), 1, ms[b])) for b, p in enumerate(ps)]
@@ -361,8 +361,8 @@ def test_measurement_variance_comes_from_the_scenarios_sensor(tmp_path):
     assert noisy.R[0, 0] == pytest.approx(RESOLVER_VAR + 1e-6, rel=1e-12)
     exact = _built(tmp_path, entry, sensor={"seed": 0})
     assert exact.R[0, 0] == KF.MEAS_STD_FLOOR**2
-    over = _built(tmp_path, {**entry, "r": 2.5e-7})
-    assert over.R[0, 0] == 2.5e-7
+    over = _built(tmp_path, {**entry, "r": 5e-4})  # a standard deviation, rad: R = r²
+    assert over.R[0, 0] == pytest.approx(2.5e-7, rel=1e-15)
     np.testing.assert_allclose(over.gains[0][0].K,
                                KF.chain_gain(4, L, 1e15, 2.5e-7).K, rtol=1e-12)
 
@@ -400,7 +400,7 @@ def test_runs_through_the_cli_and_analyze_gives_a_spectral_radius(tmp_path):
     ({"kind": "kalman", "q": 1e10, "r": -1}, ["observer.r", "must be > 0"]),
     ({"kind": "kalman", "q": 1e10, "process": "white"}, ["observer.process", "continuous"]),
     ({"kind": "kalman", "q": 1e10, "qq": 1}, ["unknown key"]),
-    ({"kind": "kalman", "q": 1e60, "r": 1e-30, "process": "increment"}, ["observer.q",
+    ({"kind": "kalman", "q": 1e60, "r": 1e-15, "process": "increment"}, ["observer.q",
                                                                           "rank one"]),
 ])
 def test_bad_parameters_are_refused_with_one_line(tmp_path, obs, needles):

@@ -9,8 +9,9 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import analysis, runner, scenario, service
+from tdo_mj import analysis, registry, runner, scenario, service
 from tdo_mj import tune as T
+from tdo_mj.observers import design
 
 FLEXJOINT = ROOT / "scenarios" / "flexjoint-iolc.yaml"
 STEP = 0.5  # rad: the flexjoint scenario's step (1.5708 → 2.0708)
@@ -50,7 +51,7 @@ def test_tuned_file_reproduces_the_radius(tuned_tdo):
 def test_tuned_file_loads_and_runs(tuned_tdo, tmp_path):
     _, out = tuned_tdo
     text = out.read_text()
-    assert text.startswith("# written by `tdo-mj tune")
+    assert text.startswith("# `tdo-mj tune")
     sc, lins = service.analyze(out)
     got = {r.point: r.radius for r in lins if r.variant == "tdo"}
     # computed, not copied: other tracking poles in the file, another radius
@@ -69,20 +70,32 @@ def test_tuned_file_loads_and_runs(tuned_tdo, tmp_path):
     assert math.sqrt(np.mean(e ** 2)) < STEP
 
 
-def test_stable_tune_regulates_a_perturbed_start(tmp_path):
-    """A loop tune finds stable (ρ < 1, the ESO at the nominal model) returns from a
-    perturbed start to its rest: regulation at the start pose, 0.02 rad off (linear range)."""
+@pytest.fixture(scope="module")
+def tuned_eso(tmp_path_factory):
+    """The flexjoint's ESO tuned at the nominal model for regulation at the start pose."""
+    d = tmp_path_factory.mktemp("tune-eso")
     sc0 = scenario.load(FLEXJOINT)
     x0 = runner.initial_state(sc0, runner.make_plant(sc0)[1])
-    y0 = float(x0[0])
-    sc = short_scenario(FLEXJOINT, tmp_path, duration=0.5,
-                        **{"reference.target": [y0]})
-    out = tmp_path / "tuned-eso.yaml"
+    sc = short_scenario(FLEXJOINT, d, duration=0.5, **{"reference.target": [float(x0[0])]})
+    out = d / "tuned-eso.yaml"
     res = service.tune(sc, "eso", budget=40, model_scales=(1.0,), verify=1, out=out)
+    return res, out, x0
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "analytic"])
+def test_stable_tune_regulates_a_perturbed_start(tuned_eso, backend, tmp_path):
+    """A loop tune finds stable (ρ < 1, the ESO at the nominal model) returns from a
+    perturbed start to its rest on either plant: regulation at the start pose, 0.02 rad
+    off (linear range)."""
+    res, out, x0 = tuned_eso
+    y0 = float(x0[0])
     best = res["best"][res["chosen"]]
     assert best.worst < 1.0
     d = yaml.safe_load(out.read_text())
     d["initial_state"] = (x0 + np.array([0.02, 0.0, 0.02, 0.0])).tolist()
+    d["plant"]["backend"] = backend
+    d["plant"]["model"] = str(out.parent / d["plant"]["model"]) if not \
+        d["plant"]["model"].startswith("/") else d["plant"]["model"]
     d["variants"] = [v for v in d["variants"] if v["name"] == "eso"]
     p = tmp_path / "perturbed.yaml"
     p.write_text(yaml.safe_dump(d))
@@ -93,6 +106,7 @@ def test_stable_tune_regulates_a_perturbed_start(tmp_path):
     e = np.abs(tr.y_true[:n, 0] - y0)
     # ρ^ticks bounds the linear decay; a resolver quantum (2π/4096) is the floor
     q = 2 * np.pi / 4096
+    assert e[:20].max() > 0.5 * 0.02  # it did start off
     assert e[-50:].max() < 0.5 * 0.02 + 2 * q
     assert np.isfinite(tr.x[:n]).all()
 
@@ -112,8 +126,9 @@ def test_json_and_cli(tmp_path):
 
 @pytest.mark.parametrize("args,needle", [
     (["--variant", "nope"], "not a variant"),
-    (["--variant", "numdiff"], "no tune key"),
-    (["--variant", "oracle"], "no tune key"),
+    (["--variant", "oracle", "--keep-poles"], "nothing to tune"),
+    (["--variant", "tdo", "tdo"], "each variant once"),
+    (["--poses", "middle"], "--poses"),
     (["--model-scales", "0"], "--model-scales"),
     (["--out", "x.txt"], ".yaml"),
     # a budget below one complete candidate (5 poses × 3 scales): nothing to write
@@ -126,15 +141,27 @@ def test_bad_input_is_one_line(args, needle, tmp_path):
 
 
 def test_candidates_apply_each_axis(tmp_path):
-    """α and the pole scale each change the TDO entry; an inadmissible one scores +inf."""
+    """The TDO's pole family: the ratio and the slowest pole set the poles −ω rʲ, the pick
+    chooses the design's solution, the gains are the design's; an inadmissible set (no
+    solution, or |p| L beyond the forward-Euler limit) scores +inf."""
     st = T.setup(short_scenario(FLEXJOINT, tmp_path, duration=0.2), "tdo", (1.0,), 30)
-    a = T.candidate(st, {"observer.pole_scale": 1.0, "observer.alpha": 0.3})
-    b = T.candidate(st, {"observer.pole_scale": 1.0, "observer.alpha": 0.6})
-    c = T.candidate(st, {"observer.pole_scale": 2.0, "observer.alpha": 0.3})
-    assert a.obs["gains"]["K"] == b.obs["gains"]["K"] and a.obs["gains"]["alpha"] == [0.3]
-    assert a.obs["gains"]["K"] != c.obs["gains"]["K"]
-    bad = T.candidate(st, {"observer.alpha": 1.5})
-    assert bad.obs is None and bad.worst == math.inf
+    assert list(st.axes)[:3] == [T.OBS_RATIO, T.OBS_BASE, T.OBS_PICK]
+    a = T.candidate(st, {T.OBS_RATIO: 2.0, T.OBS_BASE: 20.0, T.OBS_PICK: 0})
+    b = T.candidate(st, {T.OBS_RATIO: 2.0, T.OBS_BASE: 20.0, T.OBS_PICK: 1})
+    assert a.obs["gains"] == {"poles": [[-20.0, -40.0, -80.0, -160.0, -320.0]], "pick": 0}
+    pa = registry.parse_params(registry.kinds("observer")["tdo"], {"gains": a.obs["gains"]},
+                               "observer", st.where)["gains"]
+    pb = registry.parse_params(registry.kinds("observer")["tdo"], {"gains": b.obs["gains"]},
+                               "observer", st.where)["gains"]
+    assert pa["alpha"] != pb["alpha"]  # two solutions of one pole set: two α
+    for g in (pa, pb):  # each recovers the asked poles
+        got = np.sort(np.real(design.error_poles(np.array(g["K"][0]), g["alpha"][0], st.where.L)))
+        assert got == pytest.approx([-320, -160, -80, -40, -20], rel=1e-6)
+    for bad in ({T.OBS_RATIO: 1.5, T.OBS_BASE: 20.0, T.OBS_PICK: 0},  # no real root c > 0
+                {T.OBS_RATIO: 4.0, T.OBS_BASE: 20.0, T.OBS_PICK: 0},  # 5120 rad/s: |p|L > 2
+                {T.OBS_RATIO: 2.0, T.OBS_BASE: 20.0, T.OBS_PICK: 3}):  # only 2 solutions
+        c = T.candidate(st, bad)
+        assert c.obs is None and c.worst == math.inf, bad
     # the score is LoopMap's: one candidate at the target, computed independently
     T.evaluate(st, a, [(len(st.poses) - 1, 1.0)], math.inf, T.Budget(5))
     one = T.scenario_of(st, a, 1.0)  # built from the candidate's own entry
@@ -143,13 +170,52 @@ def test_candidates_apply_each_axis(tmp_path):
         lm.linearise(st.poses[-1][1], "target").radius, rel=1e-12)
 
 
-def test_arm_tdo_ia_radius_lowered(tmp_path):
-    """The paper's arm (n = 4 per output, q = 2), input-aware TDO under IOLTDC: the search
-    lowers the worst radius of the shipped gains (1.0054 at the target) at the nominal
-    model."""
-    sc = short_scenario(ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml", tmp_path,
-                        duration=0.2)
-    res = service.tune(sc, "tdo-ia", budget=45, model_scales=(1.0,), verify=1)
+ARM = ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml"
+
+
+def test_arm_at_its_start_tuned_below_one(tmp_path):
+    """The paper's arm under IOLTDC at its start point (x2 = π/2, where link 1's spring mode
+    is fastest), nominal model: the printed gains' loop has radius 1.0054; tune finds the
+    input-aware TDO's gains and tracking poles with radius < 1, and the tuned scenario's run
+    (printed x(0), its resolver, 3 s) completes and tracks at least as well as the paper's
+    benchmark, the true-state loop with the shipped poles (per link RMS ≤ the shipped
+    oracle's: claim 3 asks the TDO loop to follow the desired response as that one does).
+    The tuned file's own true-state loop, with the faster poles, does far better still
+    (5.5e-5 rad): the margin at the start is small (1 − ρ ≈ 2e-4), docs/theory.md §13."""
+    out = tmp_path / "tuned.yaml"
+    res = service.tune(ARM, "tdo-ia", model_scales=(1.0,), verify=1, out=out,
+                       poses=("start",))
     base, best = res["baseline"], res["best"][0]
-    assert base.radii[("target", 1.0)] == pytest.approx(1.00543, abs=5e-5)
-    assert best.complete and best.worst < base.worst
+    assert base.radii[("start", 1.0)] == pytest.approx(1.00540, abs=5e-5)
+    assert best.worst < 1.0 < base.worst
+    sc = scenario.load(out)
+    tuned = runner.run_variant(sc, next(v for v in sc.variants if v.name == "tdo-ia"))
+    s0 = scenario.load(ARM)
+    bench = runner.run_variant(s0, next(v for v in s0.variants if v.name == "oracle"))
+    assert tuned.status == "complete" and bench.status == "complete"
+    for o in range(2):
+        rms = [math.sqrt(np.mean((tr.y_true[:, o] - tr.y_d[:, o, 0]) ** 2))
+               for tr in (tuned, bench)]
+        assert rms[0] <= rms[1], (o, rms)
+
+
+def test_many_variants_share_the_poles(tmp_path):
+    """--variant A B: A is tuned with the tracking poles, B with A's poles kept; the file
+    holds both observers and one controller, with a comment block each."""
+    sc = short_scenario(FLEXJOINT, tmp_path, duration=0.3)
+    out = tmp_path / "both.yaml"
+    doc = service.tune_many(sc, ["eso", "hgo"], budget=30, model_scales=(1.0,), verify=1,
+                            out=out)
+    r_eso, r_hgo = doc["results"]
+    assert T.CTL_SCALE in r_eso["setup"].axes and T.CTL_SCALE not in r_hgo["setup"].axes
+    c = T.chosen(r_eso)
+    assert r_hgo["setup"].sc.controller.params["poles"] == pytest.approx(c.ctl["poles"])
+    text = out.read_text()
+    assert text.count("# `tdo-mj tune") == 2
+    d = yaml.safe_load(text)
+    assert d["controller"]["poles"] == pytest.approx(c.ctl["poles"])
+    got = {v["name"]: v["observer"] for v in d["variants"]}
+    assert got["eso"] == T._plain(c.obs)
+    h = T.chosen(r_hgo)
+    assert got["hgo"] == (T._plain(h.obs) if h is not None else
+                          {"kind": "hgo", "epsilon": 0.001})

@@ -352,10 +352,11 @@ def _per_output(v, q: int) -> list[float]:
 
 def measurement_variance(params: dict, meas_std: np.ndarray | None, q: int) -> np.ndarray:
     """in: one lane's parameters, its ``ctx.meas_std`` row (q,) or None.  out: R (q,): the
-    ``r`` parameter if given, else meas_std², an exact sensor (0, or no sensor known) taken
-    as ``MEAS_STD_FLOOR``² (docs/theory.md §12.4)."""
+    square of the ``r`` parameter (a standard deviation, rad, as the EKF's ``r`` and the
+    sensor's ``noise_std``) if given, else meas_std², an exact sensor (0, or no sensor known)
+    taken as ``MEAS_STD_FLOOR``² (docs/theory.md §12.4)."""
     if params.get("r") is not None:
-        return np.array(_per_output(params["r"], q))
+        return np.array(_per_output(params["r"], q)) ** 2
     std = np.zeros(q) if meas_std is None else np.asarray(meas_std, float).reshape(q)
     return np.maximum(std, MEAS_STD_FLOOR) ** 2
 
@@ -392,8 +393,9 @@ def _register() -> None:
               "chain's top state), one for every output or one per output; the filter's "
               "bandwidth is about (q / (R L))^(1/(2n+2)) rad/s", type="custom",
               parse=_positive("q"), type_doc="number > 0 \\| q numbers > 0"),
-        Param("r", "measurement-noise variance R per sample (rad²); default: the sensor's "
-              "σ² + Δ²/12, an exact sensor taken as (1e-9 rad)²", type="custom",
+        Param("r", "measurement-noise standard deviation per sample (rad; R = r², the "
+              "EKF's `r` and the sensor's `noise_std` alike); default: the sensor's "
+              "√(σ² + Δ²/12), an exact sensor taken as 1e-9 rad", type="custom",
               parse=_positive("r"), type_doc="number > 0 \\| q numbers > 0", default=None,
               default_doc="the sensor's"),
         Param("process", "how the white noise enters the sampled model: `continuous` "

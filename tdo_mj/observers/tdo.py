@@ -245,6 +245,63 @@ def _pole_scale_axis(entry: dict, value, where) -> dict:
     return {**entry, "gains": {"K": K2, "alpha": A2}}
 
 
+def _poles_of(entry: dict, where) -> tuple[list, int]:
+    """out: (the error poles per output — as given, or recomputed from K and α — and the
+    solution index ``pick``) of a TDO entry."""
+    from tdo_mj.observers import design
+
+    v = entry.get("gains")
+    if isinstance(v, dict) and "poles" in v:
+        return [[complex(p) for p in pp] for pp in v["poles"]], int(v.get("pick", 0))
+    g = parse_gains(v, "observer.gains", where)
+    return [list(design.error_poles(np.array(k), al, where.L))
+            for k, al in zip(g["K"], g["alpha"], strict=True)], 0
+
+
+def _with_poles(entry: dict, poles: list, pick: int, where) -> dict:
+    """out: the entry with ``gains: {poles, pick}`` when every pole is real, else with the
+    designed ``{K, alpha}`` of solution ``pick`` (UserError when there is none)."""
+    from tdo_mj.errors import UserError
+    from tdo_mj.observers import design
+
+    if all(complex(p).imag == 0 for pp in poles for p in pp):
+        return {**entry, "gains": {"poles": [[float(complex(p).real) for p in pp]
+                                             for pp in poles], "pick": int(pick)}}
+    K, A = [], []
+    for pp in poles:
+        sols = design.design(list(pp), where.L)
+        if pick >= len(sols):
+            raise UserError(f"observer.pick: {pick} but only {len(sols)} solutions")
+        K.append([float(x) for x in sols[pick].K])
+        A.append(float(sols[pick].alpha))
+    return {**entry, "gains": {"K": K, "alpha": A}}
+
+
+def _ratio_axis(entry: dict, value, where) -> dict:
+    """``observer.pole_ratio`` r: every output's error poles made the geometric set
+    −ω·rʲ, j = 0 … n, ω the magnitude of its slowest pole now (docs/theory.md §13.2)."""
+    poles, pick = _poles_of(entry, where)
+    r = float(value)
+    return _with_poles(entry, [[-min(abs(p) for p in pp) * r**j for j in range(len(pp))]
+                               for pp in poles], pick, where)
+
+
+def _base_axis(entry: dict, value, where) -> dict:
+    """``observer.pole_base`` ω: every output's error poles scaled so that the slowest has
+    magnitude ω (their ratios kept; gains redesigned)."""
+    poles, pick = _poles_of(entry, where)
+    w = float(value)
+    return _with_poles(entry, [[p * w / min(abs(x) for x in pp) for p in pp]
+                               for pp in poles], pick, where)
+
+
+def _pick_axis(entry: dict, value, where) -> dict:
+    """``observer.pick`` i: solution i of the gain design for the entry's poles (each real
+    root c > 0 of the design's constraint is one α = 1/(1 + cL); docs/theory.md §4.3)."""
+    poles, _ = _poles_of(entry, where)
+    return _with_poles(entry, poles, int(value), where)
+
+
 def _build(input_aware: bool):
     def build(params: list[dict], ctx) -> TimeDelayObserver:
         q = ctx.q
@@ -263,7 +320,9 @@ def _register() -> None:
                   "alpha: [… per output]}`, or `{poles: [[n + 1 poles] per output], pick: i}` "
                   "designed by docs/theory.md §4.3 (solution i, default 0)", type="custom",
                   parse=parse_gains, type_doc="paper \\| {K, alpha} \\| {poles, pick}")
-    axes = {"observer.alpha": _alpha_axis, "observer.pole_scale": _pole_scale_axis}
+    axes = {"observer.alpha": _alpha_axis, "observer.pole_scale": _pole_scale_axis,
+            "observer.pole_ratio": _ratio_axis, "observer.pole_base": _base_axis,
+            "observer.pick": _pick_axis}
     # tdo-mj compare tunes the error poles' scale s (gains redesigned, docs/theory.md §12.7)
     tune = Tune("observer.pole_scale", 0.1, 10.0)
     for name, ia, doc in (

@@ -1,0 +1,914 @@
+"""The report's "Why the printed design fails, and what works": the mechanisms of
+docs/theory.md §9, measured on the arm's real sampled loops (docs/theory.md §11, §13.4).
+
+:func:`measure` computes one JSON-able dict, with its conditions:
+
+- ``rates``: each loop's worst spectral radius (start, target) and ln ρ / L against the
+  control rate (the loops of ``tdo-mj analyze --rates``: printed gains kept, pole-designed
+  gains designed per period);
+- ``stiffness``: the radius at the start (x2 = π/2) against link 1's spring stiffness k1,
+  changed on the compiled MuJoCo model (the true parameters are identified from it, so the
+  controller's model and the oracle know the new k1), with link 1's spring frequency
+  ω = √(k1/M(x2) + k1/h3) from the robot's parameters and measured on the plant;
+- ``modes``: each loop's largest eigenvalues at the start and the target and the block of
+  the loop they live in (participation factors, :func:`tdo_mj.analysis.dominant_modes`);
+- ``chain``: the paper-form and input-aware TDO under IOLTDC on the chain of integrators
+  (:func:`tdo_mj.analysis.chain_ioltdc_map`) over a grid of admissible designs;
+- ``family``: the input-aware TDO on the arm under IOLC and under IOLTDC over the same pole
+  family (:mod:`tdo_mj.tune`'s search at the start, model scale 1).
+
+:func:`section` writes the Markdown from that dict alone: every claim is a comparison of its
+numbers. :func:`write` stores it (``mechanisms.json``) and draws the two figures.
+"""
+
+import copy
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tdo_mj import analysis, runner, scenario
+from tdo_mj.errors import UserError
+from tdo_mj.paths import SCENARIOS
+
+CASES = {"flexarm-ioltdc-paper": "Fig. 4", "flexarm-iolc-paper": "Fig. 2"}
+PAPER_VARIANTS = ("oracle", "tdo", "tdo-ia")  # from the paper scenario, printed gains
+PRINTED = "tdo (printed)"  # the paper's design: its TDO with its printed gains
+SPRING = 0  # link 1's spring: flexarm.SPRINGS[0], stiffness k1
+FIG_RATE, FIG_STIFF = "mechanisms_rate.png", "mechanisms_stiffness.png"
+
+
+@dataclass(frozen=True)
+class Config:
+    """What :func:`measure` computes over."""
+
+    cases: tuple = tuple(CASES)
+    rates: tuple = (1000.0, 2000.0, 5000.0, 10000.0)
+    k1_scales: tuple = (0.25, 0.5, 1.0, 2.0, 4.0)
+    tuned_dir: str = str(SCENARIOS)  # where <stem>-tuned.yaml is looked for
+    paper_variants: tuple = PAPER_VARIANTS
+    chain_bases: tuple = tuple(float(w) for w in np.geomspace(0.5, 500.0, 13))  # ω, rad/s
+    chain_ratios: tuple = (2.0, 2.5, 3.0, 4.0, 6.0)  # r of −ω rʲ
+    chain_lams: tuple = (1.0, 2.0, 5.0, 10.0, 20.0, 40.0)  # tracking poles −λ, rad/s
+    family_budget: int = 240  # linearisations per controller in the arm search
+    family_cases: tuple = ("flexarm-iolc-paper", "flexarm-ioltdc-paper")
+
+
+def config(quick: bool = False, tuned_dir: str | Path | None = None) -> Config:
+    """in: whether to shorten everything (tests, a shortened report), the folder of the
+    tuned scenarios (None: scenarios/).  out: the Config."""
+    td = str(SCENARIOS if tuned_dir is None else tuned_dir)
+    if not quick:
+        return Config(tuned_dir=td)
+    return Config(cases=("flexarm-ioltdc-paper",), rates=(1000.0, 2000.0),
+                  k1_scales=(0.5, 1.0), tuned_dir=td, paper_variants=("oracle", "tdo"),
+                  chain_bases=(1.0, 10.0, 100.0), chain_ratios=(2.0, 3.0),
+                  chain_lams=(1.0, 10.0), family_budget=3,
+                  family_cases=("flexarm-iolc-paper",))
+
+
+# --- the loops ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Loop:
+    """One measured loop: a variant of a scenario file, under a label."""
+
+    label: str
+    path: Path
+    variant: str
+
+
+def loops(stem: str, cfg: Config) -> tuple[list[Loop], dict]:
+    """in: a case's scenario stem.  out: (its loops, notes): the paper scenario's
+    ``paper_variants`` (printed gains and poles), then from ``<stem>-tuned.yaml`` the true
+    states at its tuned poles and every variant whose observer entry differs from the paper
+    file's (notes["missing"] names an absent tuned file)."""
+    paper = SCENARIOS / f"{stem}.yaml"
+    pv = {v["name"]: v for v in scenario.read_yaml(paper)[1]["variants"]}
+    out = [Loop(n if n == "oracle" else f"{n} (printed)", paper, n)
+           for n in cfg.paper_variants if n in pv]
+    tuned = Path(cfg.tuned_dir) / f"{stem}-tuned.yaml"
+    if not tuned.is_file():
+        return out, {"missing": str(tuned)}
+    for v in scenario.read_yaml(tuned)[1]["variants"]:
+        n = v["name"]
+        if v["observer"].get("kind") == "oracle":
+            out.append(Loop(f"{n} (tuned poles)", tuned, n))
+        elif n not in pv or v["observer"] != pv[n]["observer"]:
+            out.append(Loop(f"{n} (tuned)", tuned, n))
+    return out, {}
+
+
+def scenario_of(lp: Loop, rate: float | None = None) -> scenario.Scenario:
+    """out: the loop's scenario with that one variant (``control.rate`` set when given, as
+    ``tdo-mj analyze --rates`` does: printed gains kept, pole-given gains redesigned)."""
+    from tdo_mj.sweep.spec import apply
+
+    doc = copy.deepcopy(scenario.read_yaml(lp.path)[1])
+    doc["variants"] = [v for v in doc["variants"] if v["name"] == lp.variant]
+    if rate is not None:
+        doc = apply(doc, {"control.rate": float(rate)}, where=f"rate {rate:g}",
+                    folder=lp.path.parent)
+    return scenario.parse(doc, base=lp.path.parent, path=lp.path)
+
+
+def conditions(lp: Loop) -> dict:
+    """out: the loop's file, variant, observer entry and controller (kind, poles, model
+    scale) — the gains every number of it is measured at."""
+    sc = scenario_of(lp)
+    c = sc.controller
+    return {"file": _rel(lp.path), "variant": lp.variant, "rate_hz": sc.control.rate,
+            "observer": _plain(sc.variants[0].observer.entry),
+            "controller": {"kind": c.kind, "poles": _plain(c.params.get("poles")),
+                           "model_scale": c.model_scale}}
+
+
+# --- (a) against the control rate ----------------------------------------------------------
+
+def by_rate(lp: Loop, rates: tuple) -> list[dict]:
+    """out: per rate, the radius at start and target, the worst, ln ρ / L (1/s) and where
+    the worst point's dominant mode lives."""
+    out = []
+    for r in rates:
+        lins = analysis.analyze(scenario_of(lp, r))
+        w = max(lins, key=lambda x: x.radius)
+        out.append({"rate_hz": float(r), "radius": {x.point: x.radius for x in lins},
+                    "worst": w.radius, "rate_per_s": math.log(w.radius) * r,
+                    "lives_in": list(w.lives_in) if w.lives_in else None})
+    return out
+
+
+# --- (b) against link 1's spring stiffness --------------------------------------------------
+
+def stiff_plant(sc: scenario.Scenario, k_scale: float) -> tuple:
+    """in: a flexarm scenario, a factor on k1.  out: (its plant with link 1's tendon
+    stiffness × k_scale on the compiled model, the parameters identified from it) — nothing
+    written to disk. UserError for a plant that is not the MuJoCo arm."""
+    from tdo_mj.models import flexarm
+
+    if sc.kind != "flexarm" or sc.plant.backend != "mujoco":
+        raise UserError(f"{sc.name}: the stiffness study needs the MuJoCo flexarm plant")
+    if not (k_scale > 0 and math.isfinite(k_scale)):
+        raise UserError(f"k1 scale: expected a number > 0, got {k_scale}")
+    plant, _ = runner.make_plant(sc)
+    t = plant.model.tendon(flexarm.SPRINGS[SPRING]).id
+    plant.model.tendon_stiffness[t] *= k_scale
+    return plant, sc.robot.identify(plant.model)
+
+
+def spring_omega(p, x2: float) -> float:
+    """in: flexarm parameters, link 2's angle.  out: link 1's spring frequency (rad/s),
+    ω = √(k1/M(x2) + k1/h3), M = h5 + h2 cos² x2 (docs/theory.md §2)."""
+    return math.sqrt(p.k1 / (p.h5 + p.h2 * math.cos(x2) ** 2) + p.k1 / p.h3)
+
+
+def plant_frequency(sc: scenario.Scenario, plant, params, y: np.ndarray) -> float:
+    """out: the fastest oscillation (rad/s) of the plant alone over one control period at
+    its static rest at y, torque held: max |arg λ| / L of the one-period Jacobian."""
+    x0, u = sc.robot.rest_state(y, params), sc.robot.rest_torque(y, params)
+    n = sc.n_sub(plant.physics_dt)
+
+    def f(x):
+        plant.reset(x)
+        plant.set_torque(u)
+        plant.step(n)
+        return np.array(plant.state(), float)
+
+    J = np.empty((len(x0), len(x0)))
+    for j in range(len(x0)):
+        e = np.zeros(len(x0))
+        e[j] = 1e-6
+        J[:, j] = (f(x0 + e) - f(x0 - e)) / 2e-6
+    return float(np.abs(np.angle(np.linalg.eigvals(J))).max() / sc.L)
+
+
+def by_stiffness(lps: list[Loop], scales: tuple) -> dict:
+    """out: {"omega": per scale k1, ω (formula and measured on the plant), ωL; "loops":
+    {label: per scale the radius at the start, ln ρ / L, the dominant mode (where it lives,
+    its plant share per output), link 1's largest mode and the loop's spring mode}}."""
+    om, res = [], {}
+    for i, lp in enumerate(lps):
+        sc = scenario_of(lp)
+        names, groups = _state_names(sc), output_states(sc.robot)
+        g = list(groups.values())
+        others = [k for ix in g[1:] for k in ix]
+        res[lp.label] = []
+        for s in scales:
+            plant, p = stiff_plant(sc, s)
+            y0 = sc.robot.outputs_of(runner.initial_state(sc, p))
+            w = spring_omega(p, float(y0[1]))
+            if i == 0:
+                om.append({"scale": float(s), "k1": p.k1, "x2": float(y0[1]), "omega": w,
+                           "omega_L": w * sc.L,
+                           "omega_measured": plant_frequency(sc, plant, p, y0)})
+            lin = analysis.LoopMap(sc, sc.variants[0], shared=(plant, p)).linearise(y0, "start")
+            res[lp.label].append({
+                "scale": float(s), "radius": lin.radius,
+                "rate_per_s": math.log(lin.radius) / sc.L,
+                "dominant": _mode(lin.modes[0], sc.L, names, groups),
+                "link1_largest": _largest_of(lin, g[0], others, sc.L),
+                "spring_mode": spring_mode(lin, w, sc)})
+    return {"omega": om, "loops": res}
+
+
+SPRING_BAND = 0.15  # a loop mode within ±15 % of ω in frequency may be the spring mode
+SPRING_SHARE = 0.5  # … and is when link 1's plant states carry at least half of it
+
+
+def spring_mode(lin: analysis.Linearisation, w: float, sc: scenario.Scenario) -> dict | None:
+    """out: the loop's link-1 spring mode: of the eigenvalues within ±SPRING_BAND of ω in
+    frequency, the one whose participation in link 1's plant states (its angle and rate, its
+    motor's) is largest, if at least SPRING_SHARE — {eigenvalue, modulus, freq_rad_s,
+    rate_per_s, link1_share}; None when the loop has no such mode (e.g. the spring's
+    dynamics cancelled by the controller)."""
+    idx = next(iter(output_states(sc.robot).values()))
+    best = None
+    for e in lin.eigenvalues:
+        f = abs(np.angle(e)) / sc.L
+        if e.imag <= 0 or abs(f - w) > SPRING_BAND * w:
+            continue
+        share = float(analysis.participation(lin.jacobian, e)[idx].sum())
+        if best is None or share > best[1]:
+            best = (complex(e), share, f)
+    if best is None or best[1] < SPRING_SHARE:
+        return None
+    e, share, f = best
+    return {"eigenvalue": [e.real, e.imag], "modulus": abs(e), "freq_rad_s": f,
+            "rate_per_s": math.log(abs(e)) / sc.L, "link1_share": share}
+
+
+# --- (c) where the dominant modes live -------------------------------------------------------
+
+def modes_of(lp: Loop) -> dict:
+    """out: {point: {"y", "radius", "modes": the largest few, each with ln|λ|/L, its
+    frequency |arg λ|/L, block shares and the states of largest participation}}."""
+    sc = scenario_of(lp)
+    names, groups = _state_names(sc), output_states(sc.robot)
+    out = {}
+    for lin in analysis.analyze(sc):
+        out[lin.point] = {"y": lin.y.tolist(), "radius": lin.radius,
+                          "residual": lin.residual,
+                          "modes": [_mode(m, sc.L, names, groups) for m in lin.modes]}
+    return out
+
+
+def _mode(m: analysis.Mode, L: float, names: list, groups: dict) -> dict:
+    """out: the mode as JSON with ln|λ|/L, |arg λ|/L, the three states of largest
+    participation and the plant part's share per output (its link's and motor's states)."""
+    top = np.argsort(m.factors)[::-1][:3]
+    f = np.array(m.factors)
+    return {**m.as_json(), "rate_per_s": math.log(abs(m.eigenvalue)) / L,
+            "freq_rad_s": abs(np.angle(m.eigenvalue)) / L,
+            "top_states": [[names[i], m.factors[i]] for i in top],
+            "plant_by_output": {o: float(f[ix].sum()) for o, ix in groups.items()}}
+
+
+def output_states(robot) -> dict:
+    """out: {output name: the plant-state indices of its link (angle, rate) and, when the
+    robot has motors, of its motor} — the state order of docs/theory.md §2."""
+    nl, nm = len(robot.links), len(robot.motors)
+    return {o: [2 * i, 2 * i + 1] + ([2 * nl + 2 * i, 2 * nl + 2 * i + 1] if nm == nl else [])
+            for i, o in enumerate(robot.outputs)}
+
+
+def _largest_of(lin: analysis.Linearisation, idx: list, other: list, L: float) -> dict | None:
+    """out: the largest eigenvalue whose mode has at least MIN_PLANT of its participation in
+    the plant states ``idx`` and more there than in ``other`` (another output's), or None."""
+    for e in lin.eigenvalues:
+        if e.imag < 0:
+            continue
+        pf = analysis.participation(lin.jacobian, e)
+        a, b = float(pf[idx].sum()), float(pf[other].sum())
+        if a >= MIN_PLANT and a > b:
+            return {"modulus": abs(e), "freq_rad_s": abs(np.angle(e)) / L,
+                    "rate_per_s": math.log(abs(e)) / L, "share": a}
+    return None
+
+
+MIN_PLANT = 0.1  # a mode with less plant participation than this is the parts' own
+
+
+def _state_names(sc: scenario.Scenario) -> list[str]:
+    """out: a name per loop-state entry: the plant's state names, then observer[i],
+    controller[i], u(k-1)[i]."""
+    lm = analysis.LoopMap(sc, sc.variants[0])
+    b = lm.blocks()
+    n = b["u(k-1)"].start + sc.robot.q
+    names = list(sc.robot.state_names)
+    for blk in ("observer", "controller", "u(k-1)"):
+        sl = b[blk]
+        names += [f"{blk}[{i}]" for i in range(len(range(*sl.indices(n))))]
+    return names
+
+
+# --- (d) structure: the chain of integrators and the pole family on the arm ----------------
+
+def chain(cfg: Config, L: float = 1e-3) -> dict:
+    """out: per TDO form ("paper", "input-aware") under IOLTDC on the chain y⁽⁴⁾ = u (b = b̄
+    = 1, docs/theory.md §9.1): the best radius over every admissible design of the error
+    poles −ω rʲ (j = 0 … 4; every solution of the gain design, |p|L ≤ the tuner's Euler
+    limit) × tracking poles −λ, where it is, and how many designs are stable."""
+    from tdo_mj import tune
+    from tdo_mj.observers import design
+
+    designs = []
+    for w in cfg.chain_bases:
+        for r in cfg.chain_ratios:
+            poles = [-w * r**j for j in range(5)]
+            if max(abs(p) for p in poles) * L > tune.EULER_LIMIT:
+                continue
+            try:
+                sols = design.design(poles, L)
+            except UserError:
+                continue
+            designs += [(w, r, i, s) for i, s in enumerate(sols)]
+    out = {"grid": {"omega": list(cfg.chain_bases), "ratio": list(cfg.chain_ratios),
+                    "lambda": list(cfg.chain_lams), "L": L, "designs": len(designs)}}
+    for form, ia in (("paper", False), ("input-aware", True)):
+        best, n_stable, n = (math.inf, None, None), 0, 0
+        for (w, r, i, s), lam in ((d, lam) for d in designs for lam in cfg.chain_lams):
+            J = analysis.chain_ioltdc_map(lam, np.array(s.K), s.alpha, L, z_true=False,
+                                          d_true=False, input_aware=ia)
+            rho = analysis.spectral_radius(J)
+            n, n_stable = n + 1, n_stable + (rho < 1)
+            if rho < best[0]:
+                best = (rho, {"omega": w, "ratio": r, "pick": i, "alpha": s.alpha,
+                              "lambda": lam}, J)
+        out[form] = {"best_radius": best[0], "rate_per_s": math.log(best[0]) / L,
+                     "at": best[1], "evaluated": n, "stable": n_stable,
+                     "at_edge": _edges(best[1], cfg),
+                     "mode": None if best[2] is None else
+                     analysis.modes(best[2], CHAIN_BLOCKS, 1)[0].as_json()}
+    return out
+
+
+# the chain map's state (docs/theory.md §9.1): z, the TDO's [ẑ, â, y(k−1)], u(k−1) (which
+# is also the TDE's memory of its last input)
+CHAIN_BLOCKS = {"plant": slice(0, 4), "observer": slice(4, 10), "u(k-1)": slice(10, 11)}
+
+
+def _edges(at: dict | None, cfg: Config) -> list[str]:
+    if at is None:
+        return []
+    g = {"omega": cfg.chain_bases, "ratio": cfg.chain_ratios, "lambda": cfg.chain_lams}
+    return [k for k, v in g.items() if len(v) > 1 and at[k] in (min(v), max(v))]
+
+
+def family(stem: str, budget: int) -> dict:
+    """out: the input-aware TDO of ``stem`` over :mod:`tdo_mj.tune`'s pole family (ratio,
+    slowest pole, design solution) × tracking-pole scale, at the start, model scale 1, no
+    candidate pruned: the printed gains' radius, the best, how many are stable, where the
+    best's dominant mode lives."""
+    from tdo_mj import tune as T
+
+    path = SCENARIOS / f"{stem}.yaml"
+    st = T.setup(path, "tdo-ia", (1.0,), max(budget // 3, 15), ("start",))
+    base, ranked, stats = T.search(st, T.Budget(budget), budget)
+    out = {"scenario": _rel(path), "variant": "tdo-ia", "controller": st.sc.controller.kind,
+           "pose": st.poses[0][0], "y": st.poses[0][1].tolist(), "model_scale": 1.0,
+           "axes": st.axes, "printed_radius": base.worst, "evaluated": len(ranked),
+           "stable": sum(c.worst < 1 for c in ranked), "stats": stats, "best": None}
+    if ranked:
+        b = ranked[0]
+        one = T.scenario_of(st, b, 1.0)
+        lin = analysis.LoopMap(one, one.variants[0]).linearise(st.poses[0][1], "start")
+        out["best"] = {"radius": b.worst, "rate_per_s": math.log(b.worst) / st.sc.L,
+                       "values": b.values, "poles": _plain(b.ctl.get("poles")),
+                       "lives_in": list(lin.lives_in) if lin.lives_in else None,
+                       "modes": [_mode(m, st.sc.L, _state_names(one),
+                                       output_states(one.robot)) for m in lin.modes]}
+    return out
+
+
+# --- the whole measurement ------------------------------------------------------------------
+
+def measure(cfg: Config | None = None, progress=None) -> dict:
+    """in: a Config (None: the full one), a progress callback.  out: the mechanisms dict
+    (module docstring), JSON-able, with its conditions."""
+    cfg = cfg or config()
+    say = progress or (lambda s: None)
+    mech = {"conditions": {"rates_hz": list(cfg.rates), "k1_scales": list(cfg.k1_scales),
+                           "sensor": "exact (the linearisation's, docs/theory.md §11.2)",
+                           "cases": {}},
+            "rates": {}, "stiffness": {}, "modes": {}}
+    for stem in cfg.cases:
+        lps, notes = loops(stem, cfg)
+        lps, skipped = _linearisable(lps)
+        notes = {**notes, **({"skipped": skipped} if skipped else {})}
+        say(f"mechanisms: {stem}, {len(lps)} loops")
+        mech["conditions"]["cases"][stem] = {"figure": CASES.get(stem, stem), **notes,
+                                             "loops": {lp.label: conditions(lp) for lp in lps}}
+        mech["rates"][stem] = {lp.label: by_rate(lp, cfg.rates) for lp in lps}
+        mech["stiffness"][stem] = by_stiffness(lps, cfg.k1_scales)
+        mech["modes"][stem] = {lp.label: modes_of(lp) for lp in lps}
+    say("mechanisms: chain of integrators")
+    mech["chain"] = chain(cfg)
+    mech["family"] = {}
+    for stem in cfg.family_cases:
+        say(f"mechanisms: pole family on {stem}")
+        mech["family"][stem] = family(stem, cfg.family_budget)
+    return _finite(mech)
+
+
+def _linearisable(lps: list[Loop]) -> tuple[list[Loop], dict]:
+    """out: (the loops whose parts can be linearised, {label: why not} for the others)."""
+    ok, skipped = [], {}
+    for lp in lps:
+        try:
+            sc = scenario_of(lp)
+            analysis.LoopMap(sc, sc.variants[0])
+            ok.append(lp)
+        except UserError as e:
+            skipped[lp.label] = str(e)
+    return ok, skipped
+
+
+def write(mech: dict, out: Path) -> list[Path]:
+    """Stores ``mechanisms.json`` and draws the two figures in ``out``.  out: the figures."""
+    (out / "mechanisms.json").write_text(json.dumps(mech, indent=1))
+    return [_fig_rate(mech, out), _fig_stiffness(mech, out)]
+
+
+# --- the section ----------------------------------------------------------------------------
+
+def section(mech: dict) -> str:
+    """in: :func:`measure`'s dict.  out: the Markdown section "## Why the printed design
+    fails, and what works": figures, the dominant-mode table and statements, each a
+    comparison of the dict's numbers under its stated conditions."""
+    c = mech["conditions"]
+    L = ["## Why the printed design fails, and what works\n",
+         "Each loop is linearised at rest (sensor exact; docs/theory.md §11). A radius ρ "
+         "above 1 grows by ρ per tick, ln ρ / L per second; ρ tends to 1 as L → 0 for any "
+         "loop, so ln ρ / L is what compares rates. Where a mode lives is the sum of its "
+         "participation factors over the loop's blocks — plant, observer, controller, "
+         "u(k−1) (docs/theory.md §11.3); a part that keeps a copy of another's state (the "
+         "oracle its last true state) shares that state's participation. The plant's share "
+         "is split per output (its link's and motor's states). `mechanisms.json` holds every "
+         "number below.\n"]
+    L.append(_decoupling_text(mech))
+    for stem, cs in c["cases"].items():
+        L.append(_conditions_text(stem, cs))
+    L.append(f"![radius against the control rate]({FIG_RATE})\n")
+    L += _rate_text(mech)
+    L.append(f"![radius against link 1's stiffness]({FIG_STIFF})\n")
+    L += _stiffness_text(mech)
+    L += _modes_table(mech)
+    L += _structure_text(mech)
+    return "\n".join(L) + "\n"
+
+
+def _decoupling_text(mech: dict) -> str:
+    """out: how much of any listed dominant mode's plant share is not its own output's."""
+    mix = [sum(m["plant_by_output"].values()) - max(m["plant_by_output"].values())
+           for by in mech["modes"].values() for pts in by.values() for d in pts.values()
+           for m in d["modes"]]
+    if not mix:
+        return ""
+    w = max(mix)
+    return (f"At rest the outputs' subsystems decouple: in each loop's three largest modes "
+            f"(start, target) the plant share outside the mode's own output is at most "
+            f"{w:.2g}, so each mode is one link's.\n" if w < 0.01 else
+            f"At rest the outputs' subsystems do not decouple: a listed mode has a plant share "
+            f"of {w:.2g} outside its own output.\n")
+
+
+def _conditions_text(stem: str, cs: dict) -> str:
+    rows = []
+    for lb, d in cs["loops"].items():
+        ctl = d["controller"]
+        rows.append(f"`{lb}` = `{d['file']}` variant `{d['variant']}` ({_entry(d['observer'])}"
+                    f"; {ctl['kind'].upper()} poles {_poles(ctl['poles'])}, model scale "
+                    f"{ctl['model_scale']:g})")
+    miss = (f" No tuned scenario at `{cs['missing']}`: its tuned loops are left out."
+            if "missing" in cs else "")
+    miss += "".join(f" `{lb}` left out: {why}." for lb, why in cs.get("skipped", {}).items())
+    return f"**{cs['figure']} case (`{stem}`), loops:** " + "; ".join(rows) + "." + miss + "\n"
+
+
+def _rate_text(mech: dict) -> list[str]:
+    rates = mech["conditions"]["rates_hz"]
+    span = f"{_khz(rates[0])} … {_khz(rates[-1])}"
+    out = [f"**Against the control rate** ({span}; the worst of start and target):\n"]
+    for stem, by in mech["rates"].items():
+        fig = mech["conditions"]["cases"][stem]["figure"]
+        for lb, rs in by.items():
+            w = [r["worst"] for r in rs]
+            g = [r["rate_per_s"] for r in rs]
+            out.append(f"- {fig}, `{lb}`: ρ {_seq(w, '.5f')}, ln ρ / L {_seq(g, '+.3g')} /s — "
+                       + _rate_verdict(rs))
+    out.append("")
+    return out
+
+
+def _rate_verdict(rs: list[dict]) -> str:
+    uns = [r["rate_hz"] for r in rs if r["worst"] >= 1]
+    g0, g1 = rs[0]["rate_per_s"], rs[-1]["rate_per_s"]
+    if not uns:
+        return "stable at every rate."
+    if len(uns) == len(rs):
+        return (f"unstable at every rate (its growth rate {_trend(g0, g1)}: {g0:+.3g} → "
+                f"{g1:+.3g} /s); a faster rate does not remove the mechanism.")
+    ok = [r["rate_hz"] for r in rs if r["worst"] < 1]
+    return (f"unstable at {', '.join(_khz(x) for x in uns)}, stable at "
+            f"{', '.join(_khz(x) for x in ok)}.")
+
+
+def _trend(a: float, b: float, tol: float = 0.05) -> str:
+    """out: how b compares with a > 0: about the same (within tol), grows, shrinks by
+    less than half, or shrinks by more."""
+    if abs(b - a) <= tol * abs(a):
+        return "stays about the same"
+    if b > a:
+        return "grows"
+    return "shrinks by less than half" if b > 0.5 * a else "shrinks by more than half"
+
+
+def _stiffness_text(mech: dict) -> list[str]:
+    out = []
+    for stem, st in mech["stiffness"].items():
+        fig = mech["conditions"]["cases"][stem]["figure"]
+        om = st["omega"]
+        ws = ", ".join(f"× {o['scale']:g}: {o['omega']:.0f} rad/s (ωL {o['omega_L']:.2f}, "
+                       f"measured {o['omega_measured']:.0f})" for o in om)
+        sc = ", ".join(f"{o['scale']:g}" for o in om)
+        out.append(f"**Against link 1's stiffness, {fig} case** (k1 × {sc} on the compiled "
+                   f"MuJoCo model; the controller's model and the oracle identify the new k1, "
+                   f"the printed TDO gains are kept, pole-given gains too; at the start, x2 = "
+                   f"{om[0]['x2']:.4g} rad). Link 1's spring mode ω = √(k1/h5 + k1/h3): {ws}.\n")
+        for lb, rs in st["loops"].items():
+            out.append(f"- `{lb}`: ρ {_seq([x['radius'] for x in rs], '.5f')}; link 1's "
+                       f"largest mode |λ| {_seq_opt(rs, 'link1_largest', 'modulus', '.5f')}; "
+                       f"its spring mode ln|λ| / L "
+                       f"{_seq_opt(rs, 'spring_mode', 'rate_per_s', '+.3g')} /s — "
+                       + _stiff_verdict(rs))
+        out.append("")
+    return out
+
+
+def _seq_opt(rs: list[dict], key: str, field: str, fmt: str) -> str:
+    return " → ".join("—" if x[key] is None else format(x[key][field], fmt) for x in rs)
+
+
+FLAT = 1e-4  # radii closer than this over the stiffness range: ρ does not depend on k1
+
+
+def _trend_k(r: list[float]) -> str:
+    d = np.diff(r)
+    return (f"does not depend on k1 (spread {max(r) - min(r):.1e})" if max(r) - min(r) < FLAT
+            else "rises with k1" if np.all(d > 0) else "falls with k1" if np.all(d < 0)
+            else "is not monotone in k1")
+
+
+def _owner(d: dict) -> tuple[str, float, float]:
+    """out: (whose the mode is — an output's, by most of its plant share, or with less than
+    MIN_PLANT in the plant the block it lives in —, that share, the other outputs' share)."""
+    pb = d["plant_by_output"]
+    tot = sum(pb.values())
+    if tot < MIN_PLANT:
+        return f"the {d['lives_in']}'s own", tot, 0.0
+    o = max(pb, key=pb.get)
+    return f"{o}'s", pb[o], tot - pb[o]
+
+
+def _dominant_kind(d: dict) -> str:
+    who, a, b = _owner(d)
+    return (f"{who} (plant share {a:.2f})" if who.startswith("the ") else
+            f"{who} (plant share {a:.2f}, other outputs {b:.2f})")
+
+
+def _owners(ds: list[dict], s: list[float]) -> str:
+    """out: whose the dominant modes over the stiffness scales are, grouped by owner."""
+    own = [_owner(d) for d in ds]
+    by: dict = {}
+    for x, (who, a, b) in zip(s, own, strict=True):
+        by.setdefault(who, []).append((x, a, b))
+    parts = []
+    for who, xs in by.items():
+        at = "every k1" if len(xs) == len(s) else "k1 × " + ", ".join(f"{x:g}" for x, _, _ in xs)
+        a = [v for _, v, _ in xs]
+        other = max(v for _, _, v in xs)
+        parts.append(f"{who} at {at} (plant share {min(a):.2f}–{max(a):.2f}"
+                     + ("" if who.startswith("the ") else f", other outputs ≤ {other:.2f}")
+                     + ")")
+    return "the dominant mode is " + "; ".join(parts)
+
+
+def _stiff_verdict(rs: list[dict]) -> str:
+    r = [x["radius"] for x in rs]
+    s = [x["scale"] for x in rs]
+    uns = [x for x, v in zip(s, r, strict=True) if v >= 1]
+    where = ("unstable at every stiffness" if len(uns) == len(s) else
+             "stable at every stiffness" if not uns else
+             f"unstable at k1 × {', '.join(f'{x:g}' for x in uns)}")
+    dom = _owners([x["dominant"] for x in rs], s)
+    l1 = [x["link1_largest"]["modulus"] for x in rs if x["link1_largest"]]
+    link1 = (f"; link 1's largest mode {_trend_k(l1)}" if len(l1) == len(rs) else "")
+    sm = [x["spring_mode"] for x in rs]
+    if all(m is None for m in sm):
+        spring = "; no mode of the loop is link 1's spring mode"
+    else:
+        grow = [x for x, m in zip(s, sm, strict=True) if m and m["rate_per_s"] > 0]
+        spring = ("; the spring mode grows at k1 × " + ", ".join(f"{x:g}" for x in grow)
+                  if grow else "; the spring mode decays at every stiffness")
+    return f"{where}; ρ {_trend_k(r)}; {dom}{link1}{spring}."
+
+
+def _modes_table(mech: dict) -> list[str]:
+    out = ["**Where the dominant modes live** (nominal k1 and rate, each loop's own gains; "
+           "the eigenvalue of largest modulus):\n",
+           "| case | loop | point | ρ | eigenvalue | ln|λ| / L (1/s) | |arg λ| / L (rad/s) "
+           "| lives in | shares plant / observer / controller / u(k−1) | plant share per "
+           "output | top states |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for stem, by in mech["modes"].items():
+        fig = mech["conditions"]["cases"][stem]["figure"]
+        for lb, pts in by.items():
+            for pt, d in pts.items():
+                for m in d["modes"][:1]:
+                    sh = m["shares"]
+                    e = m["eigenvalue"]
+                    top = ", ".join(f"{n} {p:.2f}" for n, p in m["top_states"])
+                    rest = ("" if (d.get("residual") or 0.0) < 1e-6 else
+                            f" (no exact rest point: residual {d['residual']:.1e})")
+                    out.append(f"| {fig} | `{lb}` | {pt}{rest} | {d['radius']:.5f} | "
+                               f"{e[0]:.5f}{e[1]:+.5f}j | {m['rate_per_s']:+.3g} | "
+                               f"{m['freq_rad_s']:.3g} | {m['lives_in']} "
+                               f"{sh[m['lives_in']]:.2f} | "
+                               + " / ".join(f"{sh[b]:.2f}" for b in analysis.BLOCKS)
+                               + " | " + ", ".join(f"{o} {v:.2f}" for o, v in
+                                                   m["plant_by_output"].items())
+                               + f" | {top} |")
+    out.append("")
+    out += _modes_text(mech)
+    return out
+
+
+def _modes_text(mech: dict) -> list[str]:
+    out = []
+    for stem, by in mech["modes"].items():
+        fig = mech["conditions"]["cases"][stem]["figure"]
+        if PRINTED not in by:
+            continue
+        d = by[PRINTED]
+        for pt in d:
+            m = d[pt]["modes"][0]
+            out.append(f"- {fig}, the printed design at the {pt}: its dominant mode "
+                       f"({'unstable' if m['modulus'] >= 1 else 'stable'}, "
+                       f"{m['rate_per_s']:+.3g} /s at {m['freq_rad_s']:.3g} rad/s) lives in "
+                       f"the {m['lives_in']} ({m['shares'][m['lives_in']]:.2f}), "
+                       + _spread(m["shares"]) + f"; it is {_dominant_kind(m)}.")
+    out += _memory_text(mech)
+    out.append("")
+    return out
+
+
+def _memory(sh: dict) -> float:
+    """out: the share of the TDE's memory of its last input: u(k−1) and the controller's
+    state ([u(k−1), b̄(k−1)] for IOLTDC; none for IOLC)."""
+    return sh.get("controller", 0.0) + sh.get("u(k-1)", 0.0)
+
+
+def _memory_text(mech: dict) -> list[str]:
+    out = []
+    for stem, by in mech["modes"].items():
+        fig = mech["conditions"]["cases"][stem]["figure"]
+        mem = {lb: _memory(d["start"]["modes"][0]["shares"]) for lb, d in by.items()
+               if "start" in d and d["start"]["modes"]}
+        kind = {lb: d["observer"].get("kind")
+                for lb, d in mech["conditions"]["cases"][stem]["loops"].items()}
+        paper = [lb for lb in mem if kind.get(lb) == "tdo"]
+        rest = [lb for lb in mem if kind.get(lb) != "tdo"]
+        if not paper or not rest:
+            continue
+        rank = sorted(mem, key=mem.get, reverse=True)
+        lo, hi = min(mem[lb] for lb in paper), max(mem[lb] for lb in rest)
+        out.append(f"- {fig}, the share of u(k−1) and the controller's state (what the loop "
+                   f"keeps of its last input: the time delay estimate's [u(k−1), b̄(k−1)], "
+                   f"docs/theory.md §9.3; the held torque the input-aware TDO's b̄u reads) in "
+                   f"each loop's dominant mode at the start: "
+                   + ", ".join(f"`{lb}` {mem[lb]:.2f}" for lb in rank) + " — the paper-form "
+                   + (f"TDO's loops hold more of it (≥ {lo:.2f}) than any other (≤ {hi:.2f})."
+                      if lo > hi else
+                      f"TDO's loops do not stand out (theirs ≥ {lo:.2f}, another's up to "
+                      f"{hi:.2f})."))
+    ch = mech.get("chain", {})
+    if all(ch.get(f, {}).get("mode") for f in ("paper", "input-aware")):
+        a, b = (_memory(ch[f]["mode"]["shares"]) for f in ("paper", "input-aware"))
+        out.append(f"- On the chain of integrators (best designs below): u(k−1)'s share in "
+                   f"the dominant mode is {a:.2f} with the paper-form TDO and {b:.2f} with the "
+                   f"input-aware one — " + ("the TDE's memory takes part in the paper form's "
+                                            "mode and not in the input-aware one's."
+                                            if a >= 0.05 > b else
+                                            "no such contrast at this threshold (0.05)."))
+    return out
+
+
+def _spread(sh: dict) -> str:
+    big = [b for b in analysis.BLOCKS if sh[b] >= 0.1]
+    return ("a mode of the closed loop as a whole (blocks with ≥ 0.1: "
+            + ", ".join(f"{b} {sh[b]:.2f}" for b in big) + ")" if len(big) > 1
+            else "a mode of that block alone")
+
+
+def _structure_text(mech: dict) -> list[str]:
+    ch = mech["chain"]
+    g = ch["grid"]
+    out = ["**Structure, on the chain of integrators** (y⁽⁴⁾ = u, b̄ = b, IOLTDC, L = "
+           f"{1e3 * g['L']:g} ms; error poles −ω rʲ, ω ∈ {_span(g['omega'])} rad/s, r ∈ "
+           f"{g['ratio']}, every solution of the gain design; λ ∈ {g['lambda']}; "
+           f"{g['designs']} admissible designs):\n"]
+    for form in ("paper", "input-aware"):
+        d = ch[form]
+        at = d["at"] or {}
+        edge = (f", at the grid's edge in {', '.join(d['at_edge'])}" if d["at_edge"] else "")
+        out.append(f"- {form} TDO: best ρ {d['best_radius']:.5f} ({d['rate_per_s']:+.3g} /s) "
+                   f"at ω {at.get('omega', math.nan):.3g}, r {at.get('ratio', math.nan):g}, "
+                   f"solution {at.get('pick', '—')}, λ {at.get('lambda', math.nan):g}{edge}; "
+                   f"stable at {d['stable']} of {d['evaluated']} (design, λ) pairs — "
+                   + ("no design of the grid stabilises it." if d["stable"] == 0 else
+                      "every design of the grid stabilises it." if d["stable"] == d["evaluated"]
+                      else "some designs stabilise it."))
+    out.append("")
+    fam = mech.get("family", {})
+    if fam:
+        out.append("**The input-aware TDO on the arm, by controller** (the tuner's pole family "
+                   "— ratio, slowest pole, design solution — × tracking-pole scale, at the "
+                   "start, model scale 1, every admissible candidate evaluated):\n")
+        for stem, f in fam.items():
+            out.append(_family_line(stem, f))
+        out.append(_family_verdict(fam))
+        out.append("")
+    return out
+
+
+def _family_line(stem: str, f: dict) -> str:
+    b = f["best"]
+    if b is None:
+        return f"- `{stem}` ({f['controller'].upper()}): no admissible candidate evaluated."
+    ax = ", ".join(f"{k.split('.')[-1]} {v:.4g}" for k, v in b["values"].items())
+    m = b["modes"][0]
+    edge = f["stats"].get("at_edge") or []
+    ax += f", at the searched range's edge in {', '.join(edge)}" if edge else ""
+    return (f"- `{stem}` ({f['controller'].upper()}): printed gains ρ {f['printed_radius']:.5f};"
+            f" best ρ {b['radius']:.5f} ({b['rate_per_s']:+.3g} /s; {ax}); stable at "
+            f"{f['stable']} of {f['evaluated']} candidates; the best's dominant mode lives in "
+            f"the {m['lives_in']} ({m['shares'][m['lives_in']]:.2f}; top states "
+            + ", ".join(f"{n} {p:.2f}" for n, p in m["top_states"]) + ").")
+
+
+def _family_verdict(fam: dict) -> str:
+    best = {f["controller"]: f["best"]["radius"] for f in fam.values() if f["best"]}
+    if "iolc" not in best:
+        return ""
+    b = best["iolc"]
+    other = best.get("ioltdc")
+    tail = "" if other is None else f"; under IOLTDC {other:.5f}"
+    f = next(f for f in fam.values() if f["controller"] == "iolc")
+    m = f["best"]["modes"][0]
+    where = (f" Its best loop's dominant mode lives in the observer "
+             f"({m['shares']['observer']:.2f}): the input-aware TDO's b̄u term carries IOLC's "
+             f"u = (v − a(ẑ))/b̄, that is −a(ẑ), back into the observer."
+             if m["lives_in"] == "observer" else
+             f" Its best loop's dominant mode lives in the {m['lives_in']} "
+             f"({m['shares'][m['lives_in']]:.2f}), not in the observer.")
+    if b >= 1:
+        return (f"Under IOLC no candidate of the family is stable (best {b:.5f}{tail}): the "
+                f"input-aware form is unsuited to IOLC on this arm.{where}")
+    return (f"Under IOLC the family reaches ρ {b:.5f}{tail}: the input-aware TDO can be "
+            f"stabilised under IOLC on this arm at the start, so it is not unsuited there by "
+            f"this measure.{where}")
+
+
+# --- figures --------------------------------------------------------------------------------
+
+def _fig_rate(mech: dict, out: Path) -> Path:
+    from tdo_mj.reproduce import figures as F
+
+    plt = F.plt
+    cases = list(mech["rates"])
+    fig, axes = plt.subplots(2, len(cases), figsize=(5.5 * len(cases), 7), squeeze=False,
+                             sharex=True)
+    for j, stem in enumerate(cases):
+        for lb, rs in mech["rates"][stem].items():
+            x = [r["rate_hz"] / 1e3 for r in rs]
+            axes[0, j].plot(x, [r["worst"] for r in rs], "o-", ms=3, lw=1.2, label=lb)
+            axes[1, j].plot(x, [r["rate_per_s"] for r in rs], "o-", ms=3, lw=1.2, label=lb)
+        axes[0, j].axhline(1.0, color="k", lw=0.8, ls=":")
+        axes[1, j].axhline(0.0, color="k", lw=0.8, ls=":")
+        axes[0, j].set_title(f"{mech['conditions']['cases'][stem]['figure']} case ({stem})",
+                             fontsize=9)
+        axes[0, j].set_ylabel("worst spectral radius ρ")
+        axes[1, j].set_ylabel("ln ρ / L (1/s)")
+        axes[1, j].set_yscale("symlog", linthresh=1.0)
+        axes[1, j].set_xlabel("control rate (kHz)")
+        for ax in axes[:, j]:
+            ax.set_xscale("log")
+            ax.grid(alpha=0.3, which="both")
+    axes[0, 0].legend(fontsize=7)
+    return F.save(fig, out / FIG_RATE, "Linearised loop (start, target) against the control rate")
+
+
+def _fig_stiffness(mech: dict, out: Path) -> Path:
+    from tdo_mj.reproduce import figures as F
+
+    plt = F.plt
+    cases = list(mech["stiffness"])
+    fig, axes = plt.subplots(2, len(cases), figsize=(5.5 * len(cases), 7), squeeze=False,
+                             sharex="col")
+    for j, stem in enumerate(cases):
+        st = mech["stiffness"][stem]
+        s = [o["scale"] for o in st["omega"]]
+        for lb, rs in st["loops"].items():
+            axes[0, j].plot(s, [x["radius"] for x in rs], "o-", ms=3, lw=1.2, label=lb)
+            l1 = [np.nan if x["link1_largest"] is None else x["link1_largest"]["rate_per_s"]
+                  for x in rs]
+            axes[1, j].plot(s, l1, "o-", ms=3, lw=1.2, label=lb)
+        axes[0, j].axhline(1.0, color="k", lw=0.8, ls=":")
+        axes[1, j].axhline(0.0, color="k", lw=0.8, ls=":")
+        axes[0, j].set_ylabel("spectral radius ρ at the start")
+        axes[1, j].set_ylabel("link 1's largest mode: ln|λ| / L (1/s)")
+        axes[1, j].set_yscale("symlog", linthresh=1.0)
+        axes[0, j].set_title(f"{mech['conditions']['cases'][stem]['figure']} case ({stem})",
+                             fontsize=9)
+        for ax in axes[:, j]:
+            ax.set_xscale("log", base=2)
+            ax.set_xticks(s, [f"{v:g}\n{o['omega']:.0f}" for v, o in
+                              zip(s, st["omega"], strict=True)])
+            ax.grid(alpha=0.3, which="both")
+        axes[1, j].set_xlabel("k1 scale / link 1 spring ω (rad/s)")
+    axes[0, 0].legend(fontsize=7)
+    return F.save(fig, out / FIG_STIFF, "Linearised loop at the start (x2 = π/2) against "
+                  "link 1's stiffness")
+
+
+# --- helpers --------------------------------------------------------------------------------
+
+def _khz(r: float) -> str:
+    return f"{r / 1e3:g} kHz"
+
+
+def _seq(v: list, fmt: str) -> str:
+    return " → ".join(format(x, fmt) for x in v)
+
+
+def _span(v: list) -> str:
+    return f"{min(v):.3g} … {max(v):.3g}" if v else "—"
+
+
+def _poles(p) -> str:
+    if not p:
+        return "—"
+    vals = sorted({float(x) for x in p})
+    return f"{vals[0]:g} ×{len(p)}" if len(vals) == 1 else str([float(x) for x in p])
+
+
+def _entry(e: dict) -> str:
+    g = e.get("gains")
+    if isinstance(g, dict) and "poles" in g:
+        pp = g["poles"][0]
+        return (f"{e['kind']}, error poles {_span([abs(x) for x in pp])} rad/s (×{len(pp)}), "
+                f"solution {g.get('pick', 0)}")
+    if g is not None:
+        return f"{e['kind']}, gains {g if isinstance(g, str) else 'K, α given'}"
+    rest = {k: v for k, v in e.items() if k != "kind"}
+    return e["kind"] + (f", {json.dumps(rest)}" if rest else "")
+
+
+def _rel(p: Path) -> str:
+    from tdo_mj.paths import ROOT
+
+    try:
+        return str(Path(p).resolve().relative_to(ROOT))
+    except ValueError:
+        return str(p)
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, complex):
+        return [x.real, x.imag]
+    return x
+
+
+def _finite(x):
+    """out: x as plain JSON (numpy scalars as numbers, non-finite numbers as None)."""
+    x = _plain(x)
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+__all__ = ["Config", "Loop", "by_rate", "by_stiffness", "chain", "conditions", "config",
+           "family", "loops", "measure", "modes_of", "plant_frequency", "scenario_of",
+           "section", "spring_omega", "stiff_plant", "write"]

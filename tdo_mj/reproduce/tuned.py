@@ -1,0 +1,111 @@
+"""The shipped tuned scenarios ``scenarios/<case>-tuned.yaml`` (docs/theory.md §13.2): each
+paper case with its TDO gains, its other estimators' parameters and its tracking poles found by
+``tdo-mj tune`` over the paper's two model conditions (controller model scale 0.7 and 1), so
+that one set of gains serves a case with and without modelling error.
+
+``python -m tdo_mj.reproduce.tuned [CASE …]`` rewrites them (≈ 2–4 min a case on a 2-core
+machine); the search is deterministic, so the files come out the same.
+"""
+
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+from tdo_mj import scenario
+from tdo_mj import tune as T
+from tdo_mj.errors import UserError
+from tdo_mj.paths import SCENARIOS
+
+MODEL_SCALES = (0.7, 1.0)  # the paper's conditions: exact model, 30 % modelling error
+
+# case → the variants tuned, in order, and the estimators added to the shipped variants,
+# with their starting parameters. One protocol for every case: the tracking poles are tuned on
+# the true-state loop (the benchmark every claim compares with), then each estimator for
+# those poles — the controller first, then the observers, as a separation-style design does.
+# The added estimators are the comparison's best (docs/reproduction/compare/COMPARE.md): under
+# IOLTDC/TDC the input-aware ones (a model-free estimator feeding time delay estimation is
+# unstable there, docs/theory.md §9.3), under IOLC the EKF and the Kalman filter.
+_IOLC = (("oracle", "tdo", "tdo-ia", "ekf", "kalman"),
+         ({"name": "ekf", "observer": {"kind": "ekf"}},
+          {"name": "kalman", "observer": {"kind": "kalman", "q": 1.0e17}}))
+_TDE = (("oracle", "tdo-ia", "tdo", "ekf", "eso-ia"),
+        ({"name": "ekf", "observer": {"kind": "ekf"}},
+         {"name": "eso-ia", "observer": {"kind": "eso-ia", "omega": 1500}}))
+PLAN = {"flexarm-iolc-paper": _IOLC, "flexarm-ioltdc-paper": _TDE,
+        "scara-tdc-paper": (("oracle", "tdo-ia", "tdo", "ekf", "eso-ia"), _TDE[1])}
+# A case with modelling error is its twin's tuned file with the twin's controller model scale
+# changed: the search over MODEL_SCALES does not depend on the scenario's own model scale
+# (every candidate is scored at each of MODEL_SCALES), so tuning it again finds the same.
+TWINS = {"flexarm-iolc-error30": "flexarm-iolc-paper",
+         "flexarm-ioltdc-error30": "flexarm-ioltdc-paper"}
+
+
+def path_of(case: str) -> Path:
+    """out: the tuned scenario file of a paper case."""
+    return SCENARIOS / f"{case}-tuned.yaml"
+
+
+def start_doc(case: str) -> dict:
+    """out: the shipped scenario's document with the added estimators, its name and
+    description marking it tuned, the model given by absolute path (for a temporary copy)."""
+    src = SCENARIOS / f"{case}.yaml"
+    _, d = scenario.read_yaml(src)
+    d["name"] = f"{case}-tuned"
+    d["description"] = (f"the {case} case with gains found by `tdo-mj tune` over controller "
+                        f"model scales 0.7 and 1 (docs/theory.md §13.2): " + d["description"])
+    d["plant"]["model"] = str(scenario.resolve(d["plant"]["model"], src.parent).resolve())
+    d["variants"] = list(d["variants"]) + [dict(v) for v in PLAN[case][1]]
+    return d
+
+
+def make(case: str, progress: bool = True) -> Path:
+    """in: a paper case (a key of PLAN or TWINS).  out: the written tuned scenario's path."""
+    if case in TWINS:
+        return twin(case)
+    if case not in PLAN:
+        raise UserError(f"{case}: expected one of {', '.join([*PLAN, *TWINS])}")
+    with tempfile.TemporaryDirectory() as tmp:
+        start = Path(tmp) / f"{case}.yaml"
+        start.write_text(yaml.safe_dump(start_doc(case), allow_unicode=True,
+                                        sort_keys=False), encoding="utf-8")
+        res = T.tune_many(start, list(PLAN[case][0]), model_scales=MODEL_SCALES,
+                          progress=progress)
+        label = f"scenarios/{case}.yaml + {', '.join(v['name'] for v in PLAN[case][1])}"
+        return T.write(res, start, path_of(case), label=label)
+
+
+def twin(case: str) -> Path:
+    """in: a case of TWINS.  out: its tuned file, written from its twin's tuned file with
+    the name, description and controller model scale of the case's own scenario (UserError
+    when the twin's tuned file is missing)."""
+    src = path_of(TWINS[case])
+    if not src.exists():
+        raise UserError(f"{src}: missing; make {TWINS[case]} first")
+    _, own = scenario.read_yaml(SCENARIOS / f"{case}.yaml")
+    head = "".join(ln for ln in src.read_text(encoding="utf-8").splitlines(True)
+                   if ln.startswith("#"))
+    _, d = scenario.read_yaml(src)
+    d["name"] = f"{case}-tuned"
+    d["description"] = (f"the {case} case with the tuned gains of {src.name} (tuned over "
+                        f"controller model scales 0.7 and 1, docs/theory.md §13.3): "
+                        + own["description"])
+    d["controller"]["model_scale"] = own["controller"]["model_scale"]
+    note = (f"# {case}: the tuned file of {TWINS[case]} with controller.model_scale "
+            f"{own['controller']['model_scale']} (python -m tdo_mj.reproduce.tuned {case})\n")
+    out = path_of(case)
+    out.write_text(note + head + yaml.safe_dump(d, allow_unicode=True, sort_keys=False,
+                                                width=100, default_flow_style=None),
+                   encoding="utf-8")
+    return out
+
+
+def main(argv: list[str]) -> int:
+    for case in argv or [*PLAN, *TWINS]:
+        print(f"wrote {make(case)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
