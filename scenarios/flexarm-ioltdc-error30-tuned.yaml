@@ -1,7 +1,8 @@
 # flexarm-ioltdc-error30: the tuned file of flexarm-ioltdc-paper with controller.model_scale 0.7 (python -m tdo_mj.reproduce.tuned flexarm-ioltdc-error30)
-# `tdo-mj tune scenarios/flexarm-ioltdc-paper.yaml + ekf, eso-ia --variant oracle` (docs/theory.md §13): the controller's poles (shared by every variant)
+# variant oracle, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): the controller's poles (shared by every variant)
 #   replaced by: controller.pole_scale = 8
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
+#   at the edge of the searched range in controller.pole_scale = 8 (upper end)
 #   worst spectral radius of the linearised loop 0.976227 at start, model_scale 0.7 (as shipped: 1.000854 at start, model_scale 0.7)
 #   radius ρ and margin 1 − ρ per pose and controller model_scale:
 #     start    y=[0, 1.571]  m=0.7: 0.976227 (+2.38e-02)  m=1: 0.962152 (+3.78e-02)
@@ -9,9 +10,10 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.926954 (+7.30e-02)  m=1: 0.920962 (+7.90e-02)
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.920717 (+7.93e-02)  m=1: 0.914515 (+8.55e-02)
 #     target   y=[0.5, 1.071]  m=0.7: 0.917010 (+8.30e-02)  m=1: 0.910545 (+8.95e-02)
-# `tdo-mj tune scenarios/flexarm-ioltdc-paper.yaml + ekf, eso-ia --variant tdo-ia` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo-ia, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
+#   at the edge of the searched range in observer.pole_ratio = 2 (lower end), observer.pole_base = 5 (lower end)
 #   worst spectral radius of the linearised loop 1.009656 at path50%, model_scale 1 (as shipped: 1.054007 at path25%, model_scale 1)
 #   radius ρ and margin 1 − ρ per pose and controller model_scale:
 #     start    y=[0, 1.571]  m=0.7: 0.999997 (+3.22e-06)  m=1: 0.999993 (+6.57e-06)
@@ -19,9 +21,10 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 1.006000 (-6.00e-03)  m=1: 1.009656 (-9.66e-03)
 #     path75%  y=[0.3757, 1.195]  m=0.7: 1.000301 (-3.01e-04)  m=1: 1.003906 (-3.91e-03)
 #     target   y=[0.5, 1.071]  m=0.7: 0.999825 (+1.75e-04)  m=1: 0.999910 (+9.05e-05)
-# `tdo-mj tune scenarios/flexarm-ioltdc-paper.yaml + ekf, eso-ia --variant tdo` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
+#   at the edge of the searched range in observer.pole_ratio = 2 (lower end), observer.pole_base = 5 (lower end)
 #   worst spectral radius of the linearised loop 1.183792 at path25%, model_scale 0.7 (as shipped: 1.288525 at target, model_scale 1)
 #   radius ρ and margin 1 − ρ per pose and controller model_scale:
 #     start    y=[0, 1.571]  m=0.7: 1.183768 (-1.84e-01)  m=1: 1.183768 (-1.84e-01)
@@ -29,7 +32,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 1.183789 (-1.84e-01)  m=1: 1.183789 (-1.84e-01)
 #     path75%  y=[0.3757, 1.195]  m=0.7: 1.183789 (-1.84e-01)  m=1: 1.183789 (-1.84e-01)
 #     target   y=[0.5, 1.071]  m=0.7: 1.183787 (-1.84e-01)  m=1: 1.183787 (-1.84e-01)
-# `tdo-mj tune scenarios/flexarm-ioltdc-paper.yaml + ekf, eso-ia --variant ekf` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant ekf, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 2154.43
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   worst spectral radius of the linearised loop 0.989160 at target, model_scale 0.7 (as shipped: 1.007654 at start, model_scale 0.7)
@@ -39,7 +42,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.982860 (+1.71e-02)  m=1: 0.978219 (+2.18e-02)
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.984773 (+1.52e-02)  m=1: 0.978037 (+2.20e-02)
 #     target   y=[0.5, 1.071]  m=0.7: 0.989160 (+1.08e-02)  m=1: 0.978404 (+2.16e-02)
-# `tdo-mj tune scenarios/flexarm-ioltdc-paper.yaml + ekf, eso-ia --variant eso-ia` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant eso-ia, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.omega = 1865.07
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   worst spectral radius of the linearised loop 1.001248 at start, model_scale 0.7 (as shipped: 1.009129 at start, model_scale 1)

@@ -388,8 +388,10 @@ def _report(args: argparse.Namespace) -> int:
         raise UserError("--grid: scales must be > 0")
     res = service.report(Path(args.out), args.duration_scale, args.grid,
                          progress=lambda s: print(f"  {s}", file=sys.stderr))
+    tuned = {v.claim: v.verdict for v in res.get("tuned_verdicts") or []}
     for v in res["verdicts"]:
-        print(f"claim {v.claim}: {v.verdict}")
+        print(f"claim {v.claim}: {v.verdict} with the printed gains"
+              + (f"; {tuned[v.claim]} with tuned gains" if v.claim in tuned else ""))
     print(f"wrote {res['report']} and {len(res['figures'])} figures")
     return 0
 

@@ -149,6 +149,8 @@ def _check_out(out: str | Path | None) -> None:
         raise UserError(f"--out {short(str(out), 80)}: expected a .yaml file")
     if out is not None and not Path(out).resolve().parent.is_dir():
         raise UserError(f"--out {short(str(out), 80)}: its folder does not exist")
+    if out is not None and Path(out).is_dir():
+        raise UserError(f"--out {short(str(out), 80)}: is a folder; expected a .yaml file")
 
 
 def analyze_rates(path: str | Path, rates: list[float]) -> tuple[scenario.Scenario, dict]:

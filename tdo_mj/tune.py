@@ -34,10 +34,11 @@ CTL_SCALE = "controller.pole_scale"
 CTL_RANGE = (0.5, 8.0)  # tracking-pole scales searched (docs/theory.md §13: ±30 % model
 # error needs faster poles even with true states)
 # The TDO's error poles as the geometric family −ω·rʲ (docs/theory.md §13.2): ratios r
-# (below 2 the design admits no gains for n = 4), slowest-pole magnitudes ω (rad/s), and the
-# design's solutions (one α per real root c > 0 of its constraint).
+# (the design admits gains from r ≈ 1.63 for n = 4 and r ≈ 2.62 for n = 2), slowest-pole
+# magnitudes ω (rad/s; below 5, a quarter of the shipped tracking poles, the observer is
+# slower than the loop it serves), and the design's solutions (one α per real root c > 0).
 OBS_RATIO, OBS_BASE, OBS_PICK = "observer.pole_ratio", "observer.pole_base", "observer.pick"
-RATIOS = (2.0, 2.5, 3.0, 4.0)
+RATIOS = (2.0, 2.5, 3.0, 4.0)  # for n = 2 only 3 and 4 are admissible
 BASE_RANGE = (5.0, 250.0)
 PICKS = (0, 1, 2, 3)
 EULER_LIMIT = 2.0  # |p| L beyond which a forward-Euler observer mode leaves the unit circle
@@ -199,6 +200,9 @@ def setup(path: "str | Path | Scenario", variant: str | None, scales, coarse: in
                             f"has nothing to tune, and the tracking poles are kept")
     ps = [(lb, y) for lb, y in poses(sc, y0)
           if (lb if lb in ("start", "target") else "path") in which]
+    if not ps:
+        raise UserError(f"--poses {' '.join(which)}: no such pose in {sc.name} (its reference "
+                        f"does not move, so it has no path poses)")
     return Setup(one, dict(v.observer.entry), ps, tuple(scales), ax, logs, discrete, where)
 
 
@@ -330,8 +334,8 @@ def search(st: Setup, budget: Budget, k: int) -> tuple[Candidate, list, dict]:
     ranked = sorted((c for c in done if c.obs is not None and c.values and c.complete),
                     key=lambda c: c.worst)
     if ranked and ranked[0].values:
-        stats["at_edge"] = [a for a, g in st.axes.items()
-                            if len(g) > 1 and ranked[0].values[a] in (g[0], g[-1])]
+        stats["at_edge"] = [a for a, g in st.axes.items() if len(g) > 1
+                            and a not in st.discrete and ranked[0].values[a] in (g[0], g[-1])]
     return base, ranked, stats
 
 
@@ -384,10 +388,20 @@ def simulate(st: Setup, cands: list, progress: bool = False) -> list[list[dict]]
             tk = m["tracking"]
             out[i][j] = {"status": tr.status, "rms": [tk[o]["rms"] for o in tk],
                          "overshoot_pct": [tk[o].get("overshoot_pct") for o in tk],
-                         "u_peak": m["u_peak"]}
+                         "u_peak": m["u_peak"], "u_end": _u_end(tr)}
     if bar is not None:
         bar.close()
     return out
+
+
+def _u_end(tr) -> list:
+    """out: per input, the largest |u| over the run's last quarter (None when it diverged
+    before): the torque the loop holds once settled — quantisation the linearisation does
+    not see can make it chatter far above the static torque (docs/theory.md §13.1)."""
+    n = tr.n_written
+    if tr.status != "complete" or n < 4:
+        return [None] * np.shape(tr.u)[1]
+    return [float(v) for v in np.abs(np.asarray(tr.u)[n - n // 4:n]).max(axis=0)]
 
 
 # --- the command ---------------------------------------------------------------------------
@@ -432,6 +446,13 @@ def tune_many(path: str | Path, variants: list, budget: int = BUDGET,
     together with the tracking poles (unless ``keep_poles``), each later one with the
     tracking poles the first chose kept (the controller is shared by every variant)."""
     sc = scenario.load(path)
+    table = registry.kinds("observer")
+    for i, name in enumerate(variants):  # every name checked before any search starts
+        v = pick_variant(sc, name)
+        if (i > 0 or keep_poles) and table[v.observer.kind].tune is None:
+            raise UserError(f"--variant {name}: its observer ({v.observer.kind}) has nothing "
+                            f"to tune, and the tracking poles are "
+                            f"{'kept' if keep_poles else 'the first variant’s'}")
     out = []
     for i, name in enumerate(variants):
         if progress and len(variants) > 1:
@@ -515,7 +536,8 @@ def _as_json(res: dict) -> dict:
 def write(results: "dict | list[dict]", source: str | Path, out: str | Path,
           label: str | None = None) -> Path:
     """in: :func:`tune`'s result (or :func:`tune_many`'s list), the scenario it tuned, a
-    .yaml path, how the comments name the source (default its path).  out: the path: the
+    .yaml path, the command the comments name (default the ``tdo-mj tune`` one).  out: the
+    path: the
     scenario document with each tuned variant's observer
     entry replaced by its chosen candidate's, the controller's poles by the first's, their
     radii and margins 1 − ρ as comments. UserError when no variant has a candidate that
@@ -542,7 +564,10 @@ def write(results: "dict | list[dict]", source: str | Path, out: str | Path,
         (chosen(results[0]) or results[0]["baseline"]).ctl["poles"])}
     out = Path(out)
     doc["plant"] = {**doc["plant"], "model": _model_path(doc["plant"]["model"], src, out)}
-    text = "".join(_header(r, label or src) for r in results) + yaml.safe_dump(
+    cmd = label or (f"tdo-mj tune {src} --variant "
+                    f"{' '.join(r['setup'].sc.variants[0].name for r in results)} --model-scales "
+                    f"{' '.join(f'{m:g}' for m in results[0]['setup'].scales)}")
+    text = "".join(_header(r, cmd) for r in results) + yaml.safe_dump(
         doc, allow_unicode=True, sort_keys=False, width=100, default_flow_style=None)
     try:
         out.write_text(text, encoding="utf-8")
@@ -574,15 +599,16 @@ def _plain(x):
     return x
 
 
-def _header(res: dict, src: "Path | str") -> str:
-    """out: the comment block of one tuned variant: what was replaced, its worst radius and
-    where, the shipped one's, and ρ and 1 − ρ at every pose and model scale."""
+def _header(res: dict, cmd: str) -> str:
+    """out: the comment block of one tuned variant: the command, what was replaced, the
+    axes whose searched range it ends on, its worst radius and where, the shipped one's, and
+    ρ and 1 − ρ at every pose and model scale."""
     st, b, c = res["setup"], res["baseline"], chosen(res)
     name = st.sc.variants[0].name
     what = ("the controller's poles (shared by every variant)" if list(st.axes) == [CTL_SCALE]
             else "its observer and the controller's poles (shared by every variant)"
             if CTL_SCALE in st.axes else "its observer (the tracking poles kept)")
-    lines = [f"# `tdo-mj tune {src} --variant {name}` (docs/theory.md §13): {what}"]
+    lines = [f"# variant {name}, by `{cmd}` (docs/theory.md §13): {what}"]
     if c is None:
         lines.append(f"#   left as it was: no candidate beats its worst radius {b.worst:.6f} "
                      f"at {b.where[0]}, model_scale {b.where[1]:g}")
@@ -594,6 +620,8 @@ def _header(res: dict, src: "Path | str") -> str:
            "within the shipped tracking RMS)")
     lines += [f"#   replaced by: {', '.join(f'{k} = {v:.6g}' for k, v in c.values.items())}",
               f"#   ({ver})",
+              *([f"#   at the edge of the searched range in {', '.join(edge)}"]
+                if (edge := at_edge(st, c)) else []),
               f"#   worst spectral radius of the linearised loop {c.worst:.6f} at {c.where[0]}"
               f", model_scale {c.where[1]:g} (as shipped: {b.worst:.6f} at {b.where[0]}, "
               f"model_scale {b.where[1]:g})",
@@ -604,6 +632,17 @@ def _header(res: dict, src: "Path | str") -> str:
         ys = ", ".join(f"{v:.4g}" for v in y)
         lines.append(f"#     {p:<8} y=[{ys}]  {cells}")
     return "\n".join(lines) + "\n"
+
+
+def at_edge(st: Setup, c: Candidate) -> list[str]:
+    """out: the searched (not discrete) axes whose value in c is an end of its range, as
+    "axis = value (lower|upper end)"."""
+    out = []
+    for a, g in st.axes.items():
+        if len(g) > 1 and a not in st.discrete and a in c.values and c.values[a] in (g[0], g[-1]):
+            out.append(f"{a} = {c.values[a]:.4g} ({'lower' if c.values[a] == g[0] else 'upper'}"
+                       f" end)")
+    return out
 
 
 def print_table(res: dict, file=sys.stdout) -> None:
@@ -621,7 +660,8 @@ def print_table(res: dict, file=sys.stdout) -> None:
               f"the best of those reached (raise --budget to cover the grid)", file=file)
     keys = list(st.axes)
     print(f"{'':<10}" + "".join(f"{k:>22}" for k in keys) + f"{'worst ρ':>11}  {'at':<16}"
-          f"{'m':>5} {'status':<10}{'rms':>10}{'ovs %':>9}{'u peak':>10}", file=file)
+          f"{'m':>5} {'status':<10}{'rms':>10}{'ovs %':>9}{'u peak':>10}{'u end':>10}",
+          file=file)
     rows = [("baseline", res["baseline"], res["sim"][0])] + [
         (f"#{i + 1}{'*' if i == res['chosen'] else ''}{'' if ok else ' ✗'}", c, sm)
         for i, (c, sm, ok) in enumerate(zip(res["best"], res["sim"][1:], res["verified"],
@@ -633,12 +673,15 @@ def print_table(res: dict, file=sys.stdout) -> None:
             head = (f"{label:<10}{vals}{c.worst:>11.6f}  {p + ' m=' + f'{m:g}':<16}" if j == 0
                     else " " * (10 + 22 * len(keys) + 29))
             print(f"{head}{ms:>5g} {x['status']:<10} {_gs(x['rms']):>9} "
-                  f"{_gs(x['overshoot_pct']):>8} {_gs(x['u_peak']):>9}", file=file)
+                  f"{_gs(x['overshoot_pct']):>8} {_gs(x['u_peak']):>9} "
+                  f"{_gs(x['u_end']):>9}", file=file)
     if s.get("at_edge"):
         print(f"the best lies at the edge of the searched range in {', '.join(s['at_edge'])}",
               file=file)
     print("* written by --out (the first candidate, by radius, whose runs all completed "
-          "within the shipped tracking RMS); ✗ not verified", file=file)
+          "within the shipped tracking RMS); ✗ not verified; u end: the largest |u| over "
+          "the run's last quarter (sensor quantisation the radius does not see shows there)",
+          file=file)
 
 
 def _g(v) -> str:

@@ -172,7 +172,15 @@ def test_the_section_is_computed_from_the_numbers(quick):
 
     m = copy.deepcopy(quick)
     fam = m["family"]["flexarm-iolc-paper"]
+    # the quick search leaves candidates unreached: the text must not call it exhaustive
+    assert fam["stats"]["unevaluated"] > 0
+    q = M.section(m)
+    assert "every admissible candidate evaluated" not in q
+    assert "not reached" in q and "unsuited to IOLC" not in q
+    for f in m["family"].values():  # as if every candidate had been reached
+        f["stats"]["unevaluated"] = 0
     a = M.section(m)
+    assert "every admissible candidate evaluated" in a
     fam["best"]["radius"] = 0.99
     b = M.section(m)
     assert ("no candidate of the family is stable" in a) != ("no candidate of the family is "

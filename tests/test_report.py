@@ -8,26 +8,49 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 from conftest import ROOT, assert_one_line_error, run_cli
 
 from tdo_mj import runner, scenario
 from tdo_mj.analysis import analyze
+from tdo_mj.reproduce import runs as R
 from tdo_mj.reproduce import verdicts
 
 FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",
            "arm_flexarm-ioltdc-paper.png", "arm_flexarm-ioltdc-error30.png", "scara.png",
            "theorem1_bound.png", "noise_sensitivity.png", "stability_region.png",
            "sweep_estimation_rms.z14_observer.alpha_sensor.noise_std_tdo-ia.png"]
-VERDICT = re.compile(r"^\| (\d)\. .*\| \*\*(reproduced|partly|not reproduced)\*\* \|", re.M)
+VERDICT = re.compile(r"^\| (\d)\. [^|]*\| \*\*(reproduced|partly|not reproduced)\*\* — with the "
+                     r"printed gains: [^|]*\| \*\*(reproduced|partly|not reproduced|not judged)"
+                     r"\*\* — with tuned gains[^|]*\|$", re.M)
+SCARA_TDO_IA = [[-300, -30, -40], [-300, -30, -40]]  # scenarios/scara-tdc-paper.yaml's tdo-ia
+
+
+def tuned_copy(folder, stem="scara-tdc-paper", tdo_ia_poles=None, drop=()):
+    """Write folder/<stem>-tuned.yaml: the shipped scenario (model path made absolute), with
+    the tdo-ia variant's error poles replaced and the named variants dropped."""
+    src = ROOT / "scenarios" / f"{stem}.yaml"
+    d = yaml.load(src.read_text(), Loader=scenario.YamlLoader)
+    d["plant"]["model"] = str((src.parent / d["plant"]["model"]).resolve())
+    if tdo_ia_poles is not None:
+        next(v for v in d["variants"] if v["name"] == "tdo-ia")["observer"]["gains"] = {
+            "poles": tdo_ia_poles}
+    d["variants"] = [v for v in d["variants"] if v["name"] not in drop]
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{stem}-tuned.yaml").write_text(yaml.safe_dump(d, sort_keys=False))
+    return folder
 
 
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
+    """The report at durations × 0.1, its tuned column from a folder holding one tuned file:
+    the SCARA case, a copy of the shipped scenario (the other four cases have none)."""
     pytest.importorskip("matplotlib")
     from tdo_mj.reproduce import document
 
     out = tmp_path_factory.mktemp("report")
-    return out, document.build(out, duration_scale=0.1, grid=(0.5, 1.0, 2.0))
+    tuned = tuned_copy(tmp_path_factory.mktemp("tuned"), tdo_ia_poles=SCARA_TDO_IA)
+    return out, document.build(out, duration_scale=0.1, grid=(0.5, 1.0, 2.0), tuned=tuned)
 
 
 def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
@@ -36,9 +59,11 @@ def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
         p = out / f
         assert p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f
     text = (out / "REPORT.md").read_text()
-    found = dict(VERDICT.findall(text))
+    found = {c: (p, t) for c, p, t in VERDICT.findall(text)}
     assert sorted(found) == ["1", "2", "3", "4", "5"], found
-    assert [found[str(v.claim)] for v in res["verdicts"]] == [v.verdict for v in res["verdicts"]]
+    assert [found[str(v.claim)] for v in res["verdicts"]] == [
+        (v.verdict, t.verdict) for v, t in zip(res["verdicts"], res["tuned_verdicts"],
+                                                strict=True)]
     for head in ("## What was run", "## Measured metrics", "## Why, where a case fails",
                  "## Theorem 1 on the arm", "## Noise sensitivity", "## Backends",
                  "## Robustness"):
@@ -163,3 +188,128 @@ def test_analyze_rates_recomputes_the_loop_at_each_rate():
         assert doc["radius"]["1000"][v] == pytest.approx(want, rel=1e-12)
         assert doc["rate_per_s"]["1000"][v] == pytest.approx(1000 * np.log(want), rel=1e-9)
     assert doc["radius"]["2000"]["tdo"] != doc["radius"]["1000"]["tdo"]
+
+
+# --- issue 15 item 4: the tuned column, divergence times as spreads --------------------------
+
+def _scara_checks(vs):
+    return {(c.form, c.part): c for c in next(v for v in vs if v.claim == 5).checks}
+
+
+def test_tuned_column_is_computed(quick_report, tmp_path):
+    """The tuned column is judged from the tuned files: a missing file or variant makes a
+    claim "not judged" (saying which file); the SCARA's tuned file, a copy of the shipped
+    one, gives the printed checks exactly; destabilising its input-aware TDO's error poles
+    flips that TDO's part (a) from holds to fails and changes the verdict."""
+    out, res = quick_report
+    tvs, folder = res["tuned_verdicts"], res["tuned_runs"][0].sc.path.parent
+    for v in tvs[:4]:
+        stem = R.CASES[v.claim - 1].stem
+        assert v.verdict == "not judged" and v.gains == "tuned" and not v.checks
+        assert v.why == f"with tuned gains: {folder / f'{stem}-tuned.yaml'} does not exist"
+    text = (out / "REPORT.md").read_text()
+    assert f"with tuned gains ({folder / 'scara-tdc-paper-tuned.yaml'}): " in text
+    printed, same = _scara_checks(res["verdicts"]), _scara_checks(tvs)
+    assert {k: (c.holds, c.numbers) for k, c in same.items()} == {
+        k: (c.holds, c.numbers) for k, c in printed.items()}
+    assert tvs[4].verdict == res["verdicts"][4].verdict
+    assert same[("tdo-ia", "a")].holds and "tdo-ia completed" in same[("tdo-ia", "a")].numbers
+
+    fast = [[-3000, -300, -400], [-3000, -300, -400]]  # linearised radius 1.86 on this loop
+    runs, unavailable = R.run_tuned(0.1, folder=tuned_copy(tmp_path, tdo_ia_poles=fast))
+    changed = verdicts.judge(runs, unavailable)
+    got = _scara_checks(changed)[("tdo-ia", "a")]
+    assert not got.holds and "tdo-ia unstable (diverged" in got.numbers, got.numbers
+    assert changed[4].verdict != tvs[4].verdict, (changed[4].why, tvs[4].why)
+
+    tuned_copy(tmp_path, drop=("numdiff",))
+    runs, unavailable = R.run_tuned(0.1, folder=tmp_path)
+    assert runs == [] and unavailable["scara-tdc-paper"] == (
+        f"{tmp_path / 'scara-tdc-paper-tuned.yaml'} has no variant numdiff")
+    assert verdicts.judge(runs, unavailable)[4].verdict == "not judged"
+
+
+_SPREAD = re.compile(r"unstable \(diverged between ([0-9.]+) s and ([0-9.]+) s over MuJoCo / "
+                     r"analytic × (printed|at-rest) / perturbed start\)")
+
+
+def test_a_diverged_run_is_reported_as_unstable_with_its_spread(quick_report):
+    """Where a variant diverged on both backends, its check quotes "unstable (diverged
+    between a s and b s over MuJoCo / analytic × … / perturbed start)", a and b the least
+    and greatest of the four measured divergence times (the two backend runs' own among
+    them); the verdicts never quote one run's time alone."""
+    out, res = quick_report
+    text = (out / "REPORT.md").read_text()
+    seen = 0
+    for r in res["runs"]:
+        if r.config[0] != "mujoco" or r.case.stem.startswith("scara"):
+            continue
+        twin = R.find(res["runs"], r.case.stem, ("analytic", r.config[1]))
+        for v, outs in r.spread.items():
+            times = [o.diverged_at for o in outs]
+            if None in times or min(times) == max(times):
+                continue
+            assert twin.spread[v] is outs
+            assert [(o.backend, o.perturbed) for o in outs] == [
+                ("mujoco", False), ("mujoco", True), ("analytic", False), ("analytic", True)]
+            assert times[0] == pytest.approx(r.metrics[v]["diverged_at"], abs=1e-9)
+            assert times[2] == pytest.approx(twin.metrics[v]["diverged_at"], abs=1e-9)
+            words = verdicts.unstable(outs)
+            m = _SPREAD.fullmatch(words)
+            assert m, words
+            assert float(m[1]) == pytest.approx(min(times), abs=1e-9)
+            assert float(m[2]) == pytest.approx(max(times), abs=1e-9)
+            assert m[3] == verdicts.START_NAME[r.config[1]]
+            if v in ("tdo", "tdo-ia", "numdiff"):
+                assert f"{v} {words}" in text
+            seen += 1
+    assert seen >= 2, "no variant diverged on both backends at different times"
+    quoted = [v.why for v in res["verdicts"]] + [
+        c.numbers for v in res["verdicts"] + res["tuned_verdicts"] for c in v.checks]
+    one_time = re.compile(r"diverged at [0-9.]+ s(?! in every run)")
+    assert not [q for q in quoted if one_time.search(q)]
+
+
+def test_a_perturbed_start_moves_the_link_angles_only_and_is_deterministic():
+    """load_variant(perturb=ε): x(0) is the named state with ε on every link angle (the
+    at-rest state computed from the backend's parameters); the run differs from the
+    unperturbed one and repeats bit for bit."""
+    case = R.CASES[2]
+    for backend, init in (("mujoco", "paper"), ("analytic", "rest")):
+        plain = R.load_variant(case, backend, init, 0.05, variants=["oracle"])
+        moved = R.load_variant(case, backend, init, 0.05, variants=["oracle"],
+                               perturb=R.PERTURB)
+        x0 = runner.initial_state(plain, runner.make_plant(plain)[1])
+        x1 = runner.initial_state(moved, runner.make_plant(moved)[1])
+        links = [plain.robot.state_names.index(n) for n in ("x1", "x2")]
+        want = x0.copy()
+        want[links] += R.PERTURB
+        assert np.array_equal(x1, want) and not np.array_equal(x1, x0)
+        a, b = runner.run(plain)["oracle"], runner.run(moved)["oracle"]
+        again = runner.run(R.load_variant(case, backend, init, 0.05, variants=["oracle"],
+                                          perturb=R.PERTURB))["oracle"]
+        n = a.n_written
+        assert n == b.n_written == again.n_written and n > 100
+        d = np.abs(b.x[:n] - a.x[:n]).max()
+        assert 0 < d < 1e-3, d
+        assert np.array_equal(again.x[:n], b.x[:n]) and np.array_equal(again.u[:n], b.u[:n])
+
+
+def test_torque_note_is_the_largest_settled_torque(quick_report):
+    """The "Torque (tuned gains)" note quotes the largest |u| over the last quarter of a
+    completed tuned TDO run and its true-state run's, recomputed here from the traces."""
+    import numpy as np
+
+    out, res = quick_report
+
+    def end(tr):
+        n = tr.n_written
+        return float(np.abs(np.asarray(tr.u)[n - n // 4:n]).max())
+
+    rows = [(end(r.traces[v]), end(r.traces["oracle"])) for r in res["tuned_runs"]
+            for v in ("tdo", "tdo-ia") if r.traces[v].status == "complete"
+            and r.traces["oracle"].status == "complete"]
+    assert rows
+    u, ref = max(rows)
+    text = (out / "REPORT.md").read_text()
+    assert f"holds up to {u:.3g} N m" in text and f"holds {ref:.3g} N m" in text

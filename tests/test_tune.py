@@ -51,7 +51,7 @@ def test_tuned_file_reproduces_the_radius(tuned_tdo):
 def test_tuned_file_loads_and_runs(tuned_tdo, tmp_path):
     _, out = tuned_tdo
     text = out.read_text()
-    assert text.startswith("# `tdo-mj tune")
+    assert text.startswith("# variant tdo, by `tdo-mj tune ")
     sc, lins = service.analyze(out)
     got = {r.point: r.radius for r in lins if r.variant == "tdo"}
     # computed, not copied: other tracking poles in the file, another radius
@@ -121,7 +121,33 @@ def test_json_and_cli(tmp_path):
     assert doc["variant"] == "eso" and doc["written"] == str(out)
     assert doc["stats"]["linearisations"] <= 25
     assert doc["candidates"][0]["worst_radius"] <= doc["baseline"]["worst_radius"]
+    sims = [s for c in [doc["baseline"], *doc["candidates"]] for s in c["simulation"]]
+    done = [s for s in sims if s["status"] == "complete"]
+    assert done  # the settled torque: one number per input, ≤ the peak
+    for s in done:
+        assert len(s["u_end"]) == 1 and 0 < s["u_end"][0] <= s["u_peak"][0]
     assert scenario.load(out).name == "flexjoint-iolc"
+
+
+def test_no_pose_selected_is_one_line(tmp_path):
+    """--poses path on a reference that does not move leaves no pose: refused at once."""
+    sc = short_scenario(FLEXJOINT, tmp_path, duration=0.2,
+                        **{"reference.target": [float(np.pi / 2)]})
+    assert_one_line_error(run_cli("tune", str(sc), "--poses", "path"), "no such pose")
+    (tmp_path / "d.yaml").mkdir()
+    assert_one_line_error(run_cli("tune", str(sc), "--out", str(tmp_path / "d.yaml")),
+                          "is a folder")
+
+
+def test_many_variants_are_checked_before_any_search(tmp_path):
+    """A bad later name, or a later variant with nothing to tune, fails at once (one line),
+    naming the variant — not after the first variant's whole search."""
+    sc = short_scenario(FLEXJOINT, tmp_path, duration=0.2)
+    for names, needle in ((["tdo", "nope"], "not a variant"),
+                          (["tdo", "oracle"], "first variant")):
+        proc = run_cli("tune", str(sc), "--variant", *names, "--budget", "20")
+        assert_one_line_error(proc, needle)
+        assert "tune 1/2" not in proc.stderr  # no search was started
 
 
 @pytest.mark.parametrize("args,needle", [
@@ -209,9 +235,10 @@ def test_many_variants_share_the_poles(tmp_path):
     r_eso, r_hgo = doc["results"]
     assert T.CTL_SCALE in r_eso["setup"].axes and T.CTL_SCALE not in r_hgo["setup"].axes
     c = T.chosen(r_eso)
+    assert c is not None, "the ESO's tune found nothing better than the shipped entry"
     assert r_hgo["setup"].sc.controller.params["poles"] == pytest.approx(c.ctl["poles"])
     text = out.read_text()
-    assert text.count("# `tdo-mj tune") == 2
+    assert text.count("# variant ") == 2 and "`tdo-mj tune " in text
     d = yaml.safe_load(text)
     assert d["controller"]["poles"] == pytest.approx(c.ctl["poles"])
     got = {v["name"]: v["observer"] for v in d["variants"]}

@@ -1,6 +1,6 @@
 """The shipped tuned scenarios (docs/theory.md §13.3): the radii their comments state are the
-linearised loops' own — ``analyze`` on the file gives them back — and the loops the comments
-call stable run to the end."""
+linearised loops' own — ``analyze`` and tune's scoring on the file give them back, at every
+pose and model scale — and the SCARA's tuned input-aware TDO, stable by them, tracks."""
 
 import re
 
@@ -10,11 +10,12 @@ import yaml
 from conftest import ROOT
 
 from tdo_mj import runner, scenario, service
+from tdo_mj import tune as T
 from tdo_mj.reproduce import tuned
 
 TUNED = sorted((ROOT / "scenarios").glob("*-tuned.yaml"))
-BLOCK = re.compile(r"^# `tdo-mj tune .* --variant (\S+)`")
-ROW = re.compile(r"^#\s+(start|target)\s+y=\[[^]]*\]\s+(.*)$")
+BLOCK = re.compile(r"^# variant (\S+), by `")
+ROW = re.compile(r"^#\s+(start|path\d+%|target)\s+y=\[[^]]*\]\s+(.*)$")
 CELL = re.compile(r"m=([0-9.]+): ([0-9.]+)")
 
 
@@ -41,11 +42,29 @@ def test_every_paper_case_has_a_tuned_file():
 def test_stated_radii_are_the_loops_own(path):
     sc, lins = service.analyze(path)
     m = sc.controller.model_scale
-    claims = {(v, p): r for (v, p, s), r in stated(path).items() if s == m}
+    claims = {(v, p): r for (v, p, s), r in stated(path).items()
+              if s == m and p in ("start", "target")}  # the points analyze linearises at
     assert len(claims) >= 4  # the true-state loop and at least one estimator, at both points
     got = {(r.variant, r.point): r.radius for r in lins}
     for key, r in claims.items():
         assert got[key] == pytest.approx(r, abs=2e-6), key
+
+
+@pytest.mark.parametrize("path", [p for p in TUNED if "error30" not in p.stem],
+                         ids=lambda p: p.stem)
+def test_every_stated_radius_is_rescored(path):
+    """Every radius the comments state — each pose along the path, both model scales — is
+    what tune's own scoring gives the file's entries now (the error30 files repeat their
+    twins' comments)."""
+    claims = stated(path)
+    assert {p for _, p, _ in claims} >= {"start", "path25%", "path50%", "path75%", "target"}
+    for v in sorted({v for v, _, _ in claims}):
+        st = T.setup(path, v, tuned.MODEL_SCALES, 15)
+        c = T.candidate(st, {})
+        order = [(i, s) for s in st.scales for i in range(len(st.poses))]
+        T.evaluate(st, c, order, float("inf"), T.Budget(len(order)))
+        for (label, s), r in c.radii.items():
+            assert r == pytest.approx(claims[(v, label, s)], abs=2e-6), (v, label, s)
 
 
 def test_a_changed_gain_changes_the_radius(tmp_path):

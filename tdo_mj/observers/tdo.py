@@ -254,8 +254,12 @@ def _poles_of(entry: dict, where) -> tuple[list, int]:
     if isinstance(v, dict) and "poles" in v:
         return [[complex(p) for p in pp] for pp in v["poles"]], int(v.get("pick", 0))
     g = parse_gains(v, "observer.gains", where)
-    return [list(design.error_poles(np.array(k), al, where.L))
-            for k, al in zip(g["K"], g["alpha"], strict=True)], 0
+    poles = [list(design.error_poles(np.array(k), al, where.L))
+             for k, al in zip(g["K"], g["alpha"], strict=True)]
+    # the entry's own solution: the design's whose α is nearest (the first output's)
+    sols = design.design(poles[0], where.L)
+    pick = min(range(len(sols)), key=lambda i: abs(sols[i].alpha - g["alpha"][0]))
+    return poles, pick
 
 
 def _with_poles(entry: dict, poles: list, pick: int, where) -> dict:

@@ -10,6 +10,7 @@ import numpy as np
 from tdo_mj import __version__
 from tdo_mj.observers import design
 from tdo_mj.observers import gains as G
+from tdo_mj.paths import SCENARIOS
 from tdo_mj.reproduce import runs as R
 from tdo_mj.reproduce import shadow, verdicts
 
@@ -30,14 +31,18 @@ FULL_GRID = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0)
 
 
 def build(out: Path, duration_scale: float = 1.0, grid: tuple = FULL_GRID,
-          progress: Callable | None = None) -> dict:
-    """in: output folder, a factor on the scenarios' durations, the stability-region grid.
-    out: {"figures": [...], "report": path, "verdicts": [...]}; writes them under ``out``."""
+          progress: Callable | None = None, tuned: Path = SCENARIOS) -> dict:
+    """in: output folder, a factor on the scenarios' durations, the stability-region grid,
+    the folder of the tuned scenarios (``<stem>-tuned.yaml``).  out: {"figures": [...],
+    "report": path, "verdicts": [...] (printed gains), "tuned_verdicts": [...], "runs",
+    "tuned_runs"}; writes them under ``out``."""
     from tdo_mj.reproduce import figures as F
+    from tdo_mj.reproduce import mechanisms as M
 
     say = progress or (lambda s: None)
     out.mkdir(parents=True, exist_ok=True)
     runs = R.run_all(duration_scale, say)
+    tuned_runs, unavailable = R.run_tuned(duration_scale, say, tuned)
     figs = []
     for case in R.CASES[:4]:
         mine = [r for r in runs if r.case == case]
@@ -75,13 +80,19 @@ def build(out: Path, duration_scale: float = 1.0, grid: tuple = FULL_GRID,
     figs += robust["figures"]
     say("estimators compared (tdo-mj compare)")
     cmp_doc = _compare(out, duration_scale, say)
+    mech = M.measure(M.config(quick=duration_scale < 1, tuned_dir=tuned), say)
+    figs += M.write(mech, out)  # mechanisms.json and its two figures
     vs = verdicts.judge(runs)
-    text = _document(runs, vs, sens, bounds, errs, region, duration_scale, out)
+    tvs = verdicts.judge(tuned_runs, unavailable)
+    text = _document(runs, vs, sens, bounds, errs, region, duration_scale, out,
+                     tuned=(tuned_runs, tvs))
+    text += M.section(mech)
     text += _robustness_section(robust)
     text += standing_section(cmp_doc)
     rep = out / "REPORT.md"
     rep.write_text(text)
-    return {"figures": figs, "report": rep, "verdicts": vs, "runs": runs}
+    return {"figures": figs, "report": rep, "verdicts": vs, "runs": runs,
+            "tuned_verdicts": tvs, "tuned_runs": tuned_runs}
 
 
 SWEEP = "arm-alpha-noise"
@@ -168,7 +179,36 @@ def _robustness_section(rb: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def _likely_reasons(runs, region) -> str:
+def _settled_torque(tr) -> float | None:
+    """out: the largest |u| over a completed run's last quarter (None otherwise)."""
+    n = tr.n_written
+    if tr.status != "complete" or n < 4:
+        return None
+    return float(np.abs(np.asarray(tr.u)[n - n // 4:n]).max())
+
+
+def _torque_note(tuned_runs) -> str:
+    """out: the "What differs" note on the tuned runs' settled torque against their true-state
+    run's (the sensor's quantisation reaches the torque through the estimator and the fast
+    tracking gains; the linearised radius does not see it, docs/theory.md §13.1)."""
+    rows = []
+    for r in tuned_runs:
+        ref = _settled_torque(r.traces["oracle"]) if "oracle" in r.traces else None
+        for v in ("tdo", "tdo-ia"):
+            u = _settled_torque(r.traces[v]) if v in r.traces else None
+            if ref is not None and u is not None:
+                rows.append((u, ref, r, v))
+    if not rows:
+        return "- *Torque (tuned gains).* No TDO run with tuned gains completed."
+    u, ref, r, v = max(rows, key=lambda x: x[0])
+    return (f"- *Torque (tuned gains).* The criteria judge tracking only. Over the last quarter "
+            f"of the completed tuned runs a TDO loop holds up to {u:.3g} N m ({r.case.figure}, "
+            f"{r.label}, {v}), where the true-state run of the same file holds {ref:.3g} N m: "
+            f"the resolver's quantisation, amplified by the estimator and the tuned tracking "
+            f"gains, which the linearised radius does not see (docs/theory.md §13.1).")
+
+
+def _likely_reasons(runs, region, tuned_runs=()) -> str:
     """What differs from the paper, with the numbers that say so."""
     arm = [r for r in runs if r.case.stem.startswith("flexarm")]
     same = tot = 0
@@ -205,10 +245,45 @@ def _likely_reasons(runs, region) -> str:
              f"- *Model realisability.* The MuJoCo arm differs from the printed parameters "
              f"only in h2; the analytic backend runs the printed set. Divergence outcomes "
              f"agree between the two in {same} of {tot} arm runs.",
+             _spread_note(runs),
+             _torque_note(tuned_runs),
              "- *Discretisation.* 1 kHz control with zero-order hold and one-sample delays in "
              "the TDO and the time-delay estimate; physics at 0.1 ms (RK4). The paper's "
              "simulation step is not printed.\n"]
     return "\n".join(lines)
+
+
+def _spread_note(runs) -> str:
+    """out: the "What differs" note on divergence times: how far they spread over backends
+    and a perturbed start (the widest spread where every run diverged, and a loop that
+    diverged in some runs only)."""
+    groups = {id(outs): (r, v, outs) for r in runs for v, outs in r.spread.items()}
+    if not groups:
+        return "- *Divergence times.* No run diverged."
+
+    def times(g):
+        return [o.diverged_at for o in g[2] if o.diverged_at is not None]
+
+    def name(g):
+        r, v, outs = g
+        start = verdicts.START_NAME.get(outs[0].start, outs[0].start)
+        return f"{r.case.figure}, {v}, {start} start: {verdicts.unstable(outs)}"
+
+    every = [g for g in groups.values() if len(times(g)) == len(g[2])]
+    some = [g for g in groups.values() if len(times(g)) < len(g[2])]
+    text = (f"- *Divergence times.* When an unstable loop diverges depends on round-off: each "
+            f"of the {len(groups)} diverging loops (case, initial state, variant) was also run "
+            f"on the other backend and from a perturbed start "
+            f"({verdicts.perturbation_words()}).")
+    if every:
+        w = max(every, key=lambda g: max(times(g)) - min(times(g)))
+        text += (f" In {len(every)} of them every run diverged, the times spreading by up to "
+                 f"{max(times(w)) - min(times(w)):.3g} s ({name(w)}).")
+    if some:
+        late = max(some, key=lambda g: max(times(g)))
+        text += (f" In {len(some)} some runs diverged and others completed (the latest "
+                 f"divergence: {name(late)}).")
+    return text + " So this report gives a diverging run with that spread, never as one time."
 
 
 def _scenario_quantum(sc) -> float | None:
@@ -228,7 +303,18 @@ def _status(m) -> str:
     return f"diverged {m['diverged_at']:.3g} s" if m["diverged"] else "ok"
 
 
-def _document(runs, vs, sens, bounds, errs, region, scale, out: Path) -> str:
+def _checks_table(w, v) -> None:
+    w("| configuration | TDO form | part | holds | numbers |")
+    w("|---|---|---|---|---|")
+    for c in v.checks:
+        w(f"| {c.config} | {c.form} | ({c.part}) | {'yes' if c.holds else 'no'} | "
+          f"{c.numbers} |")
+    w("")
+
+
+def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
+              tuned: tuple = ((), ())) -> str:
+    tuned_runs, tvs = tuned
     L = []
     w = L.append
     w("# Lee & Chang's TDO, reproduced: what holds and what does not\n")
@@ -239,31 +325,44 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path) -> str:
       f"Python {platform.python_version()}. Durations × {scale:g} of the scenario files'.\n")
     w("![headline](arm_flexarm-ioltdc-paper.png)\n")
     w("## Verdicts\n")
-    w("| claim | verdict | why |")
+    w("With the printed gains: the shipped `scenarios/<stem>.yaml`; with tuned gains: "
+      "`<stem>-tuned.yaml` (`tdo-mj tune`, docs/theory.md §13), run in the same "
+      "configurations and judged by the same criteria.\n")
+    w("| claim | verdict with the printed gains | verdict with tuned gains |")
     w("|---|---|---|")
-    for v in vs:
-        w(f"| {v.claim}. {CLAIMS[v.claim]} | **{v.verdict}** | {v.why} |")
+    for v, t in zip(vs, tvs, strict=True):
+        w(f"| {v.claim}. {CLAIMS[v.claim]} | **{v.verdict}** — {v.why} | "
+          f"**{t.verdict}** — {t.why} |")
     w("")
-    w(_likely_reasons(runs, region))
+    w(_likely_reasons(runs, region, tuned_runs))
     w("### How the verdicts are computed\n")
     w(verdicts.__doc__.split("\n\n", 1)[1].strip() + "\n")
     fig_of = {c.claim: (f"arm_{c.stem}.png" if c.stem.startswith("flexarm") else "scara.png")
               for c in R.CASES}
-    for v in vs:
+    for v, t in zip(vs, tvs, strict=True):
         w(f"**Claim {v.claim}.** " + "; ".join(verdicts.CRITERIA[v.claim]) + ".\n")
         w(f"![claim {v.claim}]({fig_of[v.claim]})\n")
-        w("| configuration | TDO form | part | holds | numbers |")
-        w("|---|---|---|---|---|")
-        for c in v.checks:
-            w(f"| {c.config} | {c.form} | ({c.part}) | {'yes' if c.holds else 'no'} | "
-              f"{c.numbers} |")
-        w("")
+        for x in (v, t):
+            w(x.about[:1].upper() + x.about[1:] + ":" + (
+                "" if x.checks else f" **{x.verdict}** — {x.reason}") + "\n")
+            if x.checks:
+                _checks_table(w, x)
     w("## What was run\n")
     w("| case | scenario file | configuration | seed | duration | variants |")
     w("|---|---|---|---|---|---|")
-    for r in runs:
-        w(f"| {r.case.figure}: {r.case.title} | `scenarios/{r.case.stem}.yaml` | {r.label} | "
+    for r in list(runs) + list(tuned_runs):
+        w(f"| {r.case.figure}: {r.case.title} | `{R.shown(r.sc.path)}` | {r.label} | "
           f"{r.sc.seed} | {r.sc.duration:g} s | {', '.join(r.traces)} |")
+    every = list(runs) + list(tuned_runs)
+    main = {(r.case, r.gains, r.config) for r in every}
+    n_sp = sum(o.perturbed or (r.case, r.gains, (o.backend, r.config[1])) not in main
+               for r, outs in {id(x): (r, x) for r in every for x in r.spread.values()}.values()
+               for o in outs)
+    w(f"\nEvery variant that diverged in one of these runs was run again on both backends "
+      f"from its start as given and from a perturbed start ({verdicts.perturbation_words()}): "
+      f"{n_sp} runs, the spreads of divergence times quoted as \"unstable (diverged between "
+      f"…)\". Tuned runs keep the variants the criteria read "
+      f"({', '.join(R.VARIANTS)}).")
     w("\nTargets and controller gains are not printed in the paper; ours are in each scenario "
       "file, commented. \"Printed x(0)\" is the paper's initial state (spring 2 wound by π/2 "
       "at t = 0); \"from rest\" starts at the same output with the springs at static "
@@ -274,10 +373,10 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path) -> str:
     w("Tracking RMS against the desired response (rad), overshoot, 2 % settling time, "
       "estimation RMS of the top canonical states, per case, configuration and state "
       "source.\n")
-    for r in runs:
+    for r in list(runs) + list(tuned_runs):
         outs = list(r.metrics["oracle"]["tracking"])
         est = [k for k in r.metrics["oracle"]["estimation_rms"]][1::2]
-        w(f"**{r.case.figure} — {r.case.title} — {r.label}**\n")
+        w(f"**{r.case.figure} — {r.case.title} — {r.label} — {r.gains} gains**\n")
         w("| state source | status | " + " | ".join(
             f"{o} RMS | {o} overshoot | {o} settling" for o in outs) + " | " +
           " | ".join(f"e({e})" for e in est) + " |")

@@ -52,7 +52,7 @@ class Config:
     chain_bases: tuple = tuple(float(w) for w in np.geomspace(0.5, 500.0, 13))  # ω, rad/s
     chain_ratios: tuple = (2.0, 2.5, 3.0, 4.0, 6.0)  # r of −ω rʲ
     chain_lams: tuple = (1.0, 2.0, 5.0, 10.0, 20.0, 40.0)  # tracking poles −λ, rad/s
-    family_budget: int = 240  # linearisations per controller in the arm search
+    family_budget: int = 840  # linearisations per controller in the arm search (7 ω values)
     family_cases: tuple = ("flexarm-iolc-paper", "flexarm-ioltdc-paper")
 
 
@@ -735,7 +735,9 @@ def _structure_text(mech: dict) -> list[str]:
     if fam:
         out.append("**The input-aware TDO on the arm, by controller** (the tuner's pole family "
                    "— ratio, slowest pole, design solution — × tracking-pole scale, at the "
-                   "start, model scale 1, every admissible candidate evaluated):\n")
+                   "start, model scale 1"
+                   + ("" if any(f["stats"].get("unevaluated") for f in fam.values()) else
+                      ", every admissible candidate evaluated") + "):\n")
         for stem, f in fam.items():
             out.append(_family_line(stem, f))
         out.append(_family_verdict(fam))
@@ -751,9 +753,14 @@ def _family_line(stem: str, f: dict) -> str:
     m = b["modes"][0]
     edge = f["stats"].get("at_edge") or []
     ax += f", at the searched range's edge in {', '.join(edge)}" if edge else ""
-    return (f"- `{stem}` ({f['controller'].upper()}): printed gains ρ {f['printed_radius']:.5f};"
+    grid = "; ".join(f"{k.split('.')[-1]} ∈ {{{', '.join(f'{x:.3g}' for x in g)}}}"
+                     for k, g in f["axes"].items())
+    return (f"- `{stem}` ({f['controller'].upper()}; grid {grid}): printed gains ρ "
+            f"{f['printed_radius']:.5f};"
             f" best ρ {b['radius']:.5f} ({b['rate_per_s']:+.3g} /s; {ax}); stable at "
-            f"{f['stable']} of {f['evaluated']} candidates; the best's dominant mode lives in "
+            f"{f['stable']} of {f['evaluated']} candidates"
+            + (f" ({f['stats']['unevaluated']} not reached within the budget)"
+               if f["stats"].get("unevaluated") else "") + "; the best's dominant mode lives in "
             f"the {m['lives_in']} ({m['shares'][m['lives_in']]:.2f}; top states "
             + ", ".join(f"{n} {p:.2f}" for n, p in m["top_states"]) + ").")
 
@@ -773,6 +780,10 @@ def _family_verdict(fam: dict) -> str:
              if m["lives_in"] == "observer" else
              f" Its best loop's dominant mode lives in the {m['lives_in']} "
              f"({m['shares'][m['lives_in']]:.2f}), not in the observer.")
+    if b >= 1 and f["stats"].get("unevaluated"):
+        return (f"Under IOLC none of the {f['evaluated']} candidates reached is stable (best "
+                f"{b:.5f}{tail}); {f['stats']['unevaluated']} were not reached, so this "
+                f"search does not decide whether the form suits IOLC.{where}")
     if b >= 1:
         return (f"Under IOLC no candidate of the family is stable (best {b:.5f}{tail}): the "
                 f"input-aware form is unsuited to IOLC on this arm.{where}")

@@ -1,4 +1,4 @@
-"""The shipped tuned scenarios ``scenarios/<case>-tuned.yaml`` (docs/theory.md §13.2): each
+"""The shipped tuned scenarios ``scenarios/<case>-tuned.yaml`` (docs/theory.md §13.3): each
 paper case with its TDO gains, its other estimators' parameters and its tracking poles found by
 ``tdo-mj tune`` over the paper's two model conditions (controller model scale 0.7 and 1), so
 that one set of gains serves a case with and without modelling error.
@@ -53,8 +53,10 @@ def start_doc(case: str) -> dict:
     src = SCENARIOS / f"{case}.yaml"
     _, d = scenario.read_yaml(src)
     d["name"] = f"{case}-tuned"
-    d["description"] = (f"the {case} case with gains found by `tdo-mj tune` over controller "
-                        f"model scales 0.7 and 1 (docs/theory.md §13.2): " + d["description"])
+    added = " and ".join(v["name"] for v in PLAN[case][1])
+    d["description"] = (f"the {case} case, the {added} variants added, with gains found by "
+                        f"`tdo-mj tune` over controller model scales 0.7 and 1 "
+                        f"(docs/theory.md §13.3): " + d["description"])
     d["plant"]["model"] = str(scenario.resolve(d["plant"]["model"], src.parent).resolve())
     d["variants"] = list(d["variants"]) + [dict(v) for v in PLAN[case][1]]
     return d
@@ -72,8 +74,8 @@ def make(case: str, progress: bool = True) -> Path:
                                         sort_keys=False), encoding="utf-8")
         res = T.tune_many(start, list(PLAN[case][0]), model_scales=MODEL_SCALES,
                           progress=progress)
-        label = f"scenarios/{case}.yaml + {', '.join(v['name'] for v in PLAN[case][1])}"
-        return T.write(res, start, path_of(case), label=label)
+        return T.write(res, start, path_of(case), label=f"python -m tdo_mj.reproduce.tuned "
+                                                           f"{case}")
 
 
 def twin(case: str) -> Path:
@@ -102,6 +104,7 @@ def twin(case: str) -> Path:
 
 
 def main(argv: list[str]) -> int:
+    """in: cases (none: all).  Writes each case's tuned file; out: the exit status."""
     for case in argv or [*PLAN, *TWINS]:
         print(f"wrote {make(case)}")
     return 0
