@@ -38,6 +38,16 @@ def test_every_paper_case_has_a_tuned_file():
     assert sorted(p.name for p in TUNED) == sorted(f"{c}-tuned.yaml" for c in cases)
 
 
+@pytest.mark.parametrize("case", sorted(tuned.TWINS))
+def test_model_error_files_are_their_twins_regenerated(case):
+    """The shipped error30 tuned files are exactly what the generator makes from their twins
+    (the same gains, the case's own name, description and model scale)."""
+    assert tuned.twin_text(case) == tuned.path_of(case).read_text(encoding="utf-8")
+    d = scenario.read_yaml(tuned.path_of(case))[1]
+    own = scenario.read_yaml(ROOT / "scenarios" / f"{case}.yaml")[1]
+    assert d["controller"]["model_scale"] == own["controller"]["model_scale"] == 0.7
+
+
 @pytest.mark.parametrize("path", TUNED, ids=lambda p: p.stem)
 def test_stated_radii_are_the_loops_own(path):
     sc, lins = service.analyze(path)

@@ -79,9 +79,16 @@ def make(case: str, progress: bool = True) -> Path:
 
 
 def twin(case: str) -> Path:
-    """in: a case of TWINS.  out: its tuned file, written from its twin's tuned file with
-    the name, description and controller model scale of the case's own scenario (UserError
-    when the twin's tuned file is missing)."""
+    """in: a case of TWINS.  out: its tuned file's path, written with :func:`twin_text`."""
+    out = path_of(case)
+    out.write_text(twin_text(case), encoding="utf-8")
+    return out
+
+
+def twin_text(case: str) -> str:
+    """in: a case of TWINS.  out: its tuned file's text: its twin's tuned file with the name,
+    description and controller model scale of the case's own scenario (UserError when the
+    twin's tuned file is missing)."""
     src = path_of(TWINS[case])
     if not src.exists():
         raise UserError(f"{src}: missing; make {TWINS[case]} first")
@@ -96,11 +103,8 @@ def twin(case: str) -> Path:
     d["controller"]["model_scale"] = own["controller"]["model_scale"]
     note = (f"# {case}: the tuned file of {TWINS[case]} with controller.model_scale "
             f"{own['controller']['model_scale']} (python -m tdo_mj.reproduce.tuned {case})\n")
-    out = path_of(case)
-    out.write_text(note + head + yaml.safe_dump(d, allow_unicode=True, sort_keys=False,
-                                                width=100, default_flow_style=None),
-                   encoding="utf-8")
-    return out
+    return note + head + yaml.safe_dump(d, allow_unicode=True, sort_keys=False, width=100,
+                                        default_flow_style=None)
 
 
 def main(argv: list[str]) -> int:
