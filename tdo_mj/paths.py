@@ -7,6 +7,15 @@ ASSETS = ROOT / "assets"
 SCENARIOS = ROOT / "scenarios"
 
 
+def shown(path: str | Path) -> str:
+    """out: ``path`` as reports name it: relative to the project root when inside it, else
+    as given."""
+    try:
+        return str(Path(path).resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
 def resolve(path: str | Path, base: Path | None = None) -> Path:
     """in: a path as a user wrote it, and the folder of the file that named it.
     out: the first existing of base/path, ./path, ROOT/path (else ./path unchanged)."""

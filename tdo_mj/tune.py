@@ -28,6 +28,7 @@ import yaml
 from tdo_mj import analysis, metrics, reference, registry, runner, scenario
 from tdo_mj.compare.estimators import tune_key, with_value
 from tdo_mj.errors import UserError
+from tdo_mj.jsonable import finite
 from tdo_mj.scenario import ControllerSection, ObserverSpec, Scenario, Variant
 
 CTL_SCALE = "controller.pole_scale"
@@ -252,11 +253,17 @@ def scenario_of(st: Setup, c: Candidate, scale: float, name: str | None = None) 
                               "observer", st.where)
     v = Variant(name or st.sc.variants[0].name, ObserverSpec(kind.name, p, kind.label(p),
                                                              dict(c.obs)))
-    ck = registry.kinds("controller")[c.ctl["kind"]]
-    cp = registry.parse_params(ck, {k: x for k, x in c.ctl.items() if k != "kind"},
-                               "controller", st.where)
-    ctl = ControllerSection(ck.name, float(scale), cp)
-    return dataclasses.replace(st.sc, controller=ctl, variants=[v])
+    return dataclasses.replace(st.sc, controller=controller_section(c.ctl, scale, st.where),
+                               variants=[v])
+
+
+def controller_section(ctl: dict, scale: float, where: registry.Where) -> ControllerSection:
+    """in: a controller entry {kind, params…}, its model scale.  out: the validated
+    section."""
+    ck = registry.kinds("controller")[ctl["kind"]]
+    cp = registry.parse_params(ck, {k: x for k, x in ctl.items() if k != "kind"},
+                               "controller", where)
+    return ControllerSection(ck.name, float(scale), cp)
 
 
 def evaluate(st: Setup, c: Candidate, order: list, bound: float, budget: Budget) -> None:
@@ -476,11 +483,8 @@ def chosen(res: dict) -> "Candidate | None":
 
 def _with_controller(sc: Scenario, ctl: dict, where: registry.Where) -> Scenario:
     """out: the scenario with the controller's entry ``ctl`` (its model scale kept)."""
-    ck = registry.kinds("controller")[ctl["kind"]]
-    cp = registry.parse_params(ck, {k: x for k, x in ctl.items() if k != "kind"},
-                               "controller", where)
-    return dataclasses.replace(sc, controller=ControllerSection(
-        ck.name, sc.controller.model_scale, cp))
+    return dataclasses.replace(sc, controller=controller_section(
+        ctl, sc.controller.model_scale, where))
 
 
 def verified(base: list[dict], sims: list[list[dict]]) -> list[bool]:
@@ -508,17 +512,7 @@ def cand_json(st: Setup, c: Candidate, sim: list[dict]) -> dict:
 
 def as_json(res: dict) -> dict:
     """out: :func:`tune`'s result as a JSON document (non-finite numbers as null)."""
-    return _finite(_as_json(res))
-
-
-def _finite(x):
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+    return finite(_as_json(res))
 
 
 def _as_json(res: dict) -> dict:

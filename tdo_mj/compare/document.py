@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from tdo_mj import __version__
+from tdo_mj.paths import shown
 
 DERIV = "y⁽{}⁾"
 
@@ -45,7 +46,7 @@ def json_doc(cfg, plants: dict, table: dict, tuned: dict, openloop: dict, closed
         sc = P.base
         robots[r] = {
             "scenario": sc.name, "L": sc.L, "degrees": list(sc.robot.degrees),
-            "plant": {"model": _rel(sc.plant.model), "backend": sc.plant.backend,
+            "plant": {"model": shown(sc.plant.model), "backend": sc.plant.backend,
                       "physics_dt": sc.physics_dt, "n_sub": sc.n_sub(sc.physics_dt)},
             "outputs": list(sc.robot.outputs), "duration": sc.duration,
             "skip_s": cfg.skip(sc.duration), "controller": sc.controller.kind,
@@ -66,14 +67,6 @@ def json_doc(cfg, plants: dict, table: dict, tuned: dict, openloop: dict, closed
         "versions": {"tdo_mj": __version__, "mujoco": mujoco.__version__,
                      "numpy": np.__version__, "python": platform.python_version(),
                      "platform": platform.platform()}})
-
-
-def _rel(p: Path) -> str:
-    """out: a shipped file's path relative to the project root (else as it is)."""
-    from tdo_mj.paths import ROOT
-
-    p = Path(p).resolve()
-    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
 
 
 def _g(v, fmt: str = ".3g") -> str:

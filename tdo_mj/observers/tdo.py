@@ -170,7 +170,6 @@ def parse_gains(v, path: str, where) -> dict:
     gain design, docs/theory.md §4.3).  out: ``{"K": [[…] per output], "alpha": [… per
     output], "label": …}``."""
     from tdo_mj.errors import UserError
-    from tdo_mj.observers import design
     from tdo_mj.schema import nums, tname, unknown_key
 
     q, n = where.q, where.n
@@ -194,18 +193,9 @@ def parse_gains(v, path: str, where) -> dict:
         pick = v.get("pick", 0)
         if isinstance(pick, bool) or not isinstance(pick, int) or pick < 0:
             raise UserError(f"{path}.pick: expected an integer ≥ 0, got {pick!r}")
-        K, alpha = [], []
-        for i, pp in enumerate(P):
-            pp = nums(pp, f"{path}.poles[{i}]", length=n + 1, hi=0, hi_open=True)
-            try:
-                sols = design.design(pp, where.L)
-            except UserError as e:
-                raise UserError(f"{path}.poles[{i}]: {e}") from None
-            if pick >= len(sols):
-                raise UserError(f"{path}.pick: {pick} but only {len(sols)} solutions")
-            K.append(list(sols[pick].K))
-            alpha.append(sols[pick].alpha)
-        return {"K": K, "alpha": alpha, "label": f"designed from poles {P}"}
+        checked = [nums(pp, f"{path}.poles[{i}]", length=n + 1, hi=0, hi_open=True)
+                   for i, pp in enumerate(P)]
+        return {**_designed(checked, pick, where.L, path), "label": f"designed from poles {P}"}
     for key in ("K", "alpha"):
         if key not in v:
             raise UserError(f"{path}.{key}: required")
@@ -216,6 +206,27 @@ def parse_gains(v, path: str, where) -> dict:
             "alpha": nums(v["alpha"], f"{path}.alpha", length=q, lo=0, lo_open=True, hi=1,
                           hi_open=True),
             "label": "explicit"}
+
+
+def _designed(poles: list, pick: int, L: float, path: str) -> dict:
+    """in: n + 1 error poles per output, the solution index, L, the entry's path for
+    errors.  out: ``{"K": [[…] per output], "alpha": [… per output]}`` of solution ``pick``
+    of each output's gain design (docs/theory.md §4.3); UserError naming the output's poles
+    or the pick when there is none."""
+    from tdo_mj.errors import UserError
+    from tdo_mj.observers import design
+
+    K, alpha = [], []
+    for i, pp in enumerate(poles):
+        try:
+            sols = design.design(list(pp), L)
+        except UserError as e:
+            raise UserError(f"{path}.poles[{i}]: {e}") from None
+        if pick >= len(sols):
+            raise UserError(f"{path}.pick: {pick} but only {len(sols)} solutions")
+        K.append([float(x) for x in sols[pick].K])
+        alpha.append(float(sols[pick].alpha))
+    return {"K": K, "alpha": alpha}
 
 
 def _alpha_axis(entry: dict, value, where) -> dict:
@@ -265,20 +276,10 @@ def _poles_of(entry: dict, where) -> tuple[list, int]:
 def _with_poles(entry: dict, poles: list, pick: int, where) -> dict:
     """out: the entry with ``gains: {poles, pick}`` when every pole is real, else with the
     designed ``{K, alpha}`` of solution ``pick`` (UserError when there is none)."""
-    from tdo_mj.errors import UserError
-    from tdo_mj.observers import design
-
     if all(complex(p).imag == 0 for pp in poles for p in pp):
         return {**entry, "gains": {"poles": [[float(complex(p).real) for p in pp]
                                              for pp in poles], "pick": int(pick)}}
-    K, A = [], []
-    for pp in poles:
-        sols = design.design(list(pp), where.L)
-        if pick >= len(sols):
-            raise UserError(f"observer.pick: {pick} but only {len(sols)} solutions")
-        K.append([float(x) for x in sols[pick].K])
-        A.append(float(sols[pick].alpha))
-    return {**entry, "gains": {"K": K, "alpha": A}}
+    return {**entry, "gains": _designed(poles, int(pick), where.L, "observer.gains")}
 
 
 def _ratio_axis(entry: dict, value, where) -> dict:

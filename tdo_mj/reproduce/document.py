@@ -10,7 +10,7 @@ import numpy as np
 from tdo_mj import __version__
 from tdo_mj.observers import design
 from tdo_mj.observers import gains as G
-from tdo_mj.paths import SCENARIOS
+from tdo_mj.paths import SCENARIOS, shown
 from tdo_mj.reproduce import runs as R
 from tdo_mj.reproduce import shadow, verdicts
 
@@ -324,6 +324,20 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
     w(f"Versions: tdo_mj {__version__}, MuJoCo {mujoco.__version__}, numpy {np.__version__}, "
       f"Python {platform.python_version()}. Durations × {scale:g} of the scenario files'.\n")
     w("![headline](arm_flexarm-ioltdc-paper.png)\n")
+    every = list(runs) + list(tuned_runs)
+    _verdicts_section(w, runs, vs, tvs, region, tuned_runs)
+    _runs_section(w, every)
+    _metrics_section(w, every)
+    _linear_section(w, runs, region)
+    _theorem_section(w, bounds, errs)
+    _noise_section(w, sens)
+    _backends_section(w, runs)
+    return "\n".join(L) + "\n"
+
+
+def _verdicts_section(w, runs, vs, tvs, region, tuned_runs) -> None:
+    """Append to the report (``w`` appends a line) the verdict table, printed and tuned
+    gains, what differs, how the verdicts are computed and each claim's checks."""
     w("## Verdicts\n")
     w("With the printed gains: the shipped `scenarios/<stem>.yaml`; with tuned gains: "
       "`<stem>-tuned.yaml` (`tdo-mj tune`, docs/theory.md §13), run in the same "
@@ -347,13 +361,16 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
                 "" if x.checks else f" **{x.verdict}** — {x.reason}") + "\n")
             if x.checks:
                 _checks_table(w, x)
+
+
+def _runs_section(w, every) -> None:
+    """Append what was run, and how many spread runs to the report (``w`` appends a line)."""
     w("## What was run\n")
     w("| case | scenario file | configuration | seed | duration | variants |")
     w("|---|---|---|---|---|---|")
-    for r in list(runs) + list(tuned_runs):
-        w(f"| {r.case.figure}: {r.case.title} | `{R.shown(r.sc.path)}` | {r.label} | "
+    for r in every:
+        w(f"| {r.case.figure}: {r.case.title} | `{shown(r.sc.path)}` | {r.label} | "
           f"{r.sc.seed} | {r.sc.duration:g} s | {', '.join(r.traces)} |")
-    every = list(runs) + list(tuned_runs)
     main = {(r.case, r.gains, r.config) for r in every}
     n_sp = sum(o.perturbed or (r.case, r.gains, (o.backend, r.config[1])) not in main
                for r, outs in {id(x): (r, x) for r in every for x in r.spread.values()}.values()
@@ -369,11 +386,15 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
       "equilibrium. The analytic backend integrates the paper's equations with its printed "
       "parameters; the MuJoCo arm keeps every parameter but h2, which no rigid body can "
       "have (assets/README.md).\n")
+
+
+def _metrics_section(w, every) -> None:
+    """Append each run's metrics table to the report (``w`` appends a line)."""
     w("## Measured metrics\n")
     w("Tracking RMS against the desired response (rad), overshoot, 2 % settling time, "
       "estimation RMS of the top canonical states, per case, configuration and state "
       "source.\n")
-    for r in list(runs) + list(tuned_runs):
+    for r in every:
         outs = list(r.metrics["oracle"]["tracking"])
         est = [k for k in r.metrics["oracle"]["estimation_rms"]][1::2]
         w(f"**{r.case.figure} — {r.case.title} — {r.label} — {r.gains} gains**\n")
@@ -390,6 +411,11 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
             row += [_g(m["estimation_rms"][e]) for e in est]
             w("| " + " | ".join(row) + " |")
         w("")
+
+
+def _linear_section(w, runs, region) -> None:
+    """Append to the report (``w`` appends a line) the linearised loops against the
+    simulations, and the stability region."""
     w("## Why, where a case fails: the linearised loops (`tdo-mj analyze`)\n")
     w("Each variant's sampled loop (plant over one period, observer, controller, one-sample "
       "delays; sensor exact) linearised at rest at the target. Predicted stable when the "
@@ -446,6 +472,10 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
               f"; at the paper's gains and our poles (1, 1): radius "
               f"{Rm[so.index(1.0), scl.index(1.0)]:.5f}" if 1.0 in so and 1.0 in scl else ""))
     w("")
+
+
+def _theorem_section(w, bounds, errs) -> None:
+    """Append Theorem 1's bound against the measured error to the report (``w`` appends a line)."""
     w("## Theorem 1 on the arm\n")
     w("The paper-form TDO run offline on the true-state IOLTDC run (MuJoCo, from rest, exact "
       "measurement), its state error against the steady-state bound of Theorem 1 with P, Ψ, "
@@ -459,6 +489,10 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
         w(f"| {i + 1} | {b['P']:.3g} | {b['Psi']:.3g} | {b['Phi']:.3g} | "
           f"{b['steady_bound']:.3g} | {worst:.3g} | {holds} |")
     w("")
+
+
+def _noise_section(w, sens) -> None:
+    """Append the noise-sensitivity tables to the report (``w`` appends a line)."""
     w("## Noise sensitivity\n")
     w("The TDO (paper form, the scenario's gains) and backward differences run offline on the "
       "true-state trajectory, the measurement quantised to a joint-side resolver of the "
@@ -480,6 +514,10 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
       "filters with α): below it, finer resolution does not help; numerical differentiation "
       "has no floor but grows as q/Lⁿ, so the TDO wins at coarse resolution and high noise, "
       "and loses with fine, clean measurements.\n")
+
+
+def _backends_section(w, runs) -> None:
+    """Append MuJoCo against the analytic plant, per run to the report (``w`` appends a line)."""
     w("## Backends: MuJoCo arm against the paper's parameters\n")
     w("| case | initial state | variant | MuJoCo | analytic (paper) |")
     w("|---|---|---|---|---|")
@@ -496,4 +534,3 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
     w("\nThe two plants differ only in h2 (10.53 in MuJoCo, 22.06 printed): link 1's inertia "
       "h5 + h2 cos² x2 is up to 52 % smaller on the MuJoCo arm, so its spring mode is "
       "faster; outcomes that differ between the columns trace back to that.\n")
-    return "\n".join(L) + "\n"

@@ -31,7 +31,8 @@ import numpy as np
 
 from tdo_mj import analysis, runner, scenario
 from tdo_mj.errors import UserError
-from tdo_mj.paths import SCENARIOS
+from tdo_mj.jsonable import finite, plain
+from tdo_mj.paths import SCENARIOS, shown
 
 CASES = {"flexarm-ioltdc-paper": "Fig. 4", "flexarm-iolc-paper": "Fig. 2"}
 PAPER_VARIANTS = ("oracle", "tdo", "tdo-ia")  # from the paper scenario, printed gains
@@ -119,9 +120,9 @@ def conditions(lp: Loop) -> dict:
     scale) — the gains every number of it is measured at."""
     sc = scenario_of(lp)
     c = sc.controller
-    return {"file": _rel(lp.path), "variant": lp.variant, "rate_hz": sc.control.rate,
-            "observer": _plain(sc.variants[0].observer.entry),
-            "controller": {"kind": c.kind, "poles": _plain(c.params.get("poles")),
+    return {"file": shown(lp.path), "variant": lp.variant, "rate_hz": sc.control.rate,
+            "observer": plain(sc.variants[0].observer.entry),
+            "controller": {"kind": c.kind, "poles": plain(c.params.get("poles")),
                            "model_scale": c.model_scale}}
 
 
@@ -366,7 +367,7 @@ def family(stem: str, budget: int) -> dict:
     path = SCENARIOS / f"{stem}.yaml"
     st = T.setup(path, "tdo-ia", (1.0,), max(budget // 3, 15), ("start",))
     base, ranked, stats = T.search(st, T.Budget(budget), budget)
-    out = {"scenario": _rel(path), "variant": "tdo-ia", "controller": st.sc.controller.kind,
+    out = {"scenario": shown(path), "variant": "tdo-ia", "controller": st.sc.controller.kind,
            "pose": st.poses[0][0], "y": st.poses[0][1].tolist(), "model_scale": 1.0,
            "axes": st.axes, "printed_radius": base.worst, "evaluated": len(ranked),
            "stable": sum(c.worst < 1 for c in ranked), "stats": stats, "best": None}
@@ -375,7 +376,7 @@ def family(stem: str, budget: int) -> dict:
         one = T.scenario_of(st, b, 1.0)
         lin = analysis.LoopMap(one, one.variants[0]).linearise(st.poses[0][1], "start")
         out["best"] = {"radius": b.worst, "rate_per_s": math.log(b.worst) / st.sc.L,
-                       "values": b.values, "poles": _plain(b.ctl.get("poles")),
+                       "values": b.values, "poles": plain(b.ctl.get("poles")),
                        "lives_in": list(lin.lives_in) if lin.lives_in else None,
                        "modes": [_mode(m, st.sc.L, _state_names(one),
                                        output_states(one.robot)) for m in lin.modes]}
@@ -409,7 +410,7 @@ def measure(cfg: Config | None = None, progress=None) -> dict:
     for stem in cfg.family_cases:
         say(f"mechanisms: pole family on {stem}")
         mech["family"][stem] = family(stem, cfg.family_budget)
-    return _finite(mech)
+    return finite(mech)
 
 
 def _linearisable(lps: list[Loop]) -> tuple[list[Loop], dict]:
@@ -885,39 +886,6 @@ def _entry(e: dict) -> str:
         return f"{e['kind']}, gains {g if isinstance(g, str) else 'K, α given'}"
     rest = {k: v for k, v in e.items() if k != "kind"}
     return e["kind"] + (f", {json.dumps(rest)}" if rest else "")
-
-
-def _rel(p: Path) -> str:
-    from tdo_mj.paths import ROOT
-
-    try:
-        return str(Path(p).resolve().relative_to(ROOT))
-    except ValueError:
-        return str(p)
-
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, complex):
-        return [x.real, x.imag]
-    return x
-
-
-def _finite(x):
-    """out: x as plain JSON (numpy scalars as numbers, non-finite numbers as None)."""
-    x = _plain(x)
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_finite(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 __all__ = ["Config", "Loop", "by_rate", "by_stiffness", "chain", "conditions", "config",

@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 
 from tdo_mj import analysis, runner, scenario, service
-from tdo_mj.paths import ROOT, SCENARIOS
+from tdo_mj.paths import SCENARIOS, shown
 
 
 @dataclass(frozen=True)
@@ -78,14 +78,6 @@ class Run:
 
     def predicted(self, variant: str) -> analysis.Linearisation:
         return next(r for r in self.lin if r.variant == variant and r.point == "target")
-
-
-def shown(path: Path) -> str:
-    """out: ``path`` as the report names it (relative to the project root when inside)."""
-    try:
-        return str(path.resolve().relative_to(ROOT))
-    except ValueError:
-        return str(path)
 
 
 def tuned_path(case: Case, folder: Path = SCENARIOS) -> Path:

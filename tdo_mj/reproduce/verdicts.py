@@ -23,7 +23,8 @@ divergence times — never as one time.
 
 from dataclasses import dataclass, field
 
-from tdo_mj.reproduce.runs import CASES, PERTURB, Outcome, Run, shown
+from tdo_mj.paths import shown
+from tdo_mj.reproduce.runs import CASES, PERTURB, Outcome, Run
 
 CLOSE_REL, CLOSE_ABS = 0.25, 0.005  # "≈ true states": RMS within 25 % + 5 mrad
 FOLLOW_FRAC = 0.10  # "follows the desired response": RMS ≤ 10 % of the step
