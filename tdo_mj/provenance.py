@@ -1,0 +1,103 @@
+"""Where a number was made: the versions, the CPU and the numerical kernels a run used.
+
+Two machines give bit-identical traces only when every computation that feeds them runs the
+same code on the same inputs. What differs between makes of CPU is which kernel a library
+dispatches at run time: OpenBLAS picks a core type (``Haswell`` on an AMD EPYC, ``SkylakeX``
+on an AVX-512 Xeon; ``OPENBLAS_CORETYPE`` overrides it) for numpy's matrix products, and
+numpy picks SIMD loops by the CPU's features (``NPY_DISABLE_CPU_FEATURES`` masks some).
+MuJoCo is compiled for a fixed instruction set, but its version changes its arithmetic.
+
+- :func:`fingerprint` — everything above, as strings (recorded in every recording's
+  metadata, ``metrics.json``, golden traces and the report).
+- :func:`numerics_key` — the part of a fingerprint that decides the arithmetic; two runs
+  with equal keys are expected to agree bit for bit (docs/theory.md §14).
+"""
+
+import os
+import platform
+from functools import cache
+
+import mujoco
+import numpy as np
+
+from tdo_mj import __version__
+
+# the fields of a fingerprint that decide the arithmetic (bit-identical runs need all equal)
+NUMERICS = ("mujoco", "numpy", "scipy", "python", "machine", "libc", "cpu", "blas",
+            "blas_core", "numpy_simd")
+KERNEL_ENV = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES")
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _blas() -> tuple[str, str]:
+    """out: (BLAS library and version, its core type) as numpy loaded it."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:  # pragma: no cover - a core dependency
+        return "unknown", "unknown"
+    for info in threadpool_info():
+        if info.get("user_api") == "blas":
+            return (f"{info.get('internal_api')} {info.get('version')}",
+                    str(info.get("architecture") or "unknown"))
+    return "none", "none"
+
+
+def _numpy_simd() -> str:
+    """out: the SIMD feature groups numpy dispatches to on this CPU (after any mask)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # pragma: no cover - numpy < 2
+        return "unknown"
+    return " ".join(f for f in __cpu_dispatch__ if __cpu_features__.get(f)) or "baseline"
+
+
+@cache
+def fingerprint() -> dict[str, str]:
+    """in: nothing.  out: {field: string} — the versions (tdo_mj, mujoco, numpy, scipy,
+    python), the machine (arch, libc, CPU model, OS) and the kernels numpy runs (BLAS and its
+    core type, numpy's dispatched SIMD groups), plus any kernel-selecting environment
+    variable that is set."""
+    import scipy
+
+    blas, core = _blas()
+    libc = " ".join(platform.libc_ver()) or "unknown"
+    fp = {"tdo_mj": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
+          "scipy": scipy.__version__, "python": platform.python_version(),
+          "machine": platform.machine(), "libc": libc, "cpu": _cpu_model(),
+          "os": platform.platform(), "blas": blas, "blas_core": core,
+          "numpy_simd": _numpy_simd()}
+    for k in KERNEL_ENV:
+        if os.environ.get(k):
+            fp[f"env {k}"] = os.environ[k]
+    return fp
+
+
+def numerics_key(fp: dict[str, str]) -> tuple[str, ...]:
+    """in: a fingerprint (this machine's or a recording's).  out: the fields that decide
+    the arithmetic, in :data:`NUMERICS` order ("?" for a field the fingerprint lacks)."""
+    return tuple(str(fp.get(k, "?")) for k in NUMERICS)
+
+
+def differences(a: dict[str, str], b: dict[str, str]) -> list[str]:
+    """out: 'field: a → b' for each numerics field where two fingerprints differ."""
+    return [f"{k}: {a.get(k, '?')} → {b.get(k, '?')}" for k in NUMERICS
+            if str(a.get(k, "?")) != str(b.get(k, "?"))]
+
+
+def summary(fp: dict[str, str] | None = None) -> str:
+    """out: one line — 'MuJoCo 4.2.0, numpy 2.4.6 (openblas 0.3.31 Haswell), Python 3.11.7 on
+    AMD EPYC (x86_64)'."""
+    fp = fp or fingerprint()
+    return (f"MuJoCo {fp.get('mujoco')}, numpy {fp.get('numpy')} ({fp.get('blas')} "
+            f"{fp.get('blas_core')}), scipy {fp.get('scipy')}, Python {fp.get('python')} on "
+            f"{fp.get('cpu')} ({fp.get('machine')})")
