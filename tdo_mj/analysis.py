@@ -16,8 +16,9 @@ own observer and controller classes, as a matrix, and its eigenvalues.
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import expm
 
-from tdo_mj import controllers, reference
+from tdo_mj import controllers
 from tdo_mj.errors import UserError
 from tdo_mj.observers import TimeDelayObserver
 from tdo_mj.parts import Linearisable
@@ -27,7 +28,7 @@ from tdo_mj.scenario import Scenario, Variant
 def zoh(A: np.ndarray, B: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
     """out: (Ad, Bd), the exact zero-order-hold discretisation."""
     n, m = B.shape
-    E = reference.expm(np.block([[A, B], [np.zeros((m, n + m))]]) * L)
+    E = expm(np.block([[A, B], [np.zeros((m, n + m))]]) * L)
     return E[:n, :n], E[:n, n:]
 
 

@@ -3,51 +3,103 @@ to order n exist — the paper's "desired response"), and a sinusoid. Pure, prec
 before the loop: ``out: Yd (N, q, n + 1)`` with ``Yd[k, i, j] = y_d,i⁽ʲ⁾(kL)``."""
 
 import numpy as np
+from scipy.linalg import expm
 
 
-def expm(A: np.ndarray) -> np.ndarray:
-    """Matrix exponential (scaling and squaring with a Taylor series)."""
-    s = max(0, int(np.ceil(np.log2(max(np.abs(A).sum(axis=1).max(), 1e-300)))) + 1)
-    X = A / 2**s
-    E, term = np.eye(len(A)), np.eye(len(A))
-    for k in range(1, 20):
-        term = term @ X / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
+def _matmul(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """in: stacks (…, n, n).  out: X @ Y by elementwise products summed in a fixed order
+    (the same bits on every CPU: no BLAS kernel, no fused multiply-add)."""
+    out = X[..., :, :1] * Y[..., :1, :]
+    for m in range(1, X.shape[-1]):
+        out = out + X[..., :, m:m + 1] * Y[..., m:m + 1, :]
+    return out
+
+
+def _expms(A: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """in: A (n, n), times τ (K,).  out: exp(A τ_k) (K, n, n) by scipy.linalg.expm, one
+    call per time (faster here than its stacked form). A is padded to 3 × 3 when smaller:
+    scipy's closed form for 2 × 2 loses ~40 ulps at a double eigenvalue (measured)."""
+    n = len(A)
+    m = max(n, 3)
+    P = np.zeros((m, m))
+    P[:n, :n] = A
+    return np.stack([expm(float(t) * P)[:n, :n] for t in taus])
 
 
 def step_response(y0: np.ndarray, target: np.ndarray, poles: list[float], L: float,
                   N: int) -> np.ndarray:
     """in: start and target per output, reference-model poles (order n), L, N samples.
-    out: Yd (N, q, n + 1), exact samples of the model ``Π(−p)/Π(s − p)`` driven by the step."""
-    coeffs = np.real(np.poly(poles))  # s^n + c1 s^(n-1) + … + cn
-    n = len(poles)
+    out: Yd (N, q, n + 1), the samples of the model ``Π(−p)/Π(s − p)`` driven by the step,
+    each computed on its own (no recursion over k; docs/theory.md §6).
+
+    In the time-scaled companion form (τ = ω t, ω the poles' geometric mean, so the matrix
+    Â has O(1) entries whatever the bandwidth) the deviation from the target is
+    e⁽ʲ⁾(t) = e(0) ωʲ Ê_j0(τ) with Ê(τ) = exp(Â τ), and the n-th derivative
+    e⁽ⁿ⁾ = −e(0) Π|p| Ê_(n−1)(n−1) (Â Ê = Ê Â: no sum, no cancellation). Ê(k ω L) =
+    Ê(k_hi M ω L) Ê(k_lo ω L), k = k_hi M + k_lo, M = ⌈√N⌉: 2√N expms, one product each.
+    Accuracy (tests/test_reference.py, against 50-digit arithmetic, 6000 samples): within
+    17 ulps of each derivative's largest value, for repeated, near-repeated and distinct
+    poles (the hand-written Taylor expm and recursion it replaces: 2.1e4 ulps)."""
+    poles_c = np.asarray(poles, complex)
+    n = len(poles_c)
+    w = float(np.exp(np.mean(np.log(np.abs(poles_c)))))
+    c = np.real(np.poly(poles_c / w))  # s^n + ĉ1 s^(n−1) + … + ĉn, the scaled model
     A = np.zeros((n, n))
     A[:-1, 1:] = np.eye(n - 1)
-    A[-1] = -coeffs[1:][::-1]
-    Ad = expm(A * L)
-    q = len(y0)
-    Yd = np.zeros((N, q, n + 1))
-    for i in range(q):
-        e = np.zeros(n)
-        e[0] = y0[i] - target[i]  # deviation from target decays through the model
-        for k in range(N):
-            Yd[k, i, :n] = e
-            Yd[k, i, n] = A[-1] @ e
-            e = Ad @ e
-        Yd[:, i, 0] += target[i]
+    A[-1] = -c[1:][::-1]
+    h = w * L
+    M = max(1, int(np.ceil(np.sqrt(N))))
+    lo = _expms(A, np.arange(M) * h)
+    hi = _expms(A, np.arange(-(-N // M)) * (M * h))
+    k = np.arange(N)
+    E = _matmul(hi[k // M], lo[k % M])
+    g = np.empty((N, n + 1))
+    g[:, :n] = E[:, :, 0]
+    g[:, n] = -c[-1] * E[:, n - 1, n - 1]
+    g *= w ** np.arange(n + 1)
+    e0 = np.asarray(y0, float) - np.asarray(target, float)  # decays through the model
+    Yd = g[:, None, :] * e0[None, :, None]
+    Yd[:, :, 0] += np.asarray(target, float)
     return Yd
+
+
+def _split(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """out: (hi, lo), a = hi + lo exactly, each with at most 26 significant bits
+    (Veltkamp)."""
+    c = 134217729.0 * a  # 2^27 + 1
+    hi = c - (c - a)
+    return hi, a - hi
+
+
+def _two_prod(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """out: (p, e) with p = fl(a b) and a b = p + e exactly (Dekker; no fused multiply-add
+    needed, so the same bits on every CPU)."""
+    p = a * b
+    ah, al = _split(a)
+    bh, bl = _split(b)
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
 
 
 def sine(offset: np.ndarray, amplitude: np.ndarray, freq_hz: np.ndarray, n: int, L: float,
          N: int) -> np.ndarray:
-    """out: Yd (N, q, n + 1) for ``offset + A sin(2π f t)`` and its derivatives."""
-    t = np.arange(N) * L
-    w = 2 * np.pi * np.asarray(freq_hz, float)
+    """out: Yd (N, q, n + 1) for ``offset + A sin(2π f t)`` and its derivatives
+    A ωʲ sin(ω t + j π/2), ω = 2π f, at t = k L (docs/theory.md §6).
+
+    The phase is carried in cycles, f k L = c + r exactly (error-free products), reduced
+    exactly to c − round(c) + r ∈ [−½, ½] before it is multiplied by 2π, and j π/2 is a
+    quadrant (sin, cos, −sin, −cos), not an added angle: within 3 ulps of each derivative's
+    amplitude at every sample, however long the run (tests/test_reference.py; the direct
+    sin(ω k L + j π/2) lost up to 62 ulps over 6000 samples at 1.3 Hz)."""
+    f = np.asarray(freq_hz, float)
+    k = np.arange(N, dtype=float)[:, None]
+    fl, fl_e = _two_prod(f, np.float64(L))  # f L = fl + fl_e
+    c, c_e = _two_prod(k, fl)  # k fl = c + c_e
+    phase = 2 * np.pi * ((c - np.round(c)) + (c_e + k * fl_e))
+    quad = (np.sin(phase), np.cos(phase))
+    w = 2 * np.pi * f
     Yd = np.zeros((N, len(offset), n + 1))
     for j in range(n + 1):
-        Yd[:, :, j] = np.asarray(amplitude) * w**j * np.sin(w * t[:, None] + j * np.pi / 2)
+        Yd[:, :, j] = (np.asarray(amplitude, float) * w**j) * (
+            quad[j % 2] if j % 4 < 2 else -quad[j % 2])
     Yd[:, :, 0] += offset
     return Yd
