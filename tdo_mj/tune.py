@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tdo_mj import analysis, metrics, reference, registry, runner, scenario
+from tdo_mj import analysis, metrics, poles, reference, registry, runner, scenario
 from tdo_mj.compare.estimators import tune_key, with_value
 from tdo_mj.errors import UserError
 from tdo_mj.jsonable import finite
@@ -218,8 +218,8 @@ def candidate(st: Setup, values: dict) -> Candidate:
     key = tune_key(kind) if kind.tune is not None else None
     ctl = {"kind": st.sc.controller.kind, **st.sc.controller.params}
     if CTL_SCALE in values:
-        ctl = registry.kinds("controller")[ctl["kind"]].axes[CTL_SCALE](
-            ctl, values[CTL_SCALE], st.where)
+        ctl = distinct_poles(registry.kinds("controller")[ctl["kind"]].axes[CTL_SCALE](
+            ctl, values[CTL_SCALE], st.where))
     try:
         e = dict(st.entry)
         for a in st.axes:
@@ -233,6 +233,15 @@ def candidate(st: Setup, values: dict) -> Candidate:
     except (UserError, ValueError) as err:
         return Candidate(values, None, ctl, str(err))
     return Candidate(values, e, ctl)
+
+
+def distinct_poles(ctl: dict) -> dict:
+    """in: a controller entry whose tracking poles the search generated (scaled).  out: it
+    with each group of exactly repeated poles spread geometrically about its value
+    (:func:`tdo_mj.poles.spread_repeats`, geometric mean kept): the design scored and
+    written has no defective block (docs/theory.md §12.2). Poles kept as given
+    (``--keep-poles``) do not pass here."""
+    return {**ctl, "poles": poles.spread_repeats(ctl["poles"])}
 
 
 def _euler_check(entry: dict, L: float) -> None:

@@ -90,18 +90,21 @@ def test_eso_error_poles(n, form, omega):
 
 @pytest.mark.parametrize("n", [2, 4, 8])
 @pytest.mark.parametrize("form", ["current", "euler"])
-@pytest.mark.parametrize("alpha", ["binomial", "distinct"])
+@pytest.mark.parametrize("alpha", ["binomial", "spread", "distinct"])
 def test_hgo_error_poles(n, form, alpha):
     """The n discrete error poles sit at the α-polynomial's roots / ε, discretised:
-    exp(λ_i L / ε) (current) or 1 + λ_i L / ε (euler); roots from numpy, independently."""
-    eps = 1.0 / 300.0
+    exp(λ_i L / ε) (current) or 1 + λ_i L / ε (euler); roots from numpy, independently.
+    Without α: the roots about −1 spread by ρ = 1.04 (the default), or all at −1 (spread 0)."""
+    eps, spread = 1.0 / 300.0, 0.04
     if alpha == "binomial":
-        a, lam = None, np.full(n, -1.0)
+        a, lam, spread = None, np.full(n, -1.0), 0.0
+    elif alpha == "spread":  # −ρ^(j − (n−1)/2), written out independently
+        a, lam = None, -np.array([1.04 ** (j - (n - 1) / 2) for j in range(n)])
     else:  # roots −1, −2, …, −n (distinct)
         lam = -np.arange(1.0, n + 1)
         a = list(np.real(np.poly(lam))[1:])
         assert np.allclose(np.sort(np.roots([1.0, *a]).real), np.sort(lam), rtol=1e-6)
-    obs = LinearChainObserver((n,), [[hgo_poles(a, eps, n)]], L, form, extended=False)
+    obs = LinearChainObserver((n,), [[hgo_poles(a, eps, n, spread)]], L, form, extended=False)
     obs.reset(np.zeros((1, 1)))
     E = error_matrix(obs, n)
     mu = np.exp(lam * L / eps) if form == "current" else 1.0 + lam * L / eps
@@ -320,12 +323,20 @@ def test_parameters_validated():
     k = registry.kinds("observer")
     where = registry.Where(ROBOTS["flexarm"], L)
     p = registry.parse_params(k["eso"], {"omega": [100, 200]}, "observer", where)
-    assert p == {"omega": [100.0, 200.0], "discretisation": "current"}
+    assert p == {"omega": [100.0, 200.0], "spread": 0.04, "discretisation": "current"}
+    # the euler limit is on the fastest pole, ω (1 + spread)^(n/2): ω L = 1.9 passes only
+    # exactly repeated (1.9 × 1.04² = 2.055)
+    euler = {"omega": 1900, "discretisation": "euler"}
+    assert registry.parse_params(k["eso"], euler | {"spread": 0}, "observer", where)
     assert registry.parse_params(k["hgo"], {"epsilon": 0.01}, "observer", where)["epsilon"] \
         == [0.01, 0.01]
     bad = [("eso", {"omega": 0}, "observer.omega: must be > 0"),
            ("eso", {"omega": [1, 2, 3]}, "observer.omega: expected 2 values"),
            ("eso-ia", {"omega": 2500, "discretisation": "euler"}, "ω L = 2.5"),
+           ("eso", euler, "fastest has |λ| L = 2.05504"),
+           ("eso", {"omega": 100, "spread": -0.01},
+            r"observer.spread: must be in \[0, 1\], got -0.01"),
+           ("hgo", {"epsilon": 0.01, "spread": 2}, r"observer.spread: must be in \[0, 1\], got 2"),
            ("eso", {"omega": 100, "discretisation": "tustin"},
             "observer.discretisation: expected one of current, euler"),
            ("hgo", {"epsilon": 0.01, "alpha": [1, -2, 3, 4]}, "must be Hurwitz"),
@@ -337,18 +348,29 @@ def test_parameters_validated():
     assert k["eso"].tune.key == "omega" and k["hgo"].tune.key == "epsilon"
 
 
-def test_per_output_omega_reaches_each_output():
-    """omega as a list: output i's error poles at exp(−ω_i L) (the arm, n = 4, q = 2)."""
-    obs = build("eso", [{"omega": [150.0, 900.0]}], robot="flexarm")
+@pytest.mark.parametrize("spread", [None, 0.0, 0.1])
+def test_per_output_omega_reaches_each_output(spread):
+    """omega as a list: output i's error poles at exp(λ_j L), λ_j = −ω_i ρ^(j − 2) with
+    ρ = 1 + spread (default 0.04; the arm, n = 4, q = 2); ``spread: 0``: all five at
+    exp(−ω_i L), the binomial polynomial (z − β)^5."""
+    entry = {"omega": [150.0, 900.0]} | ({} if spread is None else {"spread": spread})
+    obs = build("eso", [entry], robot="flexarm")
     obs.reset(np.zeros((1, 2)))
     E = error_matrix(obs, 10)
     idx = [[0, 1, 2, 3, 8], [4, 5, 6, 7, 9]]  # output i's ẑ, then its f̂
     assert np.all(E[np.ix_(idx[0], idx[1])] == 0) and np.all(E[np.ix_(idx[1], idx[0])] == 0)
+    rho = 1.0 + (0.04 if spread is None else spread)
     for i, w in enumerate((150.0, 900.0)):
-        beta = np.exp(-w * L)
-        np.testing.assert_allclose(charpoly_exact(E[np.ix_(idx[i], idx[i])]),
-                                   [comb(5, k) * (-beta) ** (5 - k) for k in range(6)],
-                                   rtol=1e-8)
+        c = charpoly_exact(E[np.ix_(idx[i], idx[i])])
+        if spread == 0.0:
+            beta = np.exp(-w * L)
+            want = [comb(5, k) * (-beta) ** (5 - k) for k in range(6)]
+        else:
+            want = poly_from_roots(np.exp(-w * L * rho ** (np.arange(5) - 2.0)))
+        np.testing.assert_allclose(c, want, rtol=1e-8, atol=0)
+        lam = np.log(np.sort(np.linalg.eigvals(E[np.ix_(idx[i], idx[i])]).real)) / L
+        if spread != 0.0:  # simple poles: the eigenvalues themselves; geometric mean ω_i
+            np.testing.assert_allclose(np.exp(np.mean(np.log(-lam))), w, rtol=1e-6)
 
 
 # --- through the CLI ------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ from math import factorial
 import numpy as np
 
 from tdo_mj.observers.base import offsets
+from tdo_mj.poles import geometric, spread_param
 
 FORMS = ("current", "euler")
 
@@ -168,8 +169,9 @@ def block(n: int, N: int, poles: tuple[complex, ...], L: float, form: str,
 
 
 def binomial_poles(N: int, rate: float) -> np.ndarray:
-    """out: N poles at −rate ((s + rate)^N, gains from the binomial coefficients)."""
-    return np.full(N, -float(rate), complex)
+    """out: N poles at −rate ((s + rate)^N, gains from the binomial coefficients) — the
+    exactly repeated set, what ``spread: 0`` asks for (:func:`tdo_mj.poles.geometric`)."""
+    return geometric(N, rate, 0.0)
 
 
 # --- The lane-shaped observer ---------------------------------------------------------------
@@ -368,24 +370,27 @@ def parse_rates(v, path: str, where) -> list[float]:
 
 
 def _check_eso(p: dict, path: str, where) -> dict:
-    """The Euler form is stable only for ω L < 2 (its error poles are 1 − ω L)."""
+    """The Euler form is stable only while its fastest error pole 1 + λ L stays inside the
+    unit circle: |λ| L < 2, |λ| = ω (1 + spread)^(n/2)."""
     from tdo_mj.errors import UserError
 
     if p["discretisation"] == "euler":
         for i, w in enumerate(p["omega"]):
-            if w * where.L >= 2.0:
-                raise UserError(f"{path}.omega: the euler form's error poles 1 − ω L leave "
-                                f"the unit circle for ω L ≥ 2: output {i} has ω L = "
-                                f"{w * where.L:g}")
+            fast = abs(geometric(where.n + 1, w, p["spread"])[-1]) * where.L
+            if fast >= 2.0:
+                raise UserError(f"{path}.omega: the euler form's error poles 1 + λ L leave "
+                                f"the unit circle for |λ| L ≥ 2: output {i}'s fastest has "
+                                f"|λ| L = {fast:g} (ω L = {w * where.L:g})")
     return p
 
 
 def _build_eso(input_aware: bool):
     """out: the builder of ``eso`` (b̄ = 0) or ``eso-ia`` (b̄ from the controller's model):
-    per lane, per output, n + 1 poles at −ω_o."""
+    per lane, per output, the n + 1 poles about −ω_o spread by ``spread`` (docs/theory.md
+    §12.2)."""
     def build(params: list[dict], ctx) -> LinearChainObserver:
-        poles = [[binomial_poles(n + 1, p["omega"][i]) for i, n in enumerate(ctx.degrees)]
-                 for p in params]
+        poles = [[geometric(n + 1, p["omega"][i], p["spread"]) for i, n in
+                  enumerate(ctx.degrees)] for p in params]
         ig = ctx.robot.input_gain(ctx.model) if input_aware else None
         return LinearChainObserver(ctx.degrees, poles, ctx.L, params[0]["discretisation"],
                                    extended=True, input_gain=ig)
@@ -418,9 +423,13 @@ def form_param():
 def _register() -> None:
     from tdo_mj.registry import Kind, Param, Tune, register
 
-    omega = Param("omega", "observer bandwidth ω_o (rad/s): all n + 1 continuous error poles "
-                  "at −ω_o (a number, or one per output)", type="custom",
-                  parse=parse_rates, type_doc="number > 0 \\| q numbers > 0")
+    omega = Param("omega", "observer bandwidth ω_o (rad/s): the n + 1 continuous error poles "
+                  "about −ω_o, their geometric mean (a number, or one per output)",
+                  type="custom", parse=parse_rates, type_doc="number > 0 \\| q numbers > 0")
+    spread = spread_param("the n + 1 error poles spread geometrically about −ω_o: "
+                          "−ω_o ρ^(j − n/2), j = 0 … n, ρ = 1 + spread (their geometric mean "
+                          "stays ω_o; `0`: all at −ω_o, binomial gains — a defective error "
+                          "matrix, docs/theory.md §12.2)")
     for name, ia, doc in (
             ("eso", False, "linear extended state observer (ADRC, bandwidth "
                            "parameterisation), no input term: the extended state estimates "
@@ -428,7 +437,7 @@ def _register() -> None:
             ("eso-ia", True, "linear extended state observer with the input term b̄(y)u "
                              "of the controller's model: the extended state estimates "
                              "y⁽ⁿ⁾ − b̄u (docs/theory.md §12.2)")):
-        register(Kind("observer", name, doc, (omega, form_param()), _build_eso(ia),
+        register(Kind("observer", name, doc, (omega, spread, form_param()), _build_eso(ia),
                       check=_check_eso, label=lambda p: f"ω_o = {p['omega']}",
                       batch_key=lambda p: (p["discretisation"],),
                       tune=Tune("omega", 10.0, 3000.0)))
