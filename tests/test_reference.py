@@ -39,13 +39,13 @@ def _mp_step(y0: float, target: float, poles: list[float], dps: int = 50) -> np.
 
 
 @pytest.mark.parametrize("poles, measured", [
-    # max over samples of |error| / max|y_d⁽ʲ⁾|, in ulps, per derivative j = 0 … n:
-    # old (Taylor expm, e ← Ad e)       new
-    ([-20.0] * 4, "8.9e3 7.1e3 1.2e4 3.2e3 1.0e3 → 2.0 3.2 11.8 15.2 3.5"),  # the arm's
-    ([-15.0] * 2, "50 67 16 → 1.0 2.9 1.7"),  # the SCARA's
-    ([-12.5, -17.0, -23.0, -31.0], "1.0e4 1.2e4 2.1e4 5.4e3 1.7e3 → 1.5 3.9 10.3 16.0 5.0"),
+    # max over samples and both outputs of |error| / max|y_d⁽ʲ⁾|, in ulps, j = 0 … n:
+    # old (Taylor expm, e ← Ad e)               new (expm per sample, 4 base-M digits)
+    ([-20.0] * 4, "1.5e4 7.1e3 1.2e4 3.2e3 1.0e3 → 3.4 3.3 5.7 8.2 2.3"),  # the arm's
+    ([-15.0] * 2, "82 67 16 → 1.2 2.9 1.8"),  # the SCARA's
+    ([-12.5, -17.0, -23.0, -31.0], "1.6e4 1.2e4 2.0e4 5.3e3 1.6e3 → 5.0 2.9 7.0 10 3.0"),
     ([-20.0, -20.0001, -19.9999, -20.00002],
-     "8.2e3 6.5e3 1.1e4 5.1e3 2.1e3 → 2.5 3.4 11.1 14.2 4.6"),  # near-repeated
+     "1.3e4 6.4e3 1.1e4 5.0e3 2.1e3 → 2.5 3.8 4.6 8.0 1.9"),  # near-repeated
 ])
 def test_step_response_exact(poles, measured):
     y0, target = np.array([0.0, 0.2]), np.array([1.0708, -0.3])
@@ -54,7 +54,9 @@ def test_step_response_exact(poles, measured):
     for i in range(2):
         X = _mp_step(float(y0[i]), float(target[i]), poles)
         err = np.abs(Yd[:, i] - X).max(axis=0) / np.abs(X).max(axis=0) / ULP
-        assert err.max() <= 24.0, (poles, i, err)  # measured: see ``measured``
+        # measured ≤ 10 ulps (see ``measured``); scipy's expm alone is off by up to 46 ulps
+        # of an entry's largest value at some τ, so a few ulps of slack
+        assert err.max() <= 16.0, (poles, i, err)
 
 
 def test_step_response_small_orders():
@@ -65,6 +67,11 @@ def test_step_response_small_orders():
     np.testing.assert_allclose(Yd[:, 0, 1], 10.0 * np.exp(-5.0 * t), rtol=0, atol=40 * ULP)
     Yd = reference.step_response(np.array([0.7]), np.array([0.7]), [-20.0] * 4, L, 50)
     assert np.all(Yd[:, 0, 0] == 0.7) and np.all(Yd[:, 0, 1:] == 0.0)
+    assert reference.step_response(np.zeros(2), np.ones(2), [-3.0, -4.0], L, 0).shape == (0, 2, 3)
+    for N_ in (1, 2, 15, 16, 17, 81):  # the base-M digits at and around M^ℓ
+        Yd = reference.step_response(np.zeros(1), np.ones(1), [-30.0] * 2, L, N_)
+        t = np.arange(N_) * 30.0 * L
+        np.testing.assert_allclose(Yd[:, 0, 0], 1 - np.exp(-t) * (1 + t), rtol=0, atol=8 * ULP)
 
 
 def test_sine_exact():
