@@ -1,0 +1,136 @@
+"""A certificate for a spectral radius: how far the computed radius of a matrix known only up
+to an entrywise error bound can be trusted, and whether its side of the unit circle is
+certain (docs/theory.md §14).
+
+- :func:`certify`: balance J, measure the error ε in the balanced coordinates, the radius ρ,
+  its first-order uncertainty from the eigenvalue condition numbers, and the distance
+  ``d = min_{|z|=1} σ_min(zI − B)`` by branch-and-bound on arcs of the upper half circle.
+- The verdict (the homotopy argument): let ‖E‖₂ ≤ ε < d. For t ∈ [0, 1],
+  ``σ_min(zI − B − tE) ≥ σ_min(zI − B) − t‖E‖₂ ≥ d − ε > 0`` on |z| = 1, so no eigenvalue
+  of B + tE ever lies on the unit circle. The eigenvalues depend continuously on t, hence
+  the number of them inside the circle is the same for t = 0 (the computed B) and t = 1
+  (the true matrix, up to the diagonal similarity of balancing). So ρ < 1 with d > ε
+  certifies ``stable``, ρ > 1 with d > ε certifies ``unstable``; otherwise ``undecided``.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sl
+
+U = 2.2e-16  # unit round-off
+FLOOR_C = 4.0  # ε ≥ FLOOR_C · n · u · ‖B‖_F: the backward error of eig/SVD in floating point
+GRID = 64  # arcs of the first level of the branch-and-bound on the upper half circle
+RTOL = 0.05  # the distance is refined until its certified lower bound is within this
+MAX_LEVELS = 40  # halvings of an arc at most (half-width π/128 · 2⁻⁴⁰)
+VERDICTS = ("stable", "unstable", "undecided")
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The certificate of one radius (docs/theory.md §14).
+
+    radius: ρ, the computed spectral radius; radius_error: max_i(|λ_i| + κ_i ε) − ρ (first
+    order, inf when an eigenvalue is numerically defective); distance: the smallest
+    ``σ_min(zI − B)`` found on |z| = 1; distance_lower: a certified lower bound of it;
+    epsilon: ε, the error bound in the balanced coordinates (Frobenius, ≥ the round-off
+    floor); verdict: ``stable`` | ``unstable`` | ``undecided``; evaluations: how many
+    σ_min were computed."""
+
+    radius: float
+    radius_error: float
+    distance: float
+    distance_lower: float
+    epsilon: float
+    verdict: str
+    evaluations: int = 0
+
+    def as_json(self) -> dict:
+        """out: the fields as plain floats and strings (inf as None)."""
+        def f(x):
+            return float(x) if np.isfinite(x) else None
+
+        return {"radius": f(self.radius), "radius_error": f(self.radius_error),
+                "distance": f(self.distance), "distance_lower": f(self.distance_lower),
+                "epsilon": f(self.epsilon), "verdict": self.verdict,
+                "evaluations": self.evaluations}
+
+
+def balanced(J: np.ndarray, err: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """in: a real square J, its entrywise error bound (a matrix e, or a scalar relative
+    bound: e = err·|J|).  out: (B = D⁻¹ J D, D⁻¹ e D) with D the diagonal of
+    ``scipy.linalg.matrix_balance`` (no permutation): same eigenvalues, the bound carried
+    along entrywise."""
+    J = np.asarray(J, float)
+    e = np.abs(J) * float(err) if np.ndim(err) == 0 else np.abs(np.asarray(err, float))
+    if e.shape != J.shape:
+        raise ValueError(f"error bound: expected shape {J.shape}, got {e.shape}")
+    B, T = sl.matrix_balance(J, permute=False)
+    d = np.diag(T)
+    return B, e * d[None, :] / d[:, None]
+
+
+def epsilon(B: np.ndarray, eB: np.ndarray) -> float:
+    """in: the balanced matrix and its entrywise error bound.  out: ε = ‖eB‖_F, at least the
+    round-off floor FLOOR_C·n·u·‖B‖_F (‖E‖₂ ≤ ‖E‖_F ≤ ‖eB‖_F for |E| ≤ eB)."""
+    return max(float(np.linalg.norm(eB)), FLOOR_C * len(B) * U * float(np.linalg.norm(B)))
+
+
+def radius_error(B: np.ndarray, eps: float) -> tuple[float, float]:
+    """in: a square matrix, a perturbation size.  out: (ρ, max_i(|λ_i| + κ_i ε) − ρ) with
+    κ_i = ‖y_i‖‖x_i‖/|y_iᴴ x_i| from the left and right eigenvectors (first order)."""
+    w, vl, vr = sl.eig(B, left=True, right=True, check_finite=False)
+    rho = float(np.abs(w).max())
+    dots = np.abs(np.einsum("ij,ij->j", vl.conj(), vr))
+    norms = np.linalg.norm(vl, axis=0) * np.linalg.norm(vr, axis=0)
+    with np.errstate(divide="ignore"):
+        kappa = np.where(dots > 0, norms / np.maximum(dots, 1e-300), np.inf)
+    return rho, float(np.max(np.abs(w) + kappa * eps) - rho)
+
+
+def _smin(B: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """out: σ_min(e^{iθ}I − B) for each θ (batched SVD, values only)."""
+    n = len(B)
+    M = np.exp(1j * theta)[:, None, None] * np.eye(n) - B[None]
+    return np.linalg.svd(M, compute_uv=False)[:, -1]
+
+
+def distance(B: np.ndarray, eps: float) -> tuple[float, float, int]:
+    """in: a real square matrix, the perturbation size ε.  out: (the smallest σ_min(zI − B)
+    found on |z| = 1, a certified lower bound of the minimum, evaluations). Branch-and-bound
+    on arcs of the upper half circle (B real: σ_min at z̄ equals that at z): an arc of
+    angular half-width w about θ with value s holds values ≥ s − w (σ_min is 1-Lipschitz in
+    z and the chord is at most the arc). An arc is split while s − w ≤ max(ε, (1 − RTOL)·best);
+    the search stops at once when a value ≤ ε is found (then the lower bound is 0)."""
+    w = np.pi / (2 * GRID)
+    theta = (np.arange(GRID) + 0.5) * 2 * w
+    s = _smin(B, theta)
+    ends = _smin(B, np.array([0.0, np.pi]))  # real eigenvalues: the usual minima
+    best, n_eval = float(min(s.min(), ends.min())), GRID + 2
+    lower = np.inf
+    for _ in range(MAX_LEVELS):
+        if best <= eps:
+            return best, 0.0, n_eval
+        open_ = s - w <= max(eps, (1 - RTOL) * best)
+        lower = min(lower, float((s[~open_] - w).min(initial=np.inf)))
+        if not open_.any():
+            return best, min(lower, best), n_eval
+        w /= 2
+        theta = np.concatenate([theta[open_] - w, theta[open_] + w])
+        s = _smin(B, theta)
+        best, n_eval = min(best, float(s.min())), n_eval + len(theta)
+    return best, min(lower, float((s - w).min()), best), n_eval
+
+
+def certify(J: np.ndarray, err: np.ndarray | float) -> Certificate:
+    """in: a real square matrix J (e.g. a loop's one-tick Jacobian), an entrywise bound on
+    its error |E_ij| ≤ e_ij (a matrix, or a scalar relative bound).  out: the
+    :class:`Certificate` of its spectral radius — balanced first, ε measured there, the
+    verdict by the homotopy argument of the module docstring (docs/theory.md §14)."""
+    B, eB = balanced(J, err)
+    eps = epsilon(B, eB)
+    rho, drho = radius_error(B, eps)
+    d, lower, n_eval = distance(B, eps)
+    verdict = "undecided" if lower <= eps or rho == 1.0 else (
+        "stable" if rho < 1.0 else "unstable")
+    return Certificate(rho, drho, d, lower, eps, verdict, n_eval)

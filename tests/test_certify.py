@@ -1,0 +1,144 @@
+"""The radius certificate (tdo_mj.certify, docs/theory.md §14) against independent oracles:
+a Jordan block's ε^(1/k) eigenvalue motion, a normal matrix's exact distance, random
+perturbations, a brute-force grid and a badly scaled matrix."""
+
+import time
+
+import numpy as np
+import pytest
+
+from tdo_mj import certify as C
+
+
+def jordan(lam: float, k: int) -> np.ndarray:
+    return lam * np.eye(k) + np.diag(np.ones(k - 1), 1)
+
+
+@pytest.mark.parametrize("k", [2, 3, 4])
+def test_a_jordan_blocks_eigenvalue_moves_like_eps_to_the_1_over_k(k):
+    eps = 1e-8
+    P = jordan(0.5, k)
+    P[-1, 0] = eps  # characteristic polynomial (z − λ)^k − ε: |z − λ| = ε^(1/k) exactly
+    moved = np.abs(np.linalg.eigvals(P) - 0.5)
+    assert moved == pytest.approx(np.full(k, eps ** (1 / k)), rel=1e-4)
+
+
+@pytest.mark.parametrize("k", [2, 3, 4])
+def test_a_jordan_block_near_the_circle_is_undecided_and_inside_it_stable(k):
+    eps = 1e-8
+    reach = eps ** (1 / k)  # how far an ε-perturbation moves the eigenvalue
+    near = C.certify(jordan(1 - reach / 2, k), eps / np.sqrt(k))  # ‖e‖_F ≈ ε
+    assert near.verdict == "undecided"
+    assert near.radius < 1 and near.radius_error > reach / 2  # κ ε: the defect is seen
+    P = jordan(1 - reach / 2, k)
+    P[-1, 0] = eps  # the perturbation that crosses: one eigenvalue now outside
+    assert np.abs(np.linalg.eigvals(P)).max() > 1
+    inside = C.certify(jordan(0.5, k), eps / np.sqrt(k))
+    assert inside.verdict == "stable" and inside.distance_lower > inside.epsilon
+
+
+@pytest.mark.parametrize("lams", [[0.9, 0.3, -0.5], [0.2, -0.95, 0.1, 0.7], [1.2, 0.4]])
+def test_a_normal_matrix_has_distance_one_minus_rho(lams):
+    c = C.certify(np.diag(lams), 1e-12)
+    rho = max(abs(x) for x in lams)
+    assert c.radius == pytest.approx(rho, abs=1e-15)
+    assert c.distance == pytest.approx(abs(1 - rho), abs=1e-14)
+    assert c.distance_lower <= c.distance and c.distance_lower > (1 - C.RTOL) * abs(1 - rho)
+    assert c.verdict == ("stable" if rho < 1 else "unstable")
+    assert c.radius_error == pytest.approx(c.epsilon, rel=1e-6)  # κ = 1
+
+
+def test_a_rotation_normal_matrix_distance_off_the_real_axis():
+    r, phi = 0.8, 1.0
+    c, s = np.cos(phi), np.sin(phi)
+    J = r * np.array([[c, -s], [s, c]])
+    cert = C.certify(J, 1e-12)
+    assert cert.distance == pytest.approx(0.2, rel=C.RTOL)
+    assert cert.distance_lower <= 0.2 + 1e-15 and cert.verdict == "stable"
+
+
+def brute(B: np.ndarray, n: int = 40001) -> float:
+    return float(C._smin(B, np.linspace(0, np.pi, n)).min())
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_distance_agrees_with_a_fine_brute_force_grid(seed):
+    rng = np.random.default_rng(seed)
+    n = 6
+    J = rng.normal(size=(n, n)) / np.sqrt(n) * rng.uniform(0.6, 1.3)
+    c = C.certify(J, 1e-12)
+    B, _ = C.balanced(J, 1e-12)
+    d = brute(B)
+    assert c.distance_lower <= d + 1e-12  # a lower bound indeed
+    assert c.distance >= d - 1e-12 and c.distance <= d / (1 - C.RTOL) + np.pi / 40000
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_perturbations_inside_the_bound_never_flip_a_decided_verdict(seed):
+    rng = np.random.default_rng(100 + seed)
+    n = 8
+    J = rng.normal(size=(n, n)) / np.sqrt(n) * rng.uniform(0.5, 1.5)
+    e = np.full((n, n), 10.0 ** rng.uniform(-4, -2))
+    c = C.certify(J, e)
+    if c.verdict == "undecided":
+        assert c.distance_lower <= c.epsilon
+        return
+    for _ in range(300):
+        E = e * rng.uniform(-1, 1, size=(n, n))
+        E[rng.random((n, n)) < 0.3] = 0.0
+        if rng.random() < 0.5:
+            E = e * np.sign(E)  # corners of the box too
+        rho = np.abs(np.linalg.eigvals(J + E)).max()
+        assert (rho < 1) == (c.verdict == "stable")
+
+
+def test_an_undecided_one_has_a_perturbation_of_size_d_onto_the_circle():
+    rng = np.random.default_rng(7)
+    J = rng.normal(size=(5, 5)) / np.sqrt(5)
+    J *= 0.97 / np.abs(np.linalg.eigvals(J)).max()
+    c = C.certify(J, np.full((5, 5), 0.02))  # ε = 0.1 > d
+    assert c.verdict == "undecided" and c.distance <= c.epsilon
+    B, _ = C.balanced(J, 0.0)
+    th = np.linspace(0, np.pi, 20001)
+    z = np.exp(1j * th[np.argmin(C._smin(B, th))])
+    U_, S, Vh = np.linalg.svd(z * np.eye(5) - B)
+    E = S[-1] * np.outer(U_[:, -1], Vh[-1])  # ‖E‖₂ = d: (zI − B − E) is singular
+    assert S[-1] <= c.epsilon
+    assert np.abs(np.abs(np.linalg.eigvals(B + E)) - 1).min() < 1e-9
+
+
+def test_balancing_keeps_the_verdict_of_a_badly_scaled_matrix():
+    rng = np.random.default_rng(3)
+    n = 6
+    A = rng.normal(size=(n, n)) / np.sqrt(n)
+    A *= 0.8 / np.abs(np.linalg.eigvals(A)).max()
+    D = np.diag(10.0 ** np.arange(0, 2 * n, 2))  # entries from 1e-10 to 1e10
+    J = D @ A @ np.linalg.inv(D)
+    plain = C.certify(A, 1e-6)
+    scaled = C.certify(J, 1e-6)  # the same relative error: ‖|J|‖ alone is ~1e10
+    assert plain.verdict == scaled.verdict == "stable"
+    assert scaled.radius == pytest.approx(plain.radius, rel=1e-9)
+    assert scaled.epsilon < 1e-4
+    assert np.linalg.norm(1e-6 * np.abs(J)) > 1e3  # unbalanced, ε would be hopeless
+
+
+def test_the_round_off_floor_and_shapes():
+    c = C.certify(np.diag([0.5, 0.25]), 0.0)
+    assert c.epsilon == pytest.approx(C.FLOOR_C * 2 * C.U * np.linalg.norm([0.5, 0.25]))
+    with pytest.raises(ValueError):
+        C.certify(np.eye(3), np.zeros((2, 2)))
+    assert C.certify(np.eye(2), 1e-9).verdict == "undecided"  # on the circle
+    assert set(C.certify(np.eye(2) * 0.5, 1e-9).as_json()) >= {"radius", "verdict",
+                                                               "distance", "radius_error"}
+
+
+def test_a_certificate_is_cheap():
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(30, 30)) / np.sqrt(30) * 0.97
+    C.certify(J, 1e-8)
+    t = time.perf_counter()
+    for _ in range(5):
+        c = C.certify(J, 1e-8)
+    us = (time.perf_counter() - t) / 5 * 1e6
+    print(f"30×30: {us:.0f} µs per certificate, {c.evaluations} σ_min")
+    assert c.evaluations < 400 and us < 0.5e6
