@@ -6,8 +6,11 @@ own observer and controller classes, as a matrix, and its eigenvalues.
   unit state.
 - :class:`LoopMap` / :func:`analyze` (``tdo-mj analyze``): a scenario's real loop (the
   MuJoCo or analytic plant over one period, the observer, the controller and their
-  one-sample delays), linearised by central differences about its rest point at an output
-  (found by Newton's method, so unstable rest points are found too).
+  one-sample delays), linearised about its rest point at an output (found by Newton's
+  method with a cheap central-difference Jacobian, so unstable rest points are found too)
+  by Ridders' extrapolation with an entrywise error estimate, which the radius's
+  certificate (:mod:`tdo_mj.certify`, docs/theory.md §14) takes; no radius where Newton
+  finds no rest point (residual above :data:`REST_TOL`).
 - :func:`participation` / :func:`dominant_modes` (docs/theory.md §11.3): where a mode of the
   map lives — its participation factors, summed over the loop's blocks (plant, observer,
   controller, u(k−1)).
@@ -18,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tdo_mj import controllers, reference
+from tdo_mj.certify import Certificate, certify
 from tdo_mj.errors import UserError
 from tdo_mj.observers import TimeDelayObserver
 from tdo_mj.parts import Linearisable
@@ -156,9 +160,15 @@ def dominant_modes(lm: "LoopMap", J: np.ndarray, count: int = 3) -> list[Mode]:
 
 # --- The real loop of a scenario variant, linearised about an equilibrium -----------------
 
+REST_TOL = 1e-8  # relative residual |F(s) − s| / max(1, |s|) above which no rest point exists
+NO_REST = "no rest point"
+
+
 @dataclass
 class Linearisation:
-    """One variant's sampled loop linearised at a rest point of output ``y``."""
+    """One variant's sampled loop linearised at a rest point of output ``y``. Without a rest
+    point (residual > :data:`REST_TOL`) it has no radius and the verdict ``no rest point``;
+    otherwise the verdict is its certificate's (docs/theory.md §14)."""
 
     variant: str
     point: str  # "start" | "target"
@@ -167,10 +177,45 @@ class Linearisation:
     residual: float  # |F(s*) − s*| at the rest point found (relative)
     modes: list = field(default_factory=list)  # Mode: the largest few and where they live
     jacobian: np.ndarray | None = field(default=None, repr=False)  # ∂F/∂s at the rest point
+    certificate: Certificate | None = None  # of the radius (tdo_mj.certify)
+    jacobian_error: np.ndarray | None = field(default=None, repr=False)  # entrywise estimate
 
     @property
-    def radius(self) -> float:
-        return float(np.abs(self.eigenvalues[0]))
+    def rest(self) -> bool:
+        """out: whether Newton's method found a rest point (residual ≤ REST_TOL)."""
+        return bool(self.residual <= REST_TOL)
+
+    @property
+    def radius(self) -> float | None:
+        """out: the spectral radius, None without a rest point."""
+        return float(np.abs(self.eigenvalues[0])) if self.rest else None
+
+    @property
+    def verdict(self) -> str:
+        """out: ``no rest point`` | the certificate's ``stable`` / ``unstable`` /
+        ``undecided`` (by the radius alone when built without a certificate)."""
+        if not self.rest:
+            return NO_REST
+        if self.certificate is None:
+            return "stable" if self.radius < 1.0 else "unstable"
+        return self.certificate.verdict
+
+    @property
+    def decided(self) -> bool:
+        """out: whether the verdict is ``stable`` or ``unstable``."""
+        return self.verdict in ("stable", "unstable")
+
+    @property
+    def radius_error(self) -> float | None:
+        """out: the first-order uncertainty of the radius (None: no rest point or
+        certificate)."""
+        return self.certificate.radius_error if self.rest and self.certificate else None
+
+    @property
+    def distance(self) -> float | None:
+        """out: min over |z| = 1 of σ_min(zI − J), balanced (None: no rest point or
+        certificate)."""
+        return self.certificate.distance if self.rest and self.certificate else None
 
     @property
     def lives_in(self) -> tuple[str, float] | None:
@@ -182,13 +227,23 @@ class Linearisation:
 
     @property
     def stable(self) -> bool:
-        return self.radius < 1.0
+        """out: True only for a ``stable`` verdict."""
+        return self.verdict == "stable"
 
     def as_json(self) -> dict:
+        """out: the JSON of ``tdo-mj analyze --json`` (spectral_radius null without a rest
+        point; verdict, radius_error, distance and the certificate's fields)."""
+        cert = self.certificate.as_json() if self.rest and self.certificate else None
         return {"variant": self.variant, "point": self.point, "y": self.y.tolist(),
                 "spectral_radius": self.radius, "stable": self.stable,
+                "verdict": self.verdict, "radius_error": _finite(self.radius_error),
+                "distance": self.distance, "certificate": cert,
                 "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues[:8]],
                 "residual": self.residual, "modes": [m.as_json() for m in self.modes]}
+
+
+def _finite(x: float | None) -> float | None:
+    return None if x is None or not np.isfinite(x) else float(x)
 
 
 class LoopMap:
@@ -281,38 +336,72 @@ class LoopMap:
         return so
 
     def jacobian(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
-        """out: ∂tick/∂s at s (central differences)."""
+        """out: ∂tick/∂s at s, cheap: central differences, step 1e-6 (Newton's)."""
         return _central_jacobian(lambda z: self.tick(z, yd), s, 1e-6)
 
-    def linearise(self, y: np.ndarray, point: str) -> Linearisation:
-        """in: an output y (q,) to rest at, a label.  out: the loop's rest state there
-        (damped Newton on tick(s) = s, from the static guess) and the eigenvalues of the
-        one-tick Jacobian at it."""
-        s, yd = self.rest(np.asarray(y, float))
-        scale = np.maximum(1.0, np.abs(s))
-        def res(s):
-            return float(np.max(np.abs(self.tick(s, yd) - s) / scale))
+    def careful_jacobian(self, s: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """out: (∂tick/∂s at s, its entrywise error estimate) by Ridders' extrapolation
+        (:func:`ridders_jacobian`; docs/theory.md §14)."""
+        return ridders_jacobian(lambda z: self.tick(z, yd), s)
 
+    def rest_point(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """in: an output y (q,).  out: (the loop state s at rest there, the reference row,
+        the relative residual max |tick(s) − s| / max(1, |s₀|)) by damped Newton on
+        tick(s) = s from the static guess s₀, with the cheap Jacobian."""
+        s, yd = self.rest(np.asarray(y, float))
+        res = self._residual(s, yd)
         r0 = res(s)
         for _ in range(12):  # damped Newton on F(s) = s: the rest point, stable or not
             if r0 < 1e-10:
                 break
-            J = self.jacobian(s, yd)
-            step = np.linalg.lstsq(J - np.eye(len(s)), self.tick(s, yd) - s, rcond=None)[0]
-            for lam in (1.0, 0.5, 0.25, 0.125, 0.0625):
-                r1 = res(s - lam * step)
-                if r1 < r0:
-                    s, r0 = s - lam * step, r1
-                    break
-            else:
+            s1, r1 = self._newton_step(s, r0, self.jacobian(s, yd), yd, res)
+            if r1 >= r0:
                 break
-        J = self.jacobian(s, yd)
+            s, r0 = s1, r1
+        return s, yd, r0
+
+    def _residual(self, s0: np.ndarray, yd: np.ndarray):
+        scale = np.maximum(1.0, np.abs(s0))
+        return lambda s: float(np.max(np.abs(self.tick(s, yd) - s) / scale))
+
+    def _newton_step(self, s, r0, J, yd, res) -> tuple[np.ndarray, float]:
+        """out: (s − λ·step, its residual) for the first λ of 1, ½, …, 1/16 that lowers the
+        residual below r0, else (s, r0)."""
+        step = np.linalg.lstsq(J - np.eye(len(s)), self.tick(s, yd) - s, rcond=None)[0]
+        for lam in (1.0, 0.5, 0.25, 0.125, 0.0625):
+            r1 = res(s - lam * step)
+            if r1 < r0:
+                return s - lam * step, r1
+        return s, r0
+
+    def linearise(self, y: np.ndarray, point: str) -> Linearisation:
+        """in: an output y (q,) to rest at, a label.  out: the loop's rest state there
+        (:meth:`rest_point`, then up to POLISH Newton steps with the careful Jacobian while
+        the residual is above REST_TOL), the eigenvalues of the careful one-tick Jacobian
+        at it and the certificate of its radius (:func:`tdo_mj.certify.certify` with
+        Ridders' error estimate; docs/theory.md §14). Without a rest point (residual >
+        REST_TOL) there is no certificate: the Linearisation has no radius and the verdict
+        ``no rest point``."""
+        y = np.asarray(y, float)
+        s, yd, r0 = self.rest_point(y)
+        res = self._residual(self.rest(y)[0], yd)
+        J, E = self.careful_jacobian(s, yd)
+        for _ in range(POLISH):
+            if r0 <= REST_TOL:
+                break
+            s1, r1 = self._newton_step(s, r0, J, yd, res)
+            if r1 >= r0:
+                break
+            s, r0 = s1, r1
+            J, E = self.careful_jacobian(s, yd)
+        cert = certify(J, E) if r0 <= REST_TOL else None
         ev = np.linalg.eigvals(J)
         ev = ev[np.argsort(-np.abs(ev), kind="stable")]
-        return Linearisation(self.v.name, point, np.asarray(y, float), ev, r0,  # r0 = res(s)
-                             dominant_modes(self, J, MODES), J)
+        return Linearisation(self.v.name, point, y, ev, r0, dominant_modes(self, J, MODES),
+                             J, cert, E)
 
 
+POLISH = 3  # Newton steps with the careful Jacobian after the cheap ones, at most
 MODES = 3  # modes a Linearisation carries with their block shares
 
 
@@ -325,6 +414,54 @@ def _central_jacobian(f, s: np.ndarray, rel: float) -> np.ndarray:
         e[j] = h = rel * max(1.0, abs(s[j]))
         J[:, j] = (f(s + e) - f(s - e)) / (2 * h)
     return J
+
+
+RIDDERS_STEP = 1e-4  # the first step, relative to max(1, |s_j|)
+RIDDERS_LEVELS = 6  # central differences at steps h, h/2, …, h/2⁵
+ROUND_OFF = 4 * 2.2e-16  # the rounding of one difference quotient, relative to |f|/h
+
+
+def ridders_jacobian(f, s: np.ndarray, rel: float = RIDDERS_STEP,
+                     levels: int = RIDDERS_LEVELS) -> tuple[np.ndarray, np.ndarray]:
+    """in: a map f: Rⁿ → Rᵐ, a point s, the first relative step, how many halvings.
+    out: (∂f/∂s, an entrywise error estimate) — per column, central differences at steps
+    h·2⁻ⁱ extrapolated by the Neville tableau (Ridders): each entry takes the tableau value
+    whose error estimate (its distance to the two values it was made of) is smallest, and
+    that estimate, at least the round-off of the smallest step's quotient — or, where the
+    quotients agree to the bit at every step (an entry that is exactly linear, zero
+    included), the round-off of the value itself (docs/theory.md §14)."""
+    s = np.asarray(s, float)
+    f0 = np.abs(f(s))
+    cols = [_ridders_column(f, s, j, rel * max(1.0, abs(s[j])), levels, f0)
+            for j in range(len(s))]
+    return np.column_stack([c[0] for c in cols]), np.column_stack([c[1] for c in cols])
+
+
+def _ridders_column(f, s, j, h, levels, f0) -> tuple[np.ndarray, np.ndarray]:
+    """out: (column j of ∂f/∂s, its error estimate) by :func:`ridders_jacobian`'s rule."""
+    e = np.zeros(len(s))
+
+    def central(h):
+        e[j] = h
+        return (f(s + e) - f(s - e)) / (2 * h)
+
+    row = [central(h)]
+    best, err = row[0], np.full(len(f0), np.inf)
+    same = np.ones(len(f0), bool)  # the quotients agree to the bit at every step
+    for i in range(1, levels):
+        h /= 2.0
+        new = [central(h)]
+        same &= new[0] == row[0]
+        fac = 4.0
+        for k in range(1, i + 1):  # Neville: eliminate the h^(2k) error term
+            new.append((new[k - 1] * fac - row[k - 1]) / (fac - 1.0))
+            fac *= 4.0
+            e_k = np.maximum(np.abs(new[k] - new[k - 1]), np.abs(new[k] - row[k - 1]))
+            better = e_k <= err
+            best, err = np.where(better, new[k], best), np.where(better, e_k, err)
+        row = new
+    floor = np.where(same, ROUND_OFF * np.abs(best), ROUND_OFF * np.maximum(f0, 1.0) / h)
+    return best, np.maximum(err, floor)
 
 
 def analyze(sc: Scenario) -> list[Linearisation]:

@@ -23,6 +23,7 @@ FLOOR_C = 4.0  # ε ≥ FLOOR_C · n · u · ‖B‖_F: the backward error of ei
 GRID = 64  # arcs of the first level of the branch-and-bound on the upper half circle
 RTOL = 0.05  # the distance is refined until its certified lower bound is within this
 MAX_LEVELS = 40  # halvings of an arc at most (half-width π/128 · 2⁻⁴⁰)
+MAX_EVAL = 1024  # σ_min evaluations at most; beyond, the lower bound is what is certified
 VERDICTS = ("stable", "unstable", "undecided")
 
 
@@ -101,7 +102,8 @@ def distance(B: np.ndarray, eps: float) -> tuple[float, float, int]:
     on arcs of the upper half circle (B real: σ_min at z̄ equals that at z): an arc of
     angular half-width w about θ with value s holds values ≥ s − w (σ_min is 1-Lipschitz in
     z and the chord is at most the arc). An arc is split while s − w ≤ max(ε, (1 − RTOL)·best);
-    the search stops at once when a value ≤ ε is found (then the lower bound is 0)."""
+    the search stops at once when a value ≤ ε is found (then the lower bound is 0), and
+    after MAX_EVAL evaluations (the lower bound then over the arcs still open)."""
     w = np.pi / (2 * GRID)
     theta = (np.arange(GRID) + 0.5) * 2 * w
     s = _smin(B, theta)
@@ -115,11 +117,13 @@ def distance(B: np.ndarray, eps: float) -> tuple[float, float, int]:
         lower = min(lower, float((s[~open_] - w).min(initial=np.inf)))
         if not open_.any():
             return best, min(lower, best), n_eval
+        if n_eval + 2 * open_.sum() > MAX_EVAL:
+            break
         w /= 2
         theta = np.concatenate([theta[open_] - w, theta[open_] + w])
         s = _smin(B, theta)
         best, n_eval = min(best, float(s.min())), n_eval + len(theta)
-    return best, min(lower, float((s - w).min()), best), n_eval
+    return best, max(0.0, min(lower, float((s - w).min()), best)), n_eval  # arcs left open
 
 
 def certify(J: np.ndarray, err: np.ndarray | float) -> Certificate:

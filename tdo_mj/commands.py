@@ -240,29 +240,50 @@ def _analyze(args: argparse.Namespace) -> int:
     sc, res = service.analyze(args.scenario)
     if args.json:
         print(json.dumps({"scenario": sc.name, "results": [r.as_json() for r in res],
-                          "prediction": {r.variant: ("stable" if r.stable else "unstable")
-                                         for r in res if r.point == "target"}}))
+                          "prediction": {r.variant: r.verdict for r in res
+                                         if r.point == "target"}}))
         return 0
     print(f"{sc.name}: {sc.controller.kind.upper()}, {sc.plant.backend} backend, "
           f"L = {1e3 * sc.L:g} ms;"
           f" sampled loop linearised at rest (sensor taken exact: no quantisation, noise or"
           f" delay)")
-    print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius':>10}  {'':<10}"
-          f"{'lives in':<18}largest eigenvalues")
+    print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius ρ ± first-order':<26}"
+          f"{'verdict':<15}{'lives in':<18}largest eigenvalues")
     for r in res:
-        ev = ", ".join(_eig(e) for e in _conj_once(r.eigenvalues)[:3])
+        ev = ", ".join(_eig(e) for e in _conj_once(r.eigenvalues)[:3]) if r.rest else "—"
         y = "[" + ", ".join(f"{v:.4g}" for v in r.y) + "]"
-        flag = "" if r.residual < 1e-6 else f"  (no exact rest point: residual {r.residual:.1e})"
-        home = f"{r.lives_in[0]} {r.lives_in[1]:.2f}" if r.lives_in else "—"
-        print(f"{r.variant:<12}{r.point:<8}{y:<22}{r.radius:>10.5f}  "
-              f"{'stable' if r.stable else 'UNSTABLE':<10}{home:<18}{ev}{flag}")
-    print("\nlives in: the block of the loop state (plant, observer, controller, u(k-1)) with "
+        flag = "" if r.rest else f"  (residual {r.residual:.1e})"
+        home = f"{r.lives_in[0]} {r.lives_in[1]:.2f}" if r.lives_in and r.rest else "—"
+        print(f"{r.variant:<12}{r.point:<8}{y:<22}{_rho(r):<26}{r.verdict:<15}{home:<18}"
+              f"{ev}{flag}")
+    print("\nρ ± δ: δ = max_i(|λ_i| + κ_i ε) − ρ, first order in the Jacobian's estimated error "
+          "ε; verdict: certified when the distance d of the unit circle to the spectrum's "
+          "ε-neighbourhood is positive, else undecided (docs/theory.md §14)")
+    print("lives in: the block of the loop state (plant, observer, controller, u(k-1)) with "
           "the largest share of the dominant mode's participation factors (docs/theory.md "
           "§11.3)")
-    pred = ", ".join(f"{r.variant} {'stable' if r.stable else 'unstable'}" for r in res
-                     if r.point == "target")
-    print(f"\nprediction (at the target, where the loop settles): {pred}")
+    print(f"\nprediction (at the target, where the loop settles): "
+          f"{_prediction([r for r in res if r.point == 'target'])}")
     return 0
+
+
+def _rho(r) -> str:
+    """out: ``ρ = 0.97413 ± 0.008`` (``—`` without a rest point)."""
+    if r.radius is None:
+        return "—"
+    e = r.radius_error
+    err = "" if e is None else (" ± ∞" if not math.isfinite(e) else f" ± {e:.2g}")
+    return f"ρ = {r.radius:.5f}{err}"
+
+
+def _prediction(res: list) -> str:
+    """out: the decided verdicts, then how many are undecided or have no rest point."""
+    decided = ", ".join(f"{r.variant} {r.verdict}" for r in res if r.decided) or "none"
+    n_und = sum(r.verdict == "undecided" for r in res)
+    n_no = sum(not r.rest for r in res)
+    more = [f"{n} {w}" for n, w in ((n_und, "undecided"), (n_no, "without a rest point")) if n]
+    names = [r.variant for r in res if not r.decided]
+    return decided + (f"; {', '.join(more)} ({', '.join(names)})" if more else "")
 
 
 def _conj_once(ev):
@@ -284,25 +305,44 @@ def _analyze_rates(args: argparse.Namespace) -> int:
     if any(not (r > 0) for r in args.rates):
         raise UserError(f"--rates: expected rates > 0 Hz, got {args.rates}")
     sc, by_rate = service.analyze_rates(args.scenario, args.rates)
-    worst = {r: {} for r in by_rate}
-    for r, res in by_rate.items():
-        for x in res:
-            worst[r][x.variant] = max(worst[r].get(x.variant, 0.0), x.radius)
+    worst = {r: _worst(res) for r, res in by_rate.items()}
     # ρ tends to 1 as L → 0 for any loop: ln ρ / L (1/s, the slowest mode's rate) compares
-    rate = {r: {v: math.log(x) * r for v, x in w.items()} for r, w in worst.items()}
+    rate = {r: {v: (None if x is None else math.log(x[0]) * r) for v, x in w.items()}
+            for r, w in worst.items()}
     if args.json:
         print(json.dumps({"scenario": sc.name,
-                          "radius": {f"{r:g}": w for r, w in worst.items()},
+                          "radius": {f"{r:g}": {v: x and x[0] for v, x in w.items()}
+                                     for r, w in worst.items()},
+                          "verdict": {f"{r:g}": {v: x[1] if x else "no rest point"
+                                                 for v, x in w.items()}
+                                      for r, w in worst.items()},
                           "rate_per_s": {f"{r:g}": w for r, w in rate.items()}}))
         return 0
-    print(f"{sc.name}: worst spectral radius ρ of the linearised loop (start, target) and "
-          f"ln ρ / L in 1/s (> 0: unstable) against the control rate; printed gains kept, "
-          f"pole-designed gains designed for each period")
-    print(f"{'variant':<12}" + "".join(f"{f'{r:g} Hz':>20}" for r in by_rate))
+    print(f"{sc.name}: worst spectral radius ρ of the linearised loop (start, target), its "
+          f"verdict and ln ρ / L in 1/s (> 0: unstable) against the control rate; printed "
+          f"gains kept, pole-designed gains designed for each period (docs/theory.md §14)")
+    print(f"{'variant':<12}" + "".join(f"{f'{r:g} Hz':>32}" for r in by_rate))
     for v in (x.name for x in sc.variants):
-        print(f"{v:<12}" + "".join(f"{f'{worst[r][v]:.5f} ({rate[r][v]:+.3g})':>20}"
+        print(f"{v:<12}" + "".join(f"{_rate_cell(worst[r][v], rate[r][v]):>32}"
                                    for r in by_rate))
     return 0
+
+
+def _worst(res: list) -> dict:
+    """out: {variant: (the largest radius over its points, that point's verdict), or None
+    when no point has a rest point}."""
+    out: dict = {}
+    for x in res:
+        out.setdefault(x.variant, None)
+        if x.radius is not None and (out[x.variant] is None or x.radius > out[x.variant][0]):
+            out[x.variant] = (x.radius, x.verdict)
+    return out
+
+
+def _rate_cell(w: tuple | None, rate: float | None) -> str:
+    if w is None:
+        return "no rest point"
+    return f"{w[0]:.5f} ({rate:+.3g}) {w[1]}"
 
 
 def add_analyze(sub: argparse._SubParsersAction) -> None:

@@ -58,6 +58,7 @@ class Candidate:
     ctl: dict
     error: str = ""
     radii: dict = field(default_factory=dict)  # (pose label, model scale) → ρ
+    verdicts: dict = field(default_factory=dict)  # (pose, scale) → its certificate's verdict
     complete: bool = False  # every (pose, scale) evaluated
 
     @property
@@ -285,10 +286,12 @@ def evaluate(st: Setup, c: Candidate, order: list, bound: float, budget: Budget)
             if s not in maps:
                 one = scenario_of(st, c, s)
                 maps[s] = analysis.LoopMap(one, one.variants[0])
-            r = maps[s].linearise(y, label).radius
+            lin = maps[s].linearise(y, label)
+            r, verdict = lin.radius, lin.verdict
         except (UserError, np.linalg.LinAlgError, FloatingPointError, ValueError):
-            r = math.inf
-        c.radii[(label, s)] = r if math.isfinite(r) else math.inf
+            r, verdict = math.inf, "failed"
+        c.radii[(label, s)] = r if r is not None and math.isfinite(r) else math.inf
+        c.verdicts[(label, s)] = verdict  # docs/theory.md §14; the search ranks by radius
         if c.radii[(label, s)] >= bound:
             order.insert(0, order.pop(i))
             return
@@ -506,7 +509,8 @@ def cand_json(st: Setup, c: Candidate, sim: list[dict]) -> dict:
             "worst_radius": c.worst, "at": {"pose": label, "model_scale": s},
             "complete": c.complete,
             "radii": [{"pose": p, "y": st.poses[[x[0] for x in st.poses].index(p)][1].tolist(),
-                       "model_scale": m, "radius": r} for (p, m), r in c.radii.items()],
+                       "model_scale": m, "radius": r, "verdict": c.verdicts.get((p, m))}
+                      for (p, m), r in c.radii.items()],
             "simulation": [{"model_scale": m, **x} for m, x in zip(st.scales, sim, strict=True)]}
 
 

@@ -219,7 +219,8 @@ def _likely_reasons(runs, region, tuned_runs=()) -> str:
         for v in r.traces:
             tot += 1
             same += r.metrics[v]["diverged"] == twin.metrics[v]["diverged"]
-    radii = [r.predicted("tdo").radius for r in runs if r.lin]
+    radii = [x for x in (r.predicted("tdo").radius for r in runs if r.lin) if x is not None] or [
+        float("nan")]  # no rest point anywhere: no radius (docs/theory.md §14)
     n_div = sum(bool(r.metrics["tdo"]["diverged"]) for r in runs)
     so = region["obs_scales"]
     ia = region["radius"]["tdo-ia"]
@@ -432,15 +433,17 @@ def _linear_section(w, runs, region) -> None:
             for v in rs[0].traces:
                 p = rs[0].predicted(v)
                 sims = [r.metrics[v] for r in rs]
-                agree = all(m["diverged"] != p.stable for m in sims)
-                if not agree:
-                    missed["stable" if p.stable else "unstable"].append((case, v, p, rs[0]))
+                agree = p.decided and all(m["diverged"] != p.stable for m in sims)
+                if p.decided and not agree:
+                    missed[p.verdict].append((case, v, p, rs[0]))
                 n_agree += agree
-                n_all += 1
-                w(f"| {case.figure} | {backend} | {v} | {p.radius:.5f} | "
-                  f"{'stable' if p.stable else 'unstable'} | "
-                  f"{' / '.join(_status(m) for m in sims)} | {'yes' if agree else 'no'} |")
-    w(f"\nThe prediction agrees with the simulation in {n_agree} of {n_all} rows.")
+                n_all += p.decided  # undecided / no rest point: no prediction (§14)
+                rho = "—" if p.radius is None else f"{p.radius:.5f}"
+                w(f"| {case.figure} | {backend} | {v} | {rho} | {p.verdict} | "
+                  f"{' / '.join(_status(m) for m in sims)} | "
+                  f"{('yes' if agree else 'no') if p.decided else '—'} |")
+    w(f"\nThe prediction agrees with the simulation in {n_agree} of {n_all} rows with a "
+      f"certified verdict (docs/theory.md §14).")
     nd = [m for m in missed["stable"] if m[1] == "numdiff"]
     other = [m for m in missed["stable"] if m[1] != "numdiff"]
     if nd:

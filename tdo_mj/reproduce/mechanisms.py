@@ -128,15 +128,21 @@ def conditions(lp: Loop) -> dict:
 
 # --- (a) against the control rate ----------------------------------------------------------
 
+def _log(rho: float | None) -> float:
+    """out: ln ρ, NaN without a radius (no rest point, docs/theory.md §14)."""
+    return math.nan if rho is None else math.log(rho)
+
+
 def by_rate(lp: Loop, rates: tuple) -> list[dict]:
     """out: per rate, the radius at start and target, the worst, ln ρ / L (1/s) and where
     the worst point's dominant mode lives."""
     out = []
     for r in rates:
         lins = analysis.analyze(scenario_of(lp, r))
-        w = max(lins, key=lambda x: x.radius)
+        w = max(lins, key=lambda x: -1.0 if x.radius is None else x.radius)
         out.append({"rate_hz": float(r), "radius": {x.point: x.radius for x in lins},
-                    "worst": w.radius, "rate_per_s": math.log(w.radius) * r,
+                    "verdict": {x.point: x.verdict for x in lins},
+                    "worst": w.radius, "rate_per_s": _log(w.radius) * r,
                     "lives_in": list(w.lives_in) if w.lives_in else None})
     return out
 
@@ -206,8 +212,8 @@ def by_stiffness(lps: list[Loop], scales: tuple) -> dict:
                            "omega_measured": plant_frequency(sc, plant, p, y0)})
             lin = analysis.LoopMap(sc, sc.variants[0], shared=(plant, p)).linearise(y0, "start")
             res[lp.label].append({
-                "scale": float(s), "radius": lin.radius,
-                "rate_per_s": math.log(lin.radius) / sc.L,
+                "scale": float(s), "radius": lin.radius, "verdict": lin.verdict,
+                "rate_per_s": _log(lin.radius) / sc.L,
                 "dominant": _mode(lin.modes[0], sc.L, names, groups),
                 "link1_largest": _largest_of(lin, g[0], others, sc.L),
                 "spring_mode": spring_mode(lin, w, sc)})
@@ -249,7 +255,7 @@ def modes_of(lp: Loop) -> dict:
     names, groups = _state_names(sc), output_states(sc.robot)
     out = {}
     for lin in analysis.analyze(sc):
-        out[lin.point] = {"y": lin.y.tolist(), "radius": lin.radius,
+        out[lin.point] = {"y": lin.y.tolist(), "radius": lin.radius, "verdict": lin.verdict,
                           "residual": lin.residual,
                           "modes": [_mode(m, sc.L, names, groups) for m in lin.modes]}
     return out

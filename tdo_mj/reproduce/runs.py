@@ -292,7 +292,8 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
                     break
                 sc = scenario.parse(d, base=base.parent, path=base)
                 lm = analysis.LoopMap(sc, sc.variants[0])
-                R[i, j] = lm.linearise(target, "target").radius
+                rho = lm.linearise(target, "target").radius
+                R[i, j] = np.nan if rho is None else rho  # no rest point (§14)
             if progress:
                 progress(f"stability region: {form}, observer scale {so:g}")
         out[form] = R

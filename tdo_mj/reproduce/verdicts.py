@@ -303,7 +303,8 @@ def _reason(runs: list[Run], head: str, checks: list[Check]) -> str:
                      f"misses (a) ({failed[0].config}: {failed[0].numbers})")
     div = [r for r in runs if r.metrics["tdo"]["diverged"]]
     if div:
-        pred = [r.predicted("tdo").radius for r in runs if r.lin]
+        pred = [x for x in (r.predicted("tdo").radius for r in runs if r.lin)
+                if x is not None] or [float("nan")]  # no rest point: no radius (§14)
         outs = spread_of(runs, "tdo")
         notes.append(f"the paper-form TDO diverges in {len(div)} of {len(runs)} runs"
                      + (f", {unstable(outs)}" if outs else "")
