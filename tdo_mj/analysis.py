@@ -342,7 +342,17 @@ class LoopMap:
     def careful_jacobian(self, s: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """out: (∂tick/∂s at s, its entrywise error estimate) by Ridders' extrapolation
         (:func:`ridders_jacobian`; docs/theory.md §14)."""
-        return ridders_jacobian(lambda z: self.tick(z, yd), s)
+        return ridders_jacobian(lambda z: self.tick(z, yd), s, self._first_step())
+
+    def _first_step(self) -> float:
+        """out: Ridders' first relative step: RIDDERS_STEP; for an observer that declares a
+        width within which its update is smooth (``smooth_within``, a robust exact
+        differentiator's sliding set), a tenth of it, within [1e-9, SMOOTH_STEP]
+        (docs/theory.md §14)."""
+        width = getattr(self.obs, "smooth_within", None)
+        if width is None:
+            return RIDDERS_STEP
+        return float(np.clip(0.1 * width, 1e-9, SMOOTH_STEP))
 
     def rest_point(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """in: an output y (q,).  out: (the loop state s at rest there, the reference row,
@@ -417,6 +427,7 @@ def _central_jacobian(f, s: np.ndarray, rel: float) -> np.ndarray:
 
 
 RIDDERS_STEP = 1e-4  # the first step, relative to max(1, |s_j|)
+SMOOTH_STEP = 1e-6  # at most, for an observer with a smooth_within width
 RIDDERS_LEVELS = 6  # central differences at steps h, h/2, …, h/2⁵
 ROUND_OFF = 4 * 2.2e-16  # the rounding of one difference quotient, relative to |f|/h
 

@@ -212,6 +212,13 @@ class RobustExactDifferentiator:
         self._dead = LAMBDA[0]  # the sliding set: |s| ≤ λ̃_0 L_f τ^(n+1)
         self._C_top = self._C * (self._E == 0)  # u⁰ = 1: the sign term's (and padding's)
 
+    @property
+    def smooth_within(self) -> float:
+        """out: the smallest sliding-set width λ̃_0 L_f τ^(n+1) over the outputs — a loop
+        Jacobian's difference steps stay below it (docs/theory.md §14)."""
+        n = np.array(self.degrees, float)
+        return float(np.min(self._dead * self.lipschitz * self.tau ** (n + 1)))
+
     # --- the contract ----------------------------------------------------------------------
 
     def reset(self, y0: np.ndarray, x: np.ndarray | None = None) -> None:
