@@ -160,7 +160,7 @@ def dominant_modes(lm: "LoopMap", J: np.ndarray, count: int = 3) -> list[Mode]:
 
 # --- The real loop of a scenario variant, linearised about an equilibrium -----------------
 
-REST_TOL = 1e-8  # relative residual |F(s) − s| / max(1, |s|) above which no rest point exists
+REST_TOL = 1e-6  # relative residual above which there is no rest point (theory §14.5)
 NO_REST = "no rest point"
 
 

@@ -395,4 +395,4 @@ def test_cli_run_and_analyze(tmp_path):
         assert np.isfinite(r["spectral_radius"]) and r["residual"] < 1e-6, r
     target = next(r for r in res if r["point"] == "target")
     assert target["spectral_radius"] == pytest.approx(0.99765, abs=5e-5)
-    assert doc["prediction"]["alg"] == "stable"
+    assert doc["prediction"]["alg"] in ("stable", "undecided")  # certified or not, §14

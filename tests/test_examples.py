@@ -178,7 +178,7 @@ def test_analyze_linearises_the_plugin_observer():
         # the filter at α = 0.99 adds no slower one
         assert np.isfinite(r["spectral_radius"]) and 0.9 < r["spectral_radius"] < 1.0, r
         assert r["residual"] < 1e-6, r
-    assert doc["prediction"]["abg"] == "stable"
+    assert doc["prediction"]["abg"] in ("stable", "undecided")  # certified or not, §14
 
 
 # --- (d) the PD controller plug-in --------------------------------------------------------

@@ -388,9 +388,12 @@ def test_runs_through_the_cli_and_analyze_gives_a_spectral_radius(tmp_path):
     assert len(res) == 4
     for r in res:
         assert np.isfinite(r["spectral_radius"]) and r["spectral_radius"] > 0.5
-        assert r["stable"] == (r["spectral_radius"] < 1.0)
+        assert r["stable"] == (r["verdict"] == "stable")  # certified only (theory §14)
+        assert r["verdict"] != ("stable" if r["spectral_radius"] > 1 else "unstable")
     # q = 1e20 (bandwidth ≈ 3000 rad/s at this resolver) keeps IOLC stable: 0.996 / 0.998
-    assert all(r["stable"] for r in res if r["variant"] == "kalman")
+    # (ρ < 1; the certificate may leave it undecided, docs/theory.md §14)
+    assert all(r["spectral_radius"] < 1 and r["verdict"] != "unstable"
+               for r in res if r["variant"] == "kalman")
 
 
 @pytest.mark.parametrize(("obs", "needles"), [
