@@ -359,7 +359,7 @@ class LoopMap:
         the relative residual max |tick(s) − s| / max(1, |s₀|)) by damped Newton on
         tick(s) = s from the static guess s₀, with the cheap Jacobian."""
         s, yd = self.rest(np.asarray(y, float))
-        res = self._residual(s, yd)
+        self._res = res = self._residual(s, yd)  # linearise's polish measures the same
         r0 = res(s)
         for _ in range(12):  # damped Newton on F(s) = s: the rest point, stable or not
             if r0 < 1e-10:
@@ -394,7 +394,7 @@ class LoopMap:
         ``no rest point``."""
         y = np.asarray(y, float)
         s, yd, r0 = self.rest_point(y)
-        res = self._residual(self.rest(y)[0], yd)
+        res = self._res
         J, E = self.careful_jacobian(s, yd)
         for _ in range(POLISH):
             if r0 <= REST_TOL:
