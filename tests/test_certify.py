@@ -142,3 +142,45 @@ def test_a_certificate_is_cheap():
     us = (time.perf_counter() - t) / 5 * 1e6
     print(f"30×30: {us:.0f} µs per certificate, {c.evaluations} σ_min")
     assert c.evaluations < 400 and us < 0.5e6
+
+
+# --- the Jacobian's error estimate and the Linearisation's fields (tdo_mj.analysis) --------
+
+def test_ridders_jacobian_is_accurate_and_its_estimate_bounds_the_error():
+    from tdo_mj.analysis import _central_jacobian, ridders_jacobian
+
+    def f(x):
+        return np.array([np.sin(3 * x[0]) * np.exp(x[1]), x[0] ** 3 + 1e4 * x[1] ** 2,
+                         np.cos(x[2]) / (1 + x[0] ** 2)])
+
+    x = np.array([0.3, -0.7, 1.1])
+    exact = np.array([
+        [3 * np.cos(0.9) * np.exp(-0.7), np.sin(0.9) * np.exp(-0.7), 0.0],
+        [3 * 0.09, 2e4 * -0.7, 0.0],
+        [-np.cos(1.1) * 2 * 0.3 / (1 + 0.09) ** 2, 0.0, -np.sin(1.1) / (1 + 0.09)]])
+    J, E = ridders_jacobian(f, x, 1e-2)
+    err = np.abs(J - exact)
+    assert np.all(err <= E + 1e-15), (err, E)
+    assert err.max() < 1e-10 and E.max() < 1e-7
+    old = np.abs(_central_jacobian(f, x, 1e-6) - exact).max()
+    assert err.max() < old / 10  # better than the single central difference
+    assert E[0, 2] == 0.0 and E[1, 2] == 0.0  # structural zeros: exact quotients
+
+
+def test_a_linearisation_without_a_rest_point_has_no_radius():
+    from tdo_mj.analysis import REST_TOL, Linearisation
+
+    ev = np.array([0.5 + 0j, 0.2 + 0j])
+    cert = C.certify(np.diag([0.5, 0.2]), 1e-9)
+    ok = Linearisation("v", "target", np.zeros(1), ev, 1e-12, certificate=cert)
+    no = Linearisation("v", "target", np.zeros(1), ev, 10 * REST_TOL, certificate=cert)
+    assert ok.radius == 0.5 and ok.verdict == "stable" and ok.stable and ok.decided
+    assert ok.distance == pytest.approx(0.5) and ok.radius_error == pytest.approx(cert.epsilon)
+    assert no.radius is None and no.verdict == "no rest point" and not no.stable
+    assert not no.decided and no.distance is None and no.radius_error is None
+    j = no.as_json()
+    assert j["spectral_radius"] is None and j["verdict"] == "no rest point"
+    assert j["certificate"] is None and ok.as_json()["certificate"]["verdict"] == "stable"
+    und = Linearisation("v", "start", np.zeros(1), ev, 0.0,
+                        certificate=C.certify(np.diag([0.5, 0.2]), np.full((2, 2), 0.5)))
+    assert und.verdict == "undecided" and not und.stable and und.radius == 0.5
