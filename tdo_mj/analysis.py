@@ -387,7 +387,7 @@ class LoopMap:
     def linearise(self, y: np.ndarray, point: str) -> Linearisation:
         """in: an output y (q,) to rest at, a label.  out: the loop's rest state there
         (:meth:`rest_point`, then up to POLISH Newton steps with the careful Jacobian while
-        the residual is above REST_TOL), the eigenvalues of the careful one-tick Jacobian
+        the residual is above POLISH_TOL), the eigenvalues of the careful one-tick Jacobian
         at it and the certificate of its radius (:func:`tdo_mj.certify.certify` with
         Ridders' error estimate; docs/theory.md §14). Without a rest point (residual >
         REST_TOL) there is no certificate: the Linearisation has no radius and the verdict
@@ -397,7 +397,7 @@ class LoopMap:
         res = self._res
         J, E = self.careful_jacobian(s, yd)
         for _ in range(POLISH):
-            if r0 <= REST_TOL:
+            if r0 <= POLISH_TOL:
                 break
             s1, r1 = self._newton_step(s, r0, J, yd, res)
             if r1 >= r0:
@@ -412,6 +412,7 @@ class LoopMap:
 
 
 POLISH = 3  # Newton steps with the careful Jacobian after the cheap ones, at most
+POLISH_TOL = 1e-9  # ... while the relative residual is above this
 MODES = 3  # modes a Linearisation carries with their block shares
 
 
