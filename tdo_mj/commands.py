@@ -257,8 +257,8 @@ def _analyze(args: argparse.Namespace) -> int:
         print(f"{r.variant:<12}{r.point:<8}{y:<22}{_rho(r):<26}{r.verdict:<15}{home:<18}"
               f"{ev}{flag}")
     print("\nρ ± δ: δ = max_i(|λ_i| + κ_i ε) − ρ, first order in the Jacobian's estimated error "
-          "ε; verdict: certified when the distance d of the unit circle to the spectrum's "
-          "ε-neighbourhood is positive, else undecided (docs/theory.md §14)")
+          "ε; verdict: certified stable / unstable when the distance d = min over |z| = 1 of "
+          "σ_min(zI − J) (balanced) exceeds ε, else undecided (docs/theory.md §14)")
     print("lives in: the block of the loop state (plant, observer, controller, u(k-1)) with "
           "the largest share of the dominant mode's participation factors (docs/theory.md "
           "§11.3)")
