@@ -99,7 +99,9 @@ def writable(out: str | Path, what: str = "--out") -> Path:
 
 def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
     """in: a scenario path.  out: (the scenario, each variant's loop linearised at its
-    start and target rest points — :func:`tdo_mj.analysis.analyze`)."""
+    start and target rest points — :func:`tdo_mj.analysis.analyze` — each with the
+    certificate of its radius and its verdict: stable / unstable / undecided / no rest point,
+    docs/theory.md §14)."""
     from tdo_mj import analysis
 
     sc = scenario.load(path)
@@ -155,7 +157,8 @@ def _check_out(out: str | Path | None) -> None:
 
 def analyze_rates(path: str | Path, rates: list[float]) -> tuple[scenario.Scenario, dict]:
     """in: a scenario path, control rates (Hz).  out: (the scenario, {rate: each variant's
-    loop linearised at start and target with ``control.rate`` set to that rate}). Gains
+    loop linearised at start and target with ``control.rate`` set to that rate, each with
+    its certificate and verdict (docs/theory.md §14)}). Gains
     given as numbers (the TDO's ``paper`` gains) are kept; gains given as poles are
     designed anew for each period (docs/theory.md §4.3, §11)."""
     from tdo_mj import analysis
