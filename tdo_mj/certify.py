@@ -21,9 +21,9 @@ import scipy.linalg as sl
 U = 2.2e-16  # unit round-off
 FLOOR_C = 4.0  # ε ≥ FLOOR_C · n · u · ‖B‖_F: the backward error of eig/SVD in floating point
 GRID = 64  # arcs of the first level of the branch-and-bound on the upper half circle
-RTOL = 0.05  # the distance is refined until its certified lower bound is within this
+RTOL = 0.5  # the distance is refined until its certified lower bound is within this
 MAX_LEVELS = 40  # halvings of an arc at most (half-width π/128 · 2⁻⁴⁰)
-MAX_EVAL = 1024  # σ_min evaluations at most; beyond, the lower bound is what is certified
+MAX_EVAL = 2048  # σ_min evaluations at most; beyond, the lower bound is what is certified
 VERDICTS = ("stable", "unstable", "undecided")
 
 
