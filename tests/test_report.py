@@ -132,7 +132,8 @@ def test_analyze_predicts_stability_as_simulated(stem, stable, unstable):
     assert pred[stable].stable and not traces[stable].diverged
     assert not pred[unstable].stable and traces[unstable].diverged
     assert pred[stable].residual < 1e-6 and pred[unstable].residual < 1e-6
-    print(stem, {v: f"{p.radius:.5f}" for v, p in pred.items()})
+    print(stem, {v: p.verdict if p.radius is None else f"{p.radius:.5f} {p.verdict}"
+                 for v, p in pred.items()})
 
 
 def test_analyze_cli():
