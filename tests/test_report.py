@@ -129,7 +129,11 @@ def test_analyze_predicts_stability_as_simulated(stem, stable, unstable):
     sc = scenario.load(ROOT / "scenarios" / f"{stem}.yaml")
     pred = {r.variant: r for r in analyze(sc) if r.point == "target"}
     traces = runner.run(sc)
-    assert pred[stable].stable and not traces[stable].diverged
+    # ρ on the simulated side; the certified verdict never contradicts the simulation (it
+    # may be undecided: the Jacobian's error reaches the unit circle, docs/theory.md §14)
+    assert pred[stable].radius < 1 and pred[stable].verdict in ("stable", "undecided")
+    assert not traces[stable].diverged
+    assert pred[unstable].radius > 1 and pred[unstable].verdict in ("unstable", "undecided")
     assert not pred[unstable].stable and traces[unstable].diverged
     assert pred[stable].residual < 1e-6 and pred[unstable].residual < 1e-6
     print(stem, {v: p.verdict if p.radius is None else f"{p.radius:.5f} {p.verdict}"
