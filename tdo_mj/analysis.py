@@ -374,10 +374,16 @@ class LoopMap:
         scale = np.maximum(1.0, np.abs(s0))
         return lambda s: float(np.max(np.abs(self.tick(s, yd) - s) / scale))
 
-    def _newton_step(self, s, r0, J, yd, res) -> tuple[np.ndarray, float]:
+    def _newton_step(self, s, r0, J, yd, res, solve: bool = False) -> tuple[np.ndarray, float]:
         """out: (s − λ·step, its residual) for the first λ of 1, ½, …, 1/16 that lowers the
-        residual below r0, else (s, r0)."""
-        step = np.linalg.lstsq(J - np.eye(len(s)), self.tick(s, yd) - s, rcond=None)[0]
+        residual below r0, else (s, r0). The step: least squares, or (``solve``) the linear
+        system itself — least squares drops the singular values of J − I below 1e-15 of the
+        largest, which J's units (ten decades) make the slow ones."""
+        A, r = J - np.eye(len(s)), self.tick(s, yd) - s
+        try:
+            step = np.linalg.solve(A, r) if solve else np.linalg.lstsq(A, r, rcond=None)[0]
+        except np.linalg.LinAlgError:
+            step = np.linalg.lstsq(A, r, rcond=None)[0]
         for lam in (1.0, 0.5, 0.25, 0.125, 0.0625):
             r1 = res(s - lam * step)
             if r1 < r0:
@@ -399,7 +405,7 @@ class LoopMap:
         for _ in range(POLISH):
             if r0 <= POLISH_TOL:
                 break
-            s1, r1 = self._newton_step(s, r0, J, yd, res)
+            s1, r1 = self._newton_step(s, r0, J, yd, res, solve=True)
             if r1 >= r0:
                 break
             s, r0 = s1, r1
