@@ -239,9 +239,11 @@ def _analyze(args: argparse.Namespace) -> int:
         return _analyze_rates(args)
     sc, res = service.analyze(args.scenario)
     if args.json:
+        tgt = [r for r in res if r.point == "target"]
         print(json.dumps({"scenario": sc.name, "results": [r.as_json() for r in res],
-                          "prediction": {r.variant: r.verdict for r in res
-                                         if r.point == "target"}}))
+                          "prediction": {r.variant: r.verdict for r in tgt},
+                          "counts": {w: sum(r.verdict == w for r in tgt) for w in
+                                     ("stable", "unstable", "undecided", "no rest point")}}))
         return 0
     print(f"{sc.name}: {sc.controller.kind.upper()}, {sc.plant.backend} backend, "
           f"L = {1e3 * sc.L:g} ms;"
