@@ -286,11 +286,11 @@ def evaluate(st: Setup, c: Candidate, order: list, bound: float, budget: Budget)
             if s not in maps:
                 one = scenario_of(st, c, s)
                 maps[s] = analysis.LoopMap(one, one.variants[0])
-            lin = maps[s].linearise(y, label)
-            r, verdict = lin.radius, lin.verdict
+            lin = maps[s].linearise(y, label)  # ranked by the radius at the point Newton
+            r, verdict = float(np.abs(lin.eigenvalues[0])), lin.verdict  # ends at, as before
         except (UserError, np.linalg.LinAlgError, FloatingPointError, ValueError):
             r, verdict = math.inf, "failed"
-        c.radii[(label, s)] = r if r is not None and math.isfinite(r) else math.inf
+        c.radii[(label, s)] = r if math.isfinite(r) else math.inf
         c.verdicts[(label, s)] = verdict  # docs/theory.md §14; the search ranks by radius
         if c.radii[(label, s)] >= bound:
             order.insert(0, order.pop(i))
