@@ -13,6 +13,7 @@ MuJoCo is compiled for a fixed instruction set, but its version changes its arit
   with equal keys are expected to agree bit for bit (docs/theory.md §14).
 """
 
+import json
 import os
 import platform
 from functools import cache
@@ -101,3 +102,95 @@ def summary(fp: dict[str, str] | None = None) -> str:
     return (f"MuJoCo {fp.get('mujoco')}, numpy {fp.get('numpy')} ({fp.get('blas')} "
             f"{fp.get('blas_core')}), scipy {fp.get('scipy')}, Python {fp.get('python')} on "
             f"{fp.get('cpu')} ({fp.get('machine')})")
+
+
+def made_with(fp: dict[str, str] | None = None) -> str:
+    """out: one line for a document's or a file's header — 'tdo_mj 0.1.0 with ' and
+    :func:`summary`."""
+    fp = fp or fingerprint()
+    return f"tdo_mj {fp.get('tdo_mj')} with {summary(fp)}"
+
+
+def as_json(fp: dict[str, str] | None = None) -> str:
+    """out: a fingerprint (default this machine's) as compact JSON, keys sorted — the form
+    recordings' string-only metadata carry."""
+    return json.dumps(fp if fp is not None else fingerprint(), sort_keys=True,
+                      separators=(",", ":"))
+
+
+def parse(value) -> dict[str, str]:
+    """in: a recorded fingerprint — a dict, its JSON text, or nothing (a file made before
+    fingerprints were recorded).  out: the dict ({} when absent or unreadable)."""
+    if isinstance(value, dict):
+        return {str(k): str(v) for k, v in value.items()}
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", "replace")
+    if isinstance(value, str) and value.strip():
+        try:
+            d = json.loads(value)
+        except json.JSONDecodeError:
+            return {}
+        return {str(k): str(v) for k, v in d.items()} if isinstance(d, dict) else {}
+    return {}
+
+
+def figure_metadata(fp: dict[str, str] | None = None) -> dict[str, str]:
+    """out: PNG text chunks for ``savefig(metadata=...)``: the summary line and the whole
+    fingerprint (JSON), so a figure says what made it."""
+    fp = fp or fingerprint()
+    return {"Software": f"tdo_mj {fp.get('tdo_mj')}", "Source": summary(fp),
+            "tdo_mj.fingerprint": as_json(fp)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m tdo_mj.provenance [--lock requirements/lock.txt]``: print this machine's
+    fingerprint (the summary line, then JSON) and, with ``--lock``, every installed package
+    whose version differs from the lock file's pin (what a stage of ``.ci/run`` ran with)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m tdo_mj.provenance", description=main.__doc__)
+    ap.add_argument("--lock", help="a requirements/constraints file of name==version pins")
+    a = ap.parse_args(argv)
+    print(made_with())
+    print(json.dumps(fingerprint(), indent=1, sort_keys=True))
+    if a.lock:
+        diff = lock_differences(a.lock)
+        print(f"installed versions vs {a.lock}: "
+              + ("all as pinned" if not diff else f"{len(diff)} differ"))
+        for line in diff:
+            print(f"  {line}")
+    return 0
+
+
+def lock_differences(lock: str) -> list[str]:
+    """in: a lock file (``name==version`` lines, optionally ``; marker``).  out:
+    'name: pinned → installed' for each pin that applies here and is not what is installed
+    ('not installed' for a pinned package that is absent)."""
+    from importlib import metadata
+
+    try:
+        from packaging.markers import Marker
+    except ImportError:  # pragma: no cover - packaging comes with pytest and matplotlib
+        Marker = None
+    out = []
+    with open(lock, encoding="utf-8") as f:
+        for raw in f:
+            line = raw.split("#", 1)[0].strip()
+            if "==" not in line:
+                continue
+            req, _, marker = line.partition(";")
+            if marker.strip() and Marker is not None and not Marker(marker.strip()).evaluate():
+                continue
+            name, _, pinned = req.partition("==")
+            name, pinned = name.strip(), pinned.strip()
+            try:
+                have = metadata.version(name)
+            except metadata.PackageNotFoundError:
+                have = "not installed"
+            if have != pinned:
+                out.append(f"{name}: {pinned} → {have}")
+    return out
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

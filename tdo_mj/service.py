@@ -8,25 +8,23 @@ and prints; a script or notebook calls them the same way::
     sc, lins = service.analyze("scenarios/flexarm-ioltdc-paper.yaml")
 """
 
-import platform
 import shutil
 import tempfile
 from pathlib import Path
 
-import mujoco
-
-from tdo_mj import __version__, interrupt, metrics, runner, scenario
+from tdo_mj import interrupt, metrics, provenance, runner, scenario
 from tdo_mj.errors import UserError
 from tdo_mj.schema import short
 
 
 def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
                 complete: bool = True) -> dict:
-    """out: the metrics.json document of a run (the variants that ran)."""
+    """out: the metrics.json document of a run (the variants that ran); ``versions`` is
+    the machine's :func:`tdo_mj.provenance.fingerprint` (the versions of tdo_mj, MuJoCo,
+    numpy, scipy and Python, the CPU, the BLAS kernel)."""
     target = sc.reference.target
     return {"scenario": sc.name, "seed": sc.seed, "file": str(path), "complete": complete,
-            "versions": {"tdo_mj": __version__, "mujoco": mujoco.__version__,
-                         "python": platform.python_version()},
+            "versions": dict(provenance.fingerprint()),
             "variants": {name: {"status": tr.status, **metrics.metrics(tr, sc.kind, target)}
                          for name, tr in traces.items()}}
 

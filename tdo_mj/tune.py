@@ -561,7 +561,10 @@ def write(results: "dict | list[dict]", source: str | Path, out: str | Path,
     cmd = label or (f"tdo-mj tune {src} --variant "
                     f"{' '.join(r['setup'].sc.variants[0].name for r in results)} --model-scales "
                     f"{' '.join(f'{m:g}' for m in results[0]['setup'].scales)}")
-    text = "".join(_header(r, cmd) for r in results) + yaml.safe_dump(
+    from tdo_mj import provenance  # the machine the radii were computed on
+
+    text = "".join(_header(r, cmd) for r in results) + (
+        f"# radii computed by {provenance.made_with()}\n") + yaml.safe_dump(
         doc, allow_unicode=True, sort_keys=False, width=100, default_flow_style=None)
     try:
         out.write_text(text, encoding="utf-8")

@@ -5,14 +5,12 @@ document only) and the figures — one folder, written aside and renamed into pl
 
 import json
 import os
-import platform
 import shutil
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
-from tdo_mj import __version__
+from tdo_mj import provenance
 from tdo_mj.paths import shown
 
 DERIV = "y⁽{}⁾"
@@ -64,9 +62,7 @@ def json_doc(cfg, plants: dict, table: dict, tuned: dict, openloop: dict, closed
         "protocol": PROTOCOL, "config": as_json(cfg), "robots": robots, "tuning": tuned,
         "open_loop": openloop, "closed_loop": closed, "cost": cost,
         "notes": sorted(set(notes)), "runtime_s": runtime_s,
-        "versions": {"tdo_mj": __version__, "mujoco": mujoco.__version__,
-                     "numpy": np.__version__, "python": platform.python_version(),
-                     "platform": platform.platform()}})
+        "versions": dict(provenance.fingerprint())})
 
 
 def _g(v, fmt: str = ".3g") -> str:
@@ -128,8 +124,9 @@ def markdown(doc: dict) -> str:
     if doc["notes"]:
         L += ["## Notes", ""] + [f"- {n}" for n in doc["notes"]] + [""]
     v = doc["versions"]
-    L += [f"Computed in {doc['runtime_s']:.0f} s (wall clock); tdo_mj {v['tdo_mj']}, MuJoCo "
-          f"{v['mujoco']}, {v['platform']}.", ""]
+    made = (provenance.made_with(v) if "cpu" in v else  # a compare.json made before fingerprints
+            f"tdo_mj {v['tdo_mj']}, MuJoCo {v['mujoco']}, {v.get('platform')}")
+    L += [f"Computed in {doc['runtime_s']:.0f} s (wall clock); {made}.", ""]
     return "\n".join(L)
 
 

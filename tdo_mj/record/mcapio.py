@@ -5,9 +5,10 @@ the robot, and metadata records holding the scenario and the run's outcome.
 Channels: ``/x``, ``/y_true``, ``/y_meas``, ``/y_d``, ``/z_hat``, ``/z_true``, ``/d_hat``,
 ``/d_true``, ``/u`` (one field per column, names from :mod:`layout`), ``/errors``
 (tracking and estimation errors, derived, for plotting), ``/tf`` and ``/scene``.
-Metadata: ``tdo_mj`` (format, scenario name and YAML, variant, seed, L, versions) at the
-start; ``tdo_mj.status`` (complete | diverged | interrupted, ticks written, wall time) at
-the end — a file without it was not closed by tdo_mj.
+Metadata: ``tdo_mj`` (format, scenario name and YAML, variant, seed, L, versions and the
+machine's fingerprint as JSON, :mod:`tdo_mj.provenance`) at the start; ``tdo_mj.status``
+(complete | diverged | interrupted, ticks written, wall time) at the end — a file without
+it was not closed by tdo_mj.
 """
 
 from pathlib import Path
@@ -16,6 +17,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
+from tdo_mj import provenance
 from tdo_mj.errors import UserError
 from tdo_mj.record import protoschema as P
 from tdo_mj.record.geometry import Shape
@@ -154,7 +156,8 @@ def write(path: str | Path, tr: Trace, header: dict[str, str] | None = None,
     """in: a whole trace (e.g. one loaded and edited), the header (default: the trace's own
     ``meta``, as loaded).  out: ``path``, a tdo_mj MCAP without the robot's 3D channels' data."""
     meta = {**tr.meta, "L": tr.meta["L"]}
-    head = header or {k: (v if isinstance(v, str) else repr(v)) for k, v in meta.items()
+    head = header or {k: (v if isinstance(v, str) else provenance.as_json(v)
+                          if k == "fingerprint" else repr(v)) for k, v in meta.items()
                       if v is not None}
     head.setdefault("tdo_mj_version", "unknown")
     w = McapTraceWriter(Path(path), head, [], None, decimate)
@@ -238,7 +241,9 @@ def trace_from_arrays(p: Path, variant: str, kind: str, L: float, times_ns: np.n
 
 
 def apply_status(tr: Trace, status: dict | None, head: dict) -> None:
-    """Fill a loaded trace's flags and meta from the header and status records."""
+    """Fill a loaded trace's flags and meta from the header and status records;
+    ``meta["fingerprint"]`` is the recording machine's fingerprint as a dict ({} for a file
+    made before fingerprints were recorded)."""
     if status is None:
         tr.status = "incomplete"
     else:
@@ -247,7 +252,8 @@ def apply_status(tr: Trace, status: dict | None, head: dict) -> None:
         at = status.get("diverged_at")
         tr.diverged_at = float(at) if at else None
         tr.wall_s = float(status.get("wall_s") or 0.0)
-    tr.meta = {**head, "L": float(head["L"]), "decimate": int(head.get("decimate", 1))}
+    tr.meta = {**head, "L": float(head["L"]), "decimate": int(head.get("decimate", 1)),
+               "fingerprint": provenance.parse(head.get("fingerprint"))}
 
 
 def _decode(p: Path, g: str, cols: tuple[str, ...], schema, channel, ds: list) -> np.ndarray:

@@ -18,9 +18,9 @@ desired signals of the variants that did not diverge (plus a margin), so a diver
 variant — still drawn, thinner, "(diverged)" in the legend — cannot flatten the others;
 one legend per tab (a variant has one colour in every view).
 
-Properties: ``tdo_mj`` (format, scenario, YAML, seed, L, versions) and ``status_<v>`` per
-variant (complete | diverged | interrupted, ticks written); a variant without one was
-not closed by tdo_mj.
+Properties: ``tdo_mj`` (format, scenario, YAML, seed, L, versions, the fingerprint as JSON)
+and ``status_<v>`` per variant (complete | diverged | interrupted, ticks written); a variant
+without one was not closed by tdo_mj.
 """
 
 import warnings
@@ -30,6 +30,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from tdo_mj import provenance
 from tdo_mj.errors import UserError
 from tdo_mj.record import mcapio
 from tdo_mj.record.geometry import Shape
@@ -296,9 +297,11 @@ class RrdScenarioWriter:
 
 
 def _describe(h: dict[str, str]) -> str:
-    return (f"# {h['scenario']}\n\nseed {h['seed']}, L = {h['L']} s; tdo_mj "
-            f"{h['tdo_mj_version']}, MuJoCo {h['mujoco_version']}, Python "
-            f"{h['python_version']}\n\n```yaml\n{h['scenario_yaml']}\n```\n")
+    fp = provenance.parse(h.get("fingerprint"))
+    made = (provenance.made_with(fp) if fp else f"tdo_mj {h['tdo_mj_version']}, MuJoCo "
+            f"{h['mujoco_version']}, Python {h['python_version']}")
+    return (f"# {h['scenario']}\n\nseed {h['seed']}, L = {h['L']} s; {made}"
+            f"\n\n```yaml\n{h['scenario_yaml']}\n```\n")
 
 
 def _archetype(s: Shape):

@@ -11,14 +11,10 @@ process killed outright leaves only the hidden partial folder. The caller runs i
 import errno
 import json
 import os
-import platform
 import shutil
 from pathlib import Path
 
-import mujoco
-import numpy as np
-
-from tdo_mj import __version__
+from tdo_mj import provenance
 from tdo_mj.record.geometry import shapes
 from tdo_mj.record.mcapio import McapTraceWriter
 from tdo_mj.record.rrdio import RrdScenarioWriter
@@ -29,13 +25,17 @@ MIN_FREE_BYTES = 8 * 2**20  # a run stops, whole, before the disk has less than 
 
 
 def header(sc: Scenario) -> dict[str, str]:
-    """out: what every recording of ``sc`` carries about its origin (strings)."""
+    """out: what every recording of ``sc`` carries about its origin (strings): the scenario,
+    the versions (``*_version``, ``platform``) and ``fingerprint``, the machine's whole
+    :func:`tdo_mj.provenance.fingerprint` as JSON (a loaded trace's ``meta["fingerprint"]``
+    gives it back as a dict)."""
+    fp = provenance.fingerprint()
     return {"scenario": sc.name, "kind": sc.kind, "seed": str(sc.seed), "L": repr(sc.L),
             "backend": sc.plant.backend, "controller": sc.controller.kind,
             "scenario_file": str(sc.path or ""), "scenario_yaml": sc.source,
-            "tdo_mj_version": __version__, "mujoco_version": mujoco.__version__,
-            "numpy_version": np.__version__, "python_version": platform.python_version(),
-            "platform": platform.platform()}
+            "tdo_mj_version": fp["tdo_mj"], "mujoco_version": fp["mujoco"],
+            "numpy_version": fp["numpy"], "python_version": fp["python"],
+            "platform": fp["os"], "fingerprint": provenance.as_json(fp)}
 
 
 def sweep_leftovers(out: Path) -> list[Path]:

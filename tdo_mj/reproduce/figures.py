@@ -16,10 +16,13 @@ DPI = 110
 
 
 def save(fig, path: Path, title: str) -> Path:
-    """Titles, lays out, writes (at :data:`DPI`) and closes a figure.  out: the path."""
+    """Titles, lays out, writes (at :data:`DPI`, the machine's fingerprint in the PNG's text
+    chunks: :func:`tdo_mj.provenance.figure_metadata`) and closes a figure.  out: the path."""
+    from tdo_mj import provenance
+
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, metadata=provenance.figure_metadata())
     plt.close(fig)
     return path
 

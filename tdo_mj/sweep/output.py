@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tdo_mj import provenance
 from tdo_mj.errors import UserError
 from tdo_mj.leftovers import alive
 from tdo_mj.sweep.execute import Lane
@@ -110,7 +111,8 @@ def _cell(v):
 
 
 def write_parquet(rows: list[dict], path: Path) -> None:
-    """in: rows.  out: ``path`` (written whole or not at all); lists become JSON text."""
+    """in: rows.  out: ``path`` (written whole or not at all); lists become JSON text; the
+    schema's metadata ``tdo_mj.fingerprint`` holds the machine's fingerprint (JSON)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -118,7 +120,8 @@ def write_parquet(rows: list[dict], path: Path) -> None:
     for r in rows:
         for k in r:
             cols.setdefault(k, [])
-    table = pa.table({k: [_cell(r.get(k)) for r in rows] for k in cols})
+    table = pa.table({k: [_cell(r.get(k)) for r in rows] for k in cols},
+                     metadata={"tdo_mj.fingerprint": provenance.as_json()})
     tmp = path.with_suffix(".parquet.tmp")
     pq.write_table(table, tmp)
     os.replace(tmp, path)
@@ -202,7 +205,7 @@ def heatmap(rows: list[dict], x: str, y: str, metric: str, variant: str, path: P
     fig.colorbar(im, ax=ax, label=f"log10 {metric}")
     ax.set_title(f"{metric} ({variant}; median over the other axes)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, metadata=provenance.figure_metadata())
     plt.close(fig)
     return path
 
