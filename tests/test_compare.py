@@ -150,6 +150,9 @@ def test_tables_are_computed_from_the_runs(tiny_doc, scara, monkeypatch):
     t = doc["tuning"]["scara"]["tdo.tuned"]
     assert t["key"] == "observer.pole_scale" and t["value"] is not None
     md = document.markdown(doc)
+    from tdo_mj import provenance
+
+    assert doc["versions"] == provenance.fingerprint() and provenance.made_with() in md
     # the open-loop row of the tuned TDO is its entry's evaluation, computed here again
     entry = doc["robots"]["scara"]["estimators"]["tdo.tuned"]["entry"]
     again = accuracy.evaluate(scara, "tdo", entry, TINY.points(), TINY.evaluation_seeds,

@@ -71,6 +71,9 @@ def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     assert "2^10" in text and "2^20" in text  # resolution sweep from 2^10 to 2^20
     for f in FIGURES:
         assert f"]({f})" in text, f"REPORT.md does not show {f}"
+    from tdo_mj import provenance  # the machine the figures were made on, from its fingerprint
+
+    assert f"Made with {provenance.made_with()};" in text.splitlines()[4]
     # the stability map is computed: the paper's point has a finite radius, the grid points
     # are admissible (a map of NaN — e.g. a gain redesign that silently failed — is caught)
     radii = re.findall(r"our poles \(1, 1\): radius ([0-9.]+)", text)
