@@ -59,6 +59,7 @@ class Candidate:
     error: str = ""
     radii: dict = field(default_factory=dict)  # (pose label, model scale) → ρ
     verdicts: dict = field(default_factory=dict)  # (pose, scale) → its certificate's verdict
+    errors: dict = field(default_factory=dict)  # (pose, scale) → the radius's uncertainty
     complete: bool = False  # every (pose, scale) evaluated
 
     @property
@@ -297,10 +298,12 @@ def evaluate(st: Setup, c: Candidate, order: list, bound: float, budget: Budget)
                 maps[s] = analysis.LoopMap(one, one.variants[0])
             lin = maps[s].linearise(y, label)  # ranked by the radius at the point Newton
             r, verdict = float(np.abs(lin.eigenvalues[0])), lin.verdict  # ends at, as before
+            err = lin.certificate.radius_error if lin.certificate else math.inf
         except (UserError, np.linalg.LinAlgError, FloatingPointError, ValueError):
-            r, verdict = math.inf, "failed"
+            r, verdict, err = math.inf, "failed", math.inf
         c.radii[(label, s)] = r if math.isfinite(r) else math.inf
         c.verdicts[(label, s)] = verdict  # docs/theory.md §14; the search ranks by radius
+        c.errors[(label, s)] = err
         if c.radii[(label, s)] >= bound:
             order.insert(0, order.pop(i))
             return
@@ -635,13 +638,22 @@ def _header(res: dict, cmd: str) -> str:
               f"#   worst spectral radius of the linearised loop {c.worst:.6f} at {c.where[0]}"
               f", model_scale {c.where[1]:g} (as shipped: {b.worst:.6f} at {b.where[0]}, "
               f"model_scale {b.where[1]:g})",
-              "#   radius ρ and margin 1 − ρ per pose and controller model_scale:"]
+              "#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) "
+              "per pose and controller model_scale:"]
     for p, y in st.poses:
-        cells = "  ".join(f"m={s:g}: {c.radii[(p, s)]:.6f} ({1 - c.radii[(p, s)]:+.2e})"
-                          for s in st.scales)
+        cells = "  ".join(f"m={s:g}: {cell(c, (p, s))}" for s in st.scales)
         ys = ", ".join(f"{v:.4g}" for v in y)
         lines.append(f"#     {p:<8} y=[{ys}]  {cells}")
     return "\n".join(lines) + "\n"
+
+
+def cell(c: Candidate, key: tuple) -> str:
+    """in: a candidate, a (pose, model scale).  out: "0.948129 ±2.1e-06 stable" — the radius,
+    its first-order uncertainty (∞ when the eigenvalues are too ill-conditioned for one) and
+    the certificate's verdict (docs/theory.md §14)."""
+    err = c.errors.get(key, math.inf)
+    pm = f"±{err:.1e}" if math.isfinite(err) else "±inf"
+    return f"{c.radii[key]:.6f} {pm} {c.verdicts.get(key, 'undecided')}"
 
 
 def at_edge(st: Setup, c: Candidate) -> list[str]:
