@@ -3,6 +3,7 @@
 import argparse
 import json
 import math
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -217,10 +218,24 @@ def _golden(args: argparse.Namespace) -> int:
 
     if args.decimate < 1:
         raise UserError(f"--decimate: must be ≥ 1 (keep every N-th tick), got {args.decimate}")
-    for sc, doc in service.golden(args.scenarios, args.out, args.decimate):
+    if args.workers < 1:
+        raise UserError(f"--workers: must be ≥ 1, got {args.workers}")
+    t0 = time.perf_counter()
+    for sc, doc, tol in service.golden(args.scenarios, args.out, args.decimate,
+                                       not args.no_tolerance, args.workers):
         print(f"{args.out}/{sc.name}/: " + ", ".join(
-            f"{v} ({m['status']})" for v, m in doc["variants"].items()))
+            f"{v} ({m['status']}{_horizon(tol, v)})" for v, m in doc["variants"].items()),
+            flush=True)
+    print(f"{len(args.scenarios)} scenario(s) in {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _horizon(tol: dict | None, v: str) -> str:
+    """out: ', comparable to 1.2 s' when the variant's tolerance horizon ends early."""
+    if tol is None:
+        return ""
+    e = tol["variants"][v]
+    return "" if e["horizon_reason"] == "end" else f", comparable to {e['horizon_s']:.3g} s"
 
 
 def add_golden(sub: argparse._SubParsersAction) -> None:
@@ -229,6 +244,10 @@ def add_golden(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="logs/golden",
                    help="folder (default logs/golden; the regression set is --out tests/golden)")
     p.add_argument("--decimate", type=int, default=10, help="keep every N-th tick (default 10)")
+    p.add_argument("--no-tolerance", action="store_true",
+                   help="skip tolerance.json (the perturbed reruns that measure round-off)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="processes for the perturbed reruns (default 2)")
     p.set_defaults(func=_golden)
 
 

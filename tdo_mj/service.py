@@ -11,6 +11,7 @@ and prints; a script or notebook calls them the same way::
 import platform
 import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import mujoco
@@ -211,12 +212,27 @@ def compare(out: str | Path = "logs/compare", quick: bool = False,
         return C.build(Path(out), cfg, progress)
 
 
-def golden(paths: list[str | Path], out: str | Path, decimate: int) -> list[tuple]:
-    """in: scenario paths, a folder, keep every decimate-th tick.  out: [(scenario, metrics
-    document)] — decimated MCAP golden traces written to ``out/<name>/``."""
-    res = []
-    for p in paths:
-        sc, _, doc = run_scenario(p, out, progress=False, rrd=False, pose_rate=0.0,
-                                  decimate=decimate)
-        res.append((sc, doc))
-    return res
+def golden(paths: list[str | Path], out: str | Path, decimate: int, tolerance: bool = True,
+           workers: int = 2) -> Iterator[tuple]:
+    """in: scenario paths, a folder, keep every decimate-th tick, whether to measure the
+    tolerance, processes for its reruns.  out: yields (scenario, metrics document, tolerance
+    document or None) as each is written — decimated MCAP golden traces in ``out/<name>/``
+    and, with ``tolerance``, ``tolerance.json`` beside them (:mod:`tdo_mj.record.golden`:
+    this machine's fingerprint, each variant's envelope from perturbed reruns, its horizon
+    and divergence window). The reruns of every scenario share one pool of ``workers``
+    processes and start as soon as that scenario's golden run is written."""
+    from tdo_mj.record import golden as G
+
+    with G.Reruns(workers if tolerance else 1) as rr:
+        pending = []
+        for p in paths:
+            sc, traces, doc = run_scenario(p, out, progress=False, rrd=False, pose_rate=0.0,
+                                           decimate=decimate)
+            pending.append((sc, doc, rr.submit(p, traces, decimate) if tolerance else None))
+        for sc, doc, result in pending:
+            tol = None if result is None else result()
+            if tol is not None:
+                G.write_tolerance(Path(out) / sc.name, tol)
+            else:  # a stale one would describe other traces
+                (Path(out) / sc.name / G.TOLERANCE_FILE).unlink(missing_ok=True)
+            yield sc, doc, tol

@@ -51,3 +51,14 @@ def short_scenario(path: Path, tmp_path: Path, duration: float = 0.3, **over) ->
     p = tmp_path / path.name
     p.write_text(yaml.safe_dump(d, allow_unicode=True))
     return p
+
+
+GOLDEN_STRENGTHS: list[str] = []  # "scenario: strength (why)", filled by test_golden
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """Say which strength each golden comparison used (bit-identical or tolerance)."""
+    if GOLDEN_STRENGTHS:
+        terminalreporter.section("golden comparisons")
+        for line in GOLDEN_STRENGTHS:
+            terminalreporter.write_line(line)

@@ -1,0 +1,314 @@
+"""The drift table (docs/reproduction/DRIFT.md): how far every shipped scenario's variants move
+when the same code runs on other numerics — another OpenBLAS kernel, numpy's SIMD loops
+masked, another MuJoCo — and how that compares with the golden tolerance (docs/theory.md §15).
+
+    python -m tdo_mj.reproduce.drift [--out docs/reproduction/DRIFT.md] [--golden tests/golden]
+
+Each environment runs every shipped scenario in a fresh process (``--worker``), full rate;
+each is compared with this machine's run (the base, also what tests/golden was made from):
+the largest relative difference ``|a − b| / max|b|-so-far`` over all signal columns on the
+ticks both have, the first time it exceeds 1e-12, 1e-9 and 1e-6, the shift of the divergence
+time, and against ``tests/golden/<scenario>/tolerance.json`` on the golden's ticks up to the
+horizon: the multiple of the measured envelope (``|a − g| / (envelope + FLOOR·scale +
+ATOL)``; FACTOR must exceed every one) and the verdict of the tolerance comparison. Ends with
+one JSON line. The MuJoCo environments need their venvs (``/tmp/venv-mj401``, ``…410``:
+``python3 -m venv /tmp/venv-mj401 && /tmp/venv-mj401/bin/pip install -e . mujoco==4.0.1``);
+one that is missing or crashes is reported as such.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tdo_mj import provenance
+from tdo_mj.paths import ROOT
+from tdo_mj.record import golden as G
+from tdo_mj.record.layout import GROUPS
+from tdo_mj.trace import Trace
+
+THRESHOLDS = (1e-12, 1e-9, 1e-6)
+# (name, python interpreter or None for this one, environment variables added)
+ENVIRONMENTS = (
+    ("rerun", None, {}),
+    ("OPENBLAS_CORETYPE=SkylakeX", None, {"OPENBLAS_CORETYPE": "SkylakeX"}),
+    ("OPENBLAS_CORETYPE=Sandybridge", None, {"OPENBLAS_CORETYPE": "Sandybridge"}),
+    ("OPENBLAS_CORETYPE=Nehalem", None, {"OPENBLAS_CORETYPE": "Nehalem"}),
+    ("NPY_DISABLE_CPU_FEATURES=X86_V3", None, {"NPY_DISABLE_CPU_FEATURES": "X86_V3"}),
+    ("MuJoCo 4.0.1", "/tmp/venv-mj401/bin/python", {}),
+    ("MuJoCo 4.1.0", "/tmp/venv-mj410/bin/python", {}),
+)
+
+
+# ---- the worker: one environment's runs ---------------------------------------------------
+
+def worker(out: Path, paths: list[Path]) -> None:
+    """in: an .npz to write, scenario files.  out: every variant's full trace (each group's
+    rows, status, divergence time, period, kind) and this process's fingerprint in ``out``."""
+    from tdo_mj import runner, scenario
+
+    arrays, meta = {}, {"fingerprint": provenance.fingerprint(), "runs": {}}
+    for p in paths:
+        sc = scenario.load(p)
+        for v, tr in runner.run(sc).items():
+            n = tr.n_written
+            for g in GROUPS:
+                if getattr(tr, g) is not None:
+                    arrays[f"{sc.name}/{v}/{g}"] = np.asarray(getattr(tr, g)[:n])
+            meta["runs"].setdefault(sc.name, {})[v] = {
+                "n": n, "status": tr.status, "diverged_at": tr.diverged_at,
+                "L": sc.L, "kind": sc.kind}
+    np.savez_compressed(out, meta=np.array(json.dumps(meta)), **arrays)
+
+
+def load_run(path: Path) -> tuple[dict, dict[str, dict[str, Trace]]]:
+    """in: a worker's .npz.  out: (its fingerprint, {scenario: {variant: Trace}})."""
+    z = np.load(path)
+    meta = json.loads(str(z["meta"]))
+    runs: dict[str, dict[str, Trace]] = {}
+    for s, variants in meta["runs"].items():
+        for v, m in variants.items():
+            g = {k: z[f"{s}/{v}/{k}"] for k in GROUPS if f"{s}/{v}/{k}" in z}
+            tr = Trace(variant=v, t=np.arange(m["n"]) * m["L"], n_written=m["n"],
+                       status=m["status"], diverged=m["status"] == "diverged",
+                       diverged_at=m["diverged_at"], meta={"L": m["L"], "kind": m["kind"]},
+                       **{k: g.get(k) for k in ("x", "y_true", "y_meas", "z_hat", "d_hat",
+                                                "u", "y_d")},
+                       z_true=g.get("z_true"), d_true=g.get("d_true"))
+            runs.setdefault(s, {})[v] = tr
+    return meta["fingerprint"], runs
+
+
+def launch(name: str, python: str | None, extra: dict, out: Path) -> subprocess.Popen | str:
+    """out: the worker process of one environment, or why it cannot start."""
+    exe = python or sys.executable
+    if not Path(exe).exists():
+        return f"not installed ({exe})"
+    env = {**os.environ, **extra, "PYTHONPATH": str(ROOT)}
+    return subprocess.Popen([exe, "-m", "tdo_mj.reproduce.drift", "--worker", str(out)],
+                            env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def run_all(folder: Path, parallel: int = 2) -> dict[str, Path | str]:
+    """in: a scratch folder, workers at once.  out: {environment: its .npz, or why none}
+    — the base run ("base", this interpreter as it is) and every :data:`ENVIRONMENTS`."""
+    todo = [("base", None, {}), *ENVIRONMENTS]
+    done: dict[str, Path | str] = {}
+    running: list[tuple[str, subprocess.Popen, Path]] = []
+    while todo or running:
+        while todo and len(running) < parallel:
+            name, py, extra = todo.pop(0)
+            out = folder / f"{len(done) + len(running)}.npz"
+            p = launch(name, py, extra, out)
+            if isinstance(p, str):
+                done[name] = p
+            else:
+                running.append((name, p, out))
+        name, p, out = running.pop(0)
+        _, err = p.communicate()
+        done[name] = out if p.returncode == 0 else _crash(p.returncode, err)
+    return done
+
+
+def _crash(rc: int, err: str) -> str:
+    import signal
+
+    if rc < 0:
+        return f"crashed ({signal.Signals(-rc).name})"
+    last = (err or "").strip().splitlines()[-1:] or [""]
+    return f"failed (exit {rc}: {last[0][:80]})"
+
+
+# ---- the comparison -----------------------------------------------------------------------
+
+def drift(a: Trace, b: Trace) -> dict:
+    """in: a run and the base run of one variant.  out: {"max_rel", "first" {threshold: t or
+    None}, "ddiv" (divergence-time shift or None), "bit_identical"} on the ticks both have."""
+    n = min(a.n_written, b.n_written)
+    rel = np.zeros(n)
+    same = a.n_written == b.n_written and a.status == b.status
+    for g in GROUPS:
+        A, B = getattr(a, g), getattr(b, g)
+        if A is None or B is None:
+            continue
+        A, B = A[:n].reshape(n, -1), B[:n].reshape(n, -1)
+        gap = G._gap(A, B)
+        same &= not gap.any()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(gap == 0, 0.0, gap / G.running_scale(B))
+        rel = np.maximum(rel, r.max(axis=1, initial=0.0))
+    L = float(b.meta["L"])
+    first = {f"{th:g}": _first_over(rel, th, L) for th in THRESHOLDS}
+    ddiv = (a.diverged_at - b.diverged_at) if a.diverged and b.diverged else None
+    return {"max_rel": float(rel.max(initial=0.0)), "first": first, "ddiv": ddiv,
+            "bit_identical": bool(same), "status": a.status}
+
+
+def _first_over(rel: np.ndarray, th: float, L: float) -> float | None:
+    i = np.nonzero(rel > th)[0]
+    return round(float(i[0] * L), 9) if len(i) else None
+
+
+def against_tolerance(a: Trace, golden_tr: Trace, tol: dict, doc: dict) -> dict:
+    """in: a run, the golden trace (decimated), its tolerance entry and document.  out:
+    {"multiple": max |a − g| / (envelope + FLOOR·scale + ATOL) up to the horizon,
+    "ratio": the same over the full bound (FACTOR applied; ≤ 1 passes), "ok": the verdict of
+    :func:`tdo_mj.record.golden.within`, "why": its first difference}."""
+    L = float(golden_tr.meta["L"])
+    ke = np.rint(golden_tr.t[: golden_tr.n_written] / L).astype(np.int64)
+    sel = np.nonzero((ke <= tol["horizon_tick"]) & (ke < a.n_written))[0]
+    k = ke[sel]
+    mult = ratio = 0.0
+    unit = {**doc, "factor": 1.0}
+    for g in tol["envelope"]:
+        A, E = getattr(a, g), getattr(golden_tr, g)
+        if A is None or E is None or not len(k):
+            continue
+        A, E = A[k].reshape(len(k), -1), E[sel].reshape(len(k), -1)
+        gap = G._gap(A, E)
+        kind = golden_tr.meta["kind"]
+        mult = max(mult, float((gap / G.bound(tol, unit, g, kind, k, E)).max(initial=0)))
+        ratio = max(ratio, float((gap / G.bound(tol, doc, g, kind, k, E)).max(initial=0)))
+    diffs = G.within(a, golden_tr, tol, doc)
+    return {"multiple": mult, "ratio": ratio, "ok": not diffs,
+            "why": str(diffs[0]) if diffs else ""}
+
+
+def compare_env(run: dict, base: dict, golden_dir: Path) -> dict:
+    """in: one environment's runs and the base runs ({scenario: {variant: Trace}}), the
+    golden folder.  out: {scenario: {variant: drift(...) | against_tolerance(...)}}."""
+    from tdo_mj.record import load
+
+    out = {}
+    for s in sorted(base):
+        try:
+            doc = G.read_tolerance(golden_dir / s)
+            gold = load(golden_dir / s)
+        except G.GoldenUnavailableError:
+            doc, gold = None, {}
+        out[s] = {}
+        for v, b in base[s].items():
+            row = drift(run[s][v], b)
+            if doc is not None and v in gold and v in doc["variants"]:
+                row |= against_tolerance(run[s][v], gold[v], doc["variants"][v], doc)
+            out[s][v] = row
+    return out
+
+
+# ---- the table ----------------------------------------------------------------------------
+
+def summary(name: str, res: dict | str, fp: dict | None, base_fp: dict) -> dict:
+    """out: one environment's line of the summary: runnable, what differs in its
+    fingerprint, variants bit-identical, the largest drift, envelope multiple and bound ratio,
+    whether every variant passes the tolerance comparison."""
+    if isinstance(res, str):
+        return {"environment": name, "runnable": False, "why": res}
+    rows = [r for s in res.values() for r in s.values()]
+    return {"environment": name, "runnable": True,
+            "differs": provenance.differences(base_fp, fp or {}),
+            "bit_identical": sum(r["bit_identical"] for r in rows), "variants": len(rows),
+            "max_rel": max(r["max_rel"] for r in rows),
+            "max_multiple": max((r.get("multiple", 0.0) for r in rows), default=0.0),
+            "max_ratio": max((r.get("ratio", 0.0) for r in rows), default=0.0),
+            "pass": all(r.get("ok", False) for r in rows)}
+
+
+def _t(x: float | None) -> str:
+    return "—" if x is None else f"{x:.3f}"
+
+
+def _g(x: float) -> str:
+    return "0" if x == 0 else f"{x:.1e}"
+
+
+def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
+             wall: float) -> str:
+    """out: DRIFT.md — the machine, the command, the summary, one table per environment."""
+    fp = "\n".join(f"| {k} | {v} |" for k, v in base_fp.items())
+    lines = ["# Drift between numerics (generated)", "",
+             f"Made by `{command}` in {wall:.0f} s on this machine (the base run; "
+             "`tests/golden` was written here too):", "", "| field | value |", "|---|---|",
+             fp, "",
+             "Each environment reruns every shipped scenario in a fresh process; its traces "
+             "are compared with the base run's on every tick both have (max relative "
+             "difference `|a − b| / max|b| so far` over all signal columns, the first time it "
+             "exceeds 1e-12, 1e-9, 1e-6) and with the golden tolerance "
+             "(`tests/golden/<scenario>/tolerance.json`, docs/theory.md §15) on the golden's "
+             f"ticks up to each variant's horizon: the *multiple* of the measured envelope "
+             f"(`|a − g| / (envelope + {G.FLOOR:g}·scale + {G.ATOL:g})`) — the factor "
+             f"(FACTOR = {G.FACTOR:g}) must exceed every one — and the verdict of the "
+             "tolerance comparison (values up to the horizon, then status and divergence "
+             "time).", "", "## Summary", "",
+             "| environment | differs from the base | bit-identical | max rel | max multiple "
+             "| max ratio to bound | tolerance verdict |", "|---|---|---|---|---|---|---|"]
+    for s in sums:
+        if not s["runnable"]:
+            lines.append(f"| {s['environment']} | {s['why']} | — | — | — | — | — |")
+            continue
+        lines.append(f"| {s['environment']} | {'; '.join(s['differs']) or '(nothing)'} | "
+                     f"{s['bit_identical']}/{s['variants']} | {_g(s['max_rel'])} | "
+                     f"{s['max_multiple']:.2g} | {s['max_ratio']:.2g} | "
+                     f"{'pass' if s['pass'] else 'FAIL'} |")
+    for name, res in results.items():
+        if isinstance(res, str):
+            continue
+        lines += ["", f"## {name}", "", "| scenario / variant | status | max rel | > 1e-12 "
+                  "| > 1e-9 | > 1e-6 | Δt div (s) | multiple | verdict |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for s, vs in res.items():
+            for v, r in vs.items():
+                f = r["first"]
+                dd = "—" if r["ddiv"] is None else f"{r['ddiv']:+.3f}"
+                verdict = ("pass" if r.get("ok") else f"FAIL: {r.get('why', 'no golden')}"
+                           [:90])
+                lines.append(f"| {s} / {v} | {r['status']} | {_g(r['max_rel'])} | "
+                             f"{_t(f['1e-12'])} | {_t(f['1e-09'])} | {_t(f['1e-06'])} | {dd} | "
+                             f"{r.get('multiple', 0):.2g} | {verdict} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """in: command-line arguments.  out: 0 — DRIFT.md written, the table's JSON line
+    printed; ``--worker OUT`` runs one environment's scenarios instead."""
+    ap = argparse.ArgumentParser(prog="python -m tdo_mj.reproduce.drift")
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    ap.add_argument("--out", default=str(ROOT / "docs" / "reproduction" / "DRIFT.md"))
+    ap.add_argument("--golden", default=str(ROOT / "tests" / "golden"))
+    ap.add_argument("--parallel", type=int, default=2, help="environments at once")
+    args = ap.parse_args(argv)
+    shipped = sorted((ROOT / "scenarios").glob("*.yaml"))
+    if args.worker:
+        worker(Path(args.worker), shipped)
+        return 0
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="tdo_mj-drift-") as tmp:
+        files = run_all(Path(tmp), args.parallel)
+        base_fp, base = load_run(files.pop("base"))
+        results, sums = {}, []
+        for name, f in files.items():
+            fp, run = (None, f) if isinstance(f, str) else load_run(f)
+            results[name] = run if isinstance(run, str) else compare_env(run, base,
+                                                                         Path(args.golden))
+            sums.append(summary(name, results[name], fp, base_fp))
+    wall = time.perf_counter() - t0
+    cmd = "python -m tdo_mj.reproduce.drift"
+    Path(args.out).write_text(markdown(sums, results, base_fp, cmd, wall), encoding="utf-8")
+    for s in sums:
+        print(f"{s['environment']:<34} " + (s["why"] if not s["runnable"] else
+              f"bit-identical {s['bit_identical']}/{s['variants']}, max rel "
+              f"{_g(s['max_rel'])}, max multiple {s['max_multiple']:.2g}, "
+              f"{'pass' if s['pass'] else 'FAIL'}"))
+    print(json.dumps({"factor": G.FACTOR, "wall_s": round(wall, 1),
+                      "environments": {s["environment"]: s for s in sums}}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
