@@ -32,13 +32,15 @@ from tdo_mj.trace import Trace
 FORMAT = "tdo_mj.golden-tolerance/1"
 TOLERANCE_FILE = "tolerance.json"
 EPS = 2.0**-52  # one unit of round-off relative to 1
-# the reruns behind an envelope: (kind, k). "x0": every component of x(0) times (1 + k·EPS)
-# (a zero stays zero: an exact start is exact on every machine, and a zero angle sits on a
-# resolver's count boundary, which −0 + round-off would cross at t = 0). "jitter": at every
-# tick, each component of the observer's z_hat and of the torque u times (1 + s·EPS),
-# s ∈ {−1, 0, 1} drawn from a generator seeded k — a different rounding of the observer's
-# and the controller's products at every tick, as another BLAS kernel or SIMD loop makes.
-PERTURBATIONS = (("x0", 1), ("x0", -2), ("jitter", 1), ("jitter", 2))
+# The reruns behind an envelope: (kind, seed). "jitter": from tick 1 on, each component of the
+# observer's z_hat (before the controller reads it) and of the torque u times (1 + s·EPS),
+# s ∈ {−1, 0, 1} drawn from a generator seeded with the seed — the rounding of the
+# observer's and the controller's products changed at every tick, as another BLAS kernel or
+# SIMD loop changes it. Tick 0 is left alone: x(0) and the observer's reset from y(0) are
+# exact on every machine. ("x0", k), x(0) times (1 + k·EPS), is available but not used: at
+# the arm's start (link 2 at π/2, where cos is ~6e-17) one unit of round-off in x(0) changes
+# u(0) twelvefold, which no kernel does (every OpenBLAS core type gives u(0) bit for bit).
+PERTURBATIONS = (("jitter", 1), ("jitter", 2), ("jitter", 3), ("jitter", 4))
 FACTOR = 10.0  # tolerance = FACTOR × the measured envelope (chosen from docs/reproduction/DRIFT.md)
 FLOOR = 1e-12  # plus FLOOR × the column's running scale max|golden| so far
 ATOL = 1e-15  # plus this absolute floor (a column that is exactly zero so far)
@@ -175,19 +177,25 @@ def variant_tolerance(golden_tr: Trace, reruns: list[Trace], decimate: int) -> d
 # ---- the reruns ---------------------------------------------------------------------------
 
 class _Jitter:
-    """A controller whose inputs and output are rounded differently: before each call every
-    component of the observer's z_hat, after it every torque, times (1 + s·EPS)."""
+    """A controller whose inputs and output are rounded differently: from the second call
+    on, before each call every component of the observer's z_hat, after it every torque,
+    times (1 + s·EPS)."""
 
     def __init__(self, inner, seed: int):
         self.inner, self.rng = inner, np.random.Generator(np.random.PCG64(seed))
+        self.k = 0
 
     def __getattr__(self, name: str):
         return getattr(self.inner, name)
 
     def reset(self) -> None:
         self.inner.reset()
+        self.k = 0
 
     def __call__(self, obs, yd: np.ndarray, y: np.ndarray) -> np.ndarray:
+        self.k += 1
+        if self.k == 1:  # tick 0: exact everywhere
+            return self.inner(obs, yd, y)
         z = obs.z_hat
         z *= 1.0 + EPS * self.rng.integers(-1, 2, z.shape)
         u = self.inner(obs, yd, y)
@@ -318,9 +326,13 @@ def tolerances(path: str | Path, traces: dict[str, Trace], decimate: int,
 
 
 def write_tolerance(folder: str | Path, doc: dict) -> Path:
-    """in: a golden folder, a :func:`tolerances` document.  out: the file written."""
+    """in: a golden folder, a :func:`tolerances` document.  out: the file written (the
+    header indented, one line per variant)."""
     p = Path(folder) / TOLERANCE_FILE
-    p.write_text(json.dumps(doc, indent=1, sort_keys=False) + "\n", encoding="utf-8")
+    head = json.dumps({k: v for k, v in doc.items() if k != "variants"}, indent=1)
+    rows = ",\n".join(f"  {json.dumps(v)}: {json.dumps(e, separators=(',', ':'))}"
+                      for v, e in doc["variants"].items())
+    p.write_text(f'{head[:-2]},\n "variants": {{\n{rows}\n }}\n}}\n', encoding="utf-8")
     return p
 
 

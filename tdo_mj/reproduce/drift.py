@@ -53,7 +53,8 @@ def worker(out: Path, paths: list[Path]) -> None:
     rows, status, divergence time, period, kind) and this process's fingerprint in ``out``."""
     from tdo_mj import runner, scenario
 
-    arrays, meta = {}, {"fingerprint": provenance.fingerprint(), "runs": {}}
+    arrays = {f"probe/{k}": v for k, v in probes().items()}
+    meta = {"fingerprint": provenance.fingerprint(), "runs": {}}
     for p in paths:
         sc = scenario.load(p)
         for v, tr in runner.run(sc).items():
@@ -67,10 +68,56 @@ def worker(out: Path, paths: list[Path]) -> None:
     np.savez_compressed(out, meta=np.array(json.dumps(meta)), **arrays)
 
 
+def probes() -> dict[str, np.ndarray]:
+    """out: {name: result} of the computations a make of CPU or a version may change, each
+    on fixed inputs: numpy ``@`` on the small matrices of the loop (OpenBLAS kernels),
+    numpy's dispatched SIMD loops (sin, cos, exp, log, sqrt, tanh, arctan2, sum), and
+    1000 MuJoCo steps of the flexible arm from the paper's state under a fixed torque."""
+    import mujoco
+
+    rng = np.random.Generator(np.random.PCG64(7))
+    out = {}
+    for n in (2, 3, 4, 6, 8):
+        A, B, v = rng.standard_normal((n, n)), rng.standard_normal((n, n)), rng.standard_normal(n)
+        X = rng.standard_normal((5, n))
+        out[f"matmul {n}x{n}"] = np.concatenate([(A @ B).ravel(), A @ v, (X @ A.T).ravel(),
+                                                 (np.stack([A, B]) @ v[:, None]).ravel()])
+    x = rng.uniform(0.1, 3.0, 4096)
+    for name, f in (("sin", np.sin), ("cos", np.cos), ("exp", np.exp), ("log", np.log),
+                    ("sqrt", np.sqrt), ("tanh", np.tanh)):
+        out[f"ufunc {name}"] = f(x)
+    out["ufunc arctan2"] = np.arctan2(x, x[::-1])
+    out["reduce sum"] = np.array([x.sum(), x[:37].sum(), (x * x[::-1]).sum()])
+    m = mujoco.MjModel.from_xml_path(str(ROOT / "assets" / "flexarm.xml"))
+    d = mujoco.MjData(m)
+    d.qpos[:] = 0.3
+    d.ctrl[:] = 0.3
+    for _ in range(1000):
+        mujoco.mj_step(m, d)
+    out["mujoco mj_step ×1000"] = np.concatenate([d.qpos, d.qvel])
+    return out
+
+
+def probe_diff(a: dict, b: dict) -> dict[str, str]:
+    """out: {probe: "equal" or "n of m differ, max rel x"} between two :func:`probes`."""
+    res = {}
+    for k in b:
+        if k not in a:
+            res[k] = "missing"
+            continue
+        d = np.abs(a[k] - b[k])
+        n = int((a[k] != b[k]).sum())
+        rel = float((d / np.maximum(np.abs(b[k]), 1e-300)).max(initial=0))
+        res[k] = "equal" if n == 0 else f"{n}/{a[k].size} differ, max rel {rel:.1e}"
+    return res
+
+
 def load_run(path: Path) -> tuple[dict, dict[str, dict[str, Trace]]]:
     """in: a worker's .npz.  out: (its fingerprint, {scenario: {variant: Trace}})."""
     z = np.load(path)
     meta = json.loads(str(z["meta"]))
+    meta["fingerprint"] = {**meta["fingerprint"], "_probes": {
+        k[6:]: z[k] for k in z.files if k.startswith("probe/")}}
     runs: dict[str, dict[str, Trace]] = {}
     for s, variants in meta["runs"].items():
         for v, m in variants.items():
@@ -97,24 +144,34 @@ def launch(name: str, python: str | None, extra: dict, out: Path) -> subprocess.
 
 
 def run_all(folder: Path, parallel: int = 2) -> dict[str, Path | str]:
-    """in: a scratch folder, workers at once.  out: {environment: its .npz, or why none}
-    — the base run ("base", this interpreter as it is) and every :data:`ENVIRONMENTS`."""
+    """in: a folder for the runs (an environment's .npz already there is reused), workers
+    at once.  out: {environment: its .npz, or why none} — the base run ("base", this
+    interpreter as it is) and every :data:`ENVIRONMENTS`."""
     todo = [("base", None, {}), *ENVIRONMENTS]
     done: dict[str, Path | str] = {}
     running: list[tuple[str, subprocess.Popen, Path]] = []
     while todo or running:
         while todo and len(running) < parallel:
             name, py, extra = todo.pop(0)
-            out = folder / f"{len(done) + len(running)}.npz"
+            out = folder / f"{_slug(name)}.npz"
+            if out.exists():
+                done[name] = out
+                continue
             p = launch(name, py, extra, out)
             if isinstance(p, str):
                 done[name] = p
             else:
                 running.append((name, p, out))
+        if not running:
+            continue
         name, p, out = running.pop(0)
         _, err = p.communicate()
         done[name] = out if p.returncode == 0 else _crash(p.returncode, err)
     return done
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name)
 
 
 def _crash(rc: int, err: str) -> str:
@@ -217,7 +274,8 @@ def summary(name: str, res: dict | str, fp: dict | None, base_fp: dict) -> dict:
             "max_rel": max(r["max_rel"] for r in rows),
             "max_multiple": max((r.get("multiple", 0.0) for r in rows), default=0.0),
             "max_ratio": max((r.get("ratio", 0.0) for r in rows), default=0.0),
-            "pass": all(r.get("ok", False) for r in rows)}
+            "pass": all(r.get("ok", False) for r in rows),
+            "probes": probe_diff((fp or {}).get("_probes", {}), base_fp.get("_probes", {}))}
 
 
 def _t(x: float | None) -> str:
@@ -231,7 +289,7 @@ def _g(x: float) -> str:
 def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
              wall: float) -> str:
     """out: DRIFT.md — the machine, the command, the summary, one table per environment."""
-    fp = "\n".join(f"| {k} | {v} |" for k, v in base_fp.items())
+    fp = "\n".join(f"| {k} | {v} |" for k, v in base_fp.items() if not k.startswith("_"))
     lines = ["# Drift between numerics (generated)", "",
              f"Made by `{command}` in {wall:.0f} s on this machine (the base run; "
              "`tests/golden` was written here too):", "", "| field | value |", "|---|---|",
@@ -256,6 +314,7 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
                      f"{s['bit_identical']}/{s['variants']} | {_g(s['max_rel'])} | "
                      f"{s['max_multiple']:.2g} | {s['max_ratio']:.2g} | "
                      f"{'pass' if s['pass'] else 'FAIL'} |")
+    lines += _probe_table(sums)
     for name, res in results.items():
         if isinstance(res, str):
             continue
@@ -274,6 +333,23 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
     return "\n".join(lines) + "\n"
 
 
+def _probe_table(sums: list[dict]) -> list[str]:
+    """out: the lines of 'Which computation differs': each probe of :func:`probes` in each
+    runnable environment, equal or how far it moved from the base."""
+    ok = [s for s in sums if s["runnable"]]
+    if not ok:
+        return []
+    names = list(ok[0]["probes"])
+    out = ["", "## Which computation differs", "",
+           "The same inputs through each computation the loop relies on "
+           "(`drift.probes`), compared with the base process:", "",
+           "| computation | " + " | ".join(s["environment"] for s in ok) + " |",
+           "|---|" + "---|" * len(ok)]
+    for n in names:
+        out.append(f"| {n} | " + " | ".join(s["probes"].get(n, "—") for s in ok) + " |")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """in: command-line arguments.  out: 0 — DRIFT.md written, the table's JSON line
     printed; ``--worker OUT`` runs one environment's scenarios instead."""
@@ -282,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "docs" / "reproduction" / "DRIFT.md"))
     ap.add_argument("--golden", default=str(ROOT / "tests" / "golden"))
     ap.add_argument("--parallel", type=int, default=2, help="environments at once")
+    ap.add_argument("--runs", help="keep each environment's runs in this folder (and reuse "
+                    "those already there) instead of a temporary one")
     args = ap.parse_args(argv)
     shipped = sorted((ROOT / "scenarios").glob("*.yaml"))
     if args.worker:
@@ -289,7 +367,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="tdo_mj-drift-") as tmp:
-        files = run_all(Path(tmp), args.parallel)
+        folder = Path(args.runs or tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        files = run_all(folder, args.parallel)
         base_fp, base = load_run(files.pop("base"))
         results, sums = {}, []
         for name, f in files.items():
