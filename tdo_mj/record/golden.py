@@ -32,14 +32,15 @@ from tdo_mj.trace import Trace
 FORMAT = "tdo_mj.golden-tolerance/1"
 TOLERANCE_FILE = "tolerance.json"
 EPS = 2.0**-52  # one unit of round-off relative to 1
-# The reruns behind an envelope: (kind, seed). "jitter": from tick 1 on, each component of the
-# observer's z_hat (before the controller reads it) and of the torque u times (1 + s·EPS),
-# s ∈ {−1, 0, 1} drawn from a generator seeded with the seed — the rounding of the
-# observer's and the controller's products changed at every tick, as another BLAS kernel or
-# SIMD loop changes it. Tick 0 is left alone: x(0) and the observer's reset from y(0) are
-# exact on every machine. ("x0", k), x(0) times (1 + k·EPS), is available but not used: at
-# the arm's start (link 2 at π/2, where cos is ~6e-17) one unit of round-off in x(0) changes
-# u(0) twelvefold, which no kernel does (every OpenBLAS core type gives u(0) bit for bit).
+# The reruns behind an envelope: (kind, seed). "jitter": each measured output y(k) from tick 0
+# on, and from tick 1 on each component of the observer's z_hat (before the controller reads
+# it) and of the torque u, times (1 + s·EPS), s ∈ {−1, 0, 1} drawn from generators seeded
+# with the seed — the rounding of the observer's and the controller's products changed at
+# every tick, as another BLAS kernel or SIMD loop changes it. z_hat and u are left alone at
+# tick 0: x(0) is exact on every machine. ("x0", k), x(0) times (1 + k·EPS), is available
+# but not used: at the arm's start (link 2 at π/2, where cos is ~6e-17) one unit of
+# round-off in x(0) changes u(0) twelvefold, which no kernel does (every OpenBLAS core type
+# gives u(0) bit for bit).
 PERTURBATIONS = (("jitter", 1), ("jitter", 2), ("jitter", 3), ("jitter", 4))
 FACTOR = 10.0  # tolerance = FACTOR × the measured envelope (chosen from docs/reproduction/DRIFT.md)
 FLOOR = 1e-12  # plus FLOOR × the column's running scale max|golden| so far
@@ -203,6 +204,18 @@ class _Jitter:
         return u
 
 
+def _jittered_measure(measure, seed: int):
+    """out: the sensor's measure(y_true, k) with each measured component times (1 + s·EPS)
+    from tick 0 on (what the observer's products on y see under another rounding)."""
+    rng = np.random.Generator(np.random.PCG64([seed, 1]))
+
+    def jittered(y_true: np.ndarray, k: int) -> np.ndarray:
+        y = measure(y_true, k)
+        y *= 1.0 + EPS * rng.integers(-1, 2, y.shape)
+        return y
+    return jittered
+
+
 def run_perturbed(sc, variant_name: str, perturbation: tuple[str, int] | None) -> Trace:
     """in: a scenario, a variant's name, a perturbation from :data:`PERTURBATIONS` (None:
     none).  out: the variant's full trace, run from that start by the loop of
@@ -218,6 +231,7 @@ def run_perturbed(sc, variant_name: str, perturbation: tuple[str, int] | None) -
             parts.x0 = parts.x0 * (1.0 + k * EPS)
         elif kind == "jitter":
             parts.controller = _Jitter(parts.controller, k)
+            parts.sensor.measure = _jittered_measure(parts.sensor.measure, k)
         else:
             raise ValueError(f"unknown perturbation {kind!r}")
     loop = Loop(parts, [v.name])

@@ -6,7 +6,7 @@ masked, another MuJoCo — and how that compares with the golden tolerance (docs
 
 Each environment runs every shipped scenario in a fresh process (``--worker``), full rate;
 each is compared with this machine's run (the base, also what tests/golden was made from):
-the largest relative difference ``|a − b| / max|b|-so-far`` over all signal columns on the
+the largest relative difference ``|a − b| / (max|b| so far + ATOL)`` over all signal columns on the
 ticks both have, the first time it exceeds 1e-12, 1e-9 and 1e-6, the shift of the divergence
 time, and against ``tests/golden/<scenario>/tolerance.json`` on the golden's ticks up to the
 horizon: the multiple of the measured envelope (``|a − g| / (envelope + FLOOR·scale +
@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from tdo_mj import provenance
+from tdo_mj.jsonable import finite
 from tdo_mj.paths import ROOT
 from tdo_mj.record import golden as G
 from tdo_mj.record.layout import GROUPS
@@ -199,7 +200,7 @@ def drift(a: Trace, b: Trace) -> dict:
         gap = G._gap(A, B)
         same &= not gap.any()
         with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.where(gap == 0, 0.0, gap / G.running_scale(B))
+            r = np.where(gap == 0, 0.0, gap / (G.running_scale(B) + G.ATOL))
         rel = np.maximum(rel, r.max(axis=1, initial=0.0))
     L = float(b.meta["L"])
     first = {f"{th:g}": _first_over(rel, th, L) for th in THRESHOLDS}
@@ -296,7 +297,7 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
              fp, "",
              "Each environment reruns every shipped scenario in a fresh process; its traces "
              "are compared with the base run's on every tick both have (max relative "
-             "difference `|a − b| / max|b| so far` over all signal columns, the first time it "
+             "difference `|a − b| / (max|b| so far + 1e-15)` over all signal columns, the first time it "
              "exceeds 1e-12, 1e-9, 1e-6) and with the golden tolerance "
              "(`tests/golden/<scenario>/tolerance.json`, docs/theory.md §15) on the golden's "
              f"ticks up to each variant's horizon: the *multiple* of the measured envelope "
@@ -385,8 +386,8 @@ def main(argv: list[str] | None = None) -> int:
               f"bit-identical {s['bit_identical']}/{s['variants']}, max rel "
               f"{_g(s['max_rel'])}, max multiple {s['max_multiple']:.2g}, "
               f"{'pass' if s['pass'] else 'FAIL'}"))
-    print(json.dumps({"factor": G.FACTOR, "wall_s": round(wall, 1),
-                      "environments": {s["environment"]: s for s in sums}}))
+    print(json.dumps(finite({"factor": G.FACTOR, "wall_s": round(wall, 1),
+                             "environments": {s["environment"]: s for s in sums}})))
     return 0
 
 
