@@ -297,8 +297,8 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
              fp, "",
              "Each environment reruns every shipped scenario in a fresh process; its traces "
              "are compared with the base run's on every tick both have (max relative "
-             "difference `|a − b| / (max|b| so far + 1e-15)` over all signal columns, the first time it "
-             "exceeds 1e-12, 1e-9, 1e-6) and with the golden tolerance "
+             "difference `|a − b| / (max|b| so far + 1e-15)` over all signal columns, the "
+             "first time it exceeds 1e-12, 1e-9, 1e-6) and with the golden tolerance "
              "(`tests/golden/<scenario>/tolerance.json`, docs/theory.md §15) on the golden's "
              f"ticks up to each variant's horizon: the *multiple* of the measured envelope "
              f"(`|a − g| / (envelope + {G.FLOOR:g}·scale + {G.ATOL:g})`) — the factor "
