@@ -18,6 +18,7 @@ its divergence time.
 """
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,16 +33,22 @@ from tdo_mj.trace import Trace
 FORMAT = "tdo_mj.golden-tolerance/1"
 TOLERANCE_FILE = "tolerance.json"
 EPS = 2.0**-52  # one unit of round-off relative to 1
-# The reruns behind an envelope: (kind, seed). "jitter": each measured output y(k) from tick 0
-# on, and from tick 1 on each component of the observer's z_hat (before the controller reads
-# it) and of the torque u, times (1 + s·EPS), s ∈ {−1, 0, 1} drawn from generators seeded
-# with the seed — the rounding of the observer's and the controller's products changed at
-# every tick, as another BLAS kernel or SIMD loop changes it. z_hat and u are left alone at
-# tick 0: x(0) is exact on every machine. ("x0", k), x(0) times (1 + k·EPS), is available
-# but not used: at the arm's start (link 2 at π/2, where cos is ~6e-17) one unit of
-# round-off in x(0) changes u(0) twelvefold, which no kernel does (every OpenBLAS core type
-# gives u(0) bit for bit).
-PERTURBATIONS = (("jitter", 1), ("jitter", 2), ("jitter", 3), ("jitter", 4))
+# The reruns behind an envelope: (kind, argument).
+# - ("kernel", core): the variant unperturbed in a process with OPENBLAS_CORETYPE=core —
+#   another BLAS kernel's rounding of numpy's products, as another make of CPU has it
+#   (Nehalem: SSE, no FMA; Katmai: generic; both run on any x86-64; on this AMD EPYC the
+#   default is Haswell, FMA). Elsewhere a core type that does not apply gives a plain rerun.
+# - ("jitter", seed): each measured output y(k) from tick 0 on, and from tick 1 on each
+#   component of the observer's z_hat (before the controller reads it) and of the torque
+#   u, times (1 + s·EPS), s ∈ {−1, 0, 1} drawn from generators seeded with the seed — the
+#   rounding of the observer's and the controller's products changed at every tick.
+#   z_hat and u are left alone at tick 0: x(0) is exact on every machine.
+# - ("x0", k), x(0) times (1 + k·EPS), is available but not used: at the arm's start (link
+#   2 at π/2, where cos is ~6e-17) one unit of round-off in x(0) changes u(0) twelvefold,
+#   which no kernel does (every OpenBLAS core type gives u(0) bit for bit).
+# Sandybridge (AVX, no FMA) is left out on purpose: tests/test_golden.py checks the
+# tolerance against it, a kernel the envelope has not seen.
+PERTURBATIONS = (("kernel", "Nehalem"), ("kernel", "Katmai"), ("jitter", 1), ("jitter", 2))
 FACTOR = 10.0  # tolerance = FACTOR × the measured envelope (chosen from docs/reproduction/DRIFT.md)
 FLOOR = 1e-12  # plus FLOOR × the column's running scale max|golden| so far
 ATOL = 1e-15  # plus this absolute floor (a column that is exactly zero so far)
@@ -225,7 +232,7 @@ def run_perturbed(sc, variant_name: str, perturbation: tuple[str, int] | None) -
 
     v = next(v for v in sc.variants if v.name == variant_name)
     parts = runner.build([(sc, v)])
-    if perturbation is not None:
+    if perturbation is not None and perturbation[0] != "kernel":  # a kernel: the process's
         kind, k = perturbation
         if kind == "x0":
             parts.x0 = parts.x0 * (1.0 + k * EPS)
@@ -294,35 +301,52 @@ class Reruns:
         with Reruns(2) as rr:
             pending = rr.submit(path, traces, 20)   # returns at once
             doc = pending()                          # the tolerance document
+
+    A "kernel" rerun runs in a pool whose processes start with that OPENBLAS_CORETYPE (one
+    pool per core type, ``workers`` processes shared out); the others in a plain pool.
     """
 
     def __init__(self, workers: int = 2):
-        self.workers, self.ex = workers, None
+        self.workers, self.pools = workers, {}
 
     def __enter__(self) -> "Reruns":
-        if self.workers > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-
-            self.ex = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
         return self
 
     def __exit__(self, *exc) -> None:
-        if self.ex is not None:
-            self.ex.shutdown(cancel_futures=exc[0] is not None)
+        for ex in self.pools.values():
+            ex.shutdown(cancel_futures=exc[0] is not None)
+
+    def _pool(self, core: str | None):
+        """out: the pool whose processes run with OPENBLAS_CORETYPE=core (None: as this
+        one), started on first use."""
+        if core not in self.pools:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            n = max(1, self.workers // 2) if core else self.workers
+            old = os.environ.get("OPENBLAS_CORETYPE")
+            if core:
+                os.environ["OPENBLAS_CORETYPE"] = core  # inherited by the spawned processes
+            try:
+                ex = ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"))
+                ex.submit(int, 0).result()  # spawn them now, under this environment
+            finally:
+                if old is None:
+                    os.environ.pop("OPENBLAS_CORETYPE", None)
+                else:
+                    os.environ["OPENBLAS_CORETYPE"] = old
+            self.pools[core] = ex
+        return self.pools[core]
 
     def submit(self, path: str | Path, traces: dict[str, Trace], decimate: int):
         """in: a scenario path, its golden run's traces, the decimation.  out: a function
         returning its :func:`document` (waiting for the reruns)."""
         jobs = [(str(path), v, p) for v in traces for p in PERTURBATIONS]
-        if self.ex is None:
-            done = [_rerun_job(j) for j in jobs]
-            futures = None
-        else:
-            futures = [self.ex.submit(_rerun_job, j) for j in jobs]
+        futures = [self._pool(j[2][1] if j[2][0] == "kernel" else None).submit(_rerun_job, j)
+                   for j in jobs]
 
         def result() -> dict:
-            res = done if futures is None else [f.result() for f in futures]
+            res = [f.result() for f in futures]
             reruns: dict[str, list] = {v: [] for v in traces}
             for name, light in res:
                 reruns[name].append(light)

@@ -304,7 +304,10 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
              f"(`|a − g| / (envelope + {G.FLOOR:g}·scale + {G.ATOL:g})`) — the factor "
              f"(FACTOR = {G.FACTOR:g}) must exceed every one — and the verdict of the "
              "tolerance comparison (values up to the horizon, then status and divergence "
-             "time).", "", "## Summary", "",
+             "time). The envelope's reruns include the OpenBLAS kernels "
+             + ", ".join(p[1] for p in G.PERTURBATIONS if p[0] == "kernel")
+             + " (so those rows are covered by construction); Sandybridge is held out. "
+             "A kernel that stops with SIGILL cannot run on this CPU.", "", "## Summary", "",
              "| environment | differs from the base | bit-identical | max rel | max multiple "
              "| max ratio to bound | tolerance verdict |", "|---|---|---|---|---|---|---|"]
     for s in sums:
@@ -379,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
                                                                          Path(args.golden))
             sums.append(summary(name, results[name], fp, base_fp))
     wall = time.perf_counter() - t0
-    cmd = "python -m tdo_mj.reproduce.drift"
+    cmd = "python -m tdo_mj.reproduce.drift" + (f" --runs {args.runs}" if args.runs else "")
     Path(args.out).write_text(markdown(sums, results, base_fp, cmd, wall), encoding="utf-8")
     for s in sums:
         print(f"{s['environment']:<34} " + (s["why"] if not s["runnable"] else
