@@ -206,7 +206,15 @@ def drift(a: Trace, b: Trace) -> dict:
     first = {f"{th:g}": _first_over(rel, th, L) for th in THRESHOLDS}
     ddiv = (a.diverged_at - b.diverged_at) if a.diverged and b.diverged else None
     return {"max_rel": float(rel.max(initial=0.0)), "first": first, "ddiv": ddiv,
-            "bit_identical": bool(same), "status": a.status}
+            "bit_identical": bool(same), "status": a.status, "flip": _first_flip(a, b, n, L)}
+
+
+def _first_flip(a: Trace, b: Trace, n: int, L: float) -> float | None:
+    """out: the first time the measured outputs differ by more than round-off (a resolver
+    count flipped, or the noise path moved), None if never on the ticks both have."""
+    d = G._gap(a.y_meas[:n].reshape(n, -1), b.y_meas[:n].reshape(n, -1))
+    i = np.nonzero((d > 1e-9).any(axis=1))[0]
+    return round(float(i[0] * L), 9) if len(i) else None
 
 
 def _first_over(rel: np.ndarray, th: float, L: float) -> float | None:
@@ -235,7 +243,7 @@ def against_tolerance(a: Trace, golden_tr: Trace, tol: dict, doc: dict) -> dict:
         mult = max(mult, float((gap / G.bound(tol, unit, g, kind, k, E)).max(initial=0)))
         ratio = max(ratio, float((gap / G.bound(tol, doc, g, kind, k, E)).max(initial=0)))
     diffs = G.within(a, golden_tr, tol, doc)
-    return {"multiple": mult, "ratio": ratio, "ok": not diffs,
+    return {"multiple": mult, "ratio": ratio, "ok": not diffs, "horizon": tol["horizon_s"],
             "why": str(diffs[0]) if diffs else ""}
 
 
@@ -273,6 +281,9 @@ def summary(name: str, res: dict | str, fp: dict | None, base_fp: dict) -> dict:
             "differs": provenance.differences(base_fp, fp or {}),
             "bit_identical": sum(r["bit_identical"] for r in rows), "variants": len(rows),
             "max_rel": max(r["max_rel"] for r in rows),
+            "count_flips": sum(r["flip"] is not None for r in rows),
+            "flips_inside_horizon": sum(r["flip"] is not None and r.get("horizon") is not None
+                                        and r["flip"] <= r["horizon"] for r in rows),
             "max_multiple": max((r.get("multiple", 0.0) for r in rows), default=0.0),
             "max_ratio": max((r.get("ratio", 0.0) for r in rows), default=0.0),
             "pass": all(r.get("ok", False) for r in rows),
@@ -307,15 +318,19 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
              "time). The envelope's reruns include the OpenBLAS kernels "
              + ", ".join(p[1] for p in G.PERTURBATIONS if p[0] == "kernel")
              + " (so those rows are covered by construction); Sandybridge is held out. "
-             "A kernel that stops with SIGILL cannot run on this CPU.", "", "## Summary", "",
-             "| environment | differs from the base | bit-identical | max rel | max multiple "
-             "| max ratio to bound | tolerance verdict |", "|---|---|---|---|---|---|---|"]
+             "A kernel that stops with SIGILL cannot run on this CPU. *count flip*: the "
+             "first time the measured outputs differ (a resolver count flipped); inside the "
+             "horizon the envelope must hold it.", "", "## Summary", "",
+             "| environment | differs from the base | bit-identical | max rel | count flips "
+             "(inside the horizon) | max multiple | max ratio to bound | tolerance verdict |",
+             "|---|---|---|---|---|---|---|---|"]
     for s in sums:
         if not s["runnable"]:
-            lines.append(f"| {s['environment']} | {s['why']} | — | — | — | — | — |")
+            lines.append(f"| {s['environment']} | {s['why']} | — | — | — | — | — | — |")
             continue
         lines.append(f"| {s['environment']} | {'; '.join(s['differs']) or '(nothing)'} | "
                      f"{s['bit_identical']}/{s['variants']} | {_g(s['max_rel'])} | "
+                     f"{s['count_flips']} ({s['flips_inside_horizon']}) | "
                      f"{s['max_multiple']:.2g} | {s['max_ratio']:.2g} | "
                      f"{'pass' if s['pass'] else 'FAIL'} |")
     lines += _probe_table(sums)
@@ -323,8 +338,8 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
         if isinstance(res, str):
             continue
         lines += ["", f"## {name}", "", "| scenario / variant | status | max rel | > 1e-12 "
-                  "| > 1e-9 | > 1e-6 | Δt div (s) | multiple | verdict |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "| > 1e-9 | > 1e-6 | count flip | horizon | Δt div (s) | multiple | verdict |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
         for s, vs in res.items():
             for v, r in vs.items():
                 f = r["first"]
@@ -332,7 +347,8 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
                 verdict = ("pass" if r.get("ok") else f"FAIL: {r.get('why', 'no golden')}"
                            [:90])
                 lines.append(f"| {s} / {v} | {r['status']} | {_g(r['max_rel'])} | "
-                             f"{_t(f['1e-12'])} | {_t(f['1e-09'])} | {_t(f['1e-06'])} | {dd} | "
+                             f"{_t(f['1e-12'])} | {_t(f['1e-09'])} | {_t(f['1e-06'])} | "
+                             f"{_t(r['flip'])} | {_t(r.get('horizon'))} | {dd} | "
                              f"{r.get('multiple', 0):.2g} | {verdict} |")
     return "\n".join(lines) + "\n"
 
