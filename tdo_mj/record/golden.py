@@ -487,7 +487,7 @@ def within(actual: Trace, expected: Trace, tol: dict, doc: dict) -> list[Differe
     k = ke[ie]
     ka = np.rint(actual.t[: actual.n_written] / L).astype(np.int64)
     out = []
-    reach = k <= (ka[-1] if len(ka) else -1)
+    reach = np.isin(k, ka)  # the run holds every golden tick up to the horizon
     if not reach.all():
         out.append(Difference(v, "ticks", float(k[~reach][0] * L), f"{len(ka)} ticks",
                               f"every tick up to the horizon t = {k[-1] * L:.6g} s"))
