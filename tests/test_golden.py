@@ -154,3 +154,19 @@ def test_tolerance_mode_passes_under_another_blas_kernel():
         GOLDEN_STRENGTHS.append(f"{name} under OPENBLAS_CORETYPE={core}: {strength}")
         assert strength == "tolerance", text
         assert ok, text
+
+
+def test_golden_writes_a_tolerance_its_own_run_passes_and_no_tolerance_removes_it(tmp_path):
+    from tdo_mj import service
+
+    p = short_scenario(ROOT / "scenarios" / "scara-tdc-paper.yaml", tmp_path, 0.3)
+    out = tmp_path / "golden"
+    [(sc, _, tol)] = list(service.golden([p], out, 20, workers=2))
+    assert [q for q, _ in tol["perturbations"]] == [q for q, _ in G.PERTURBATIONS]
+    assert set(tol["variants"]) == {v.name for v in sc.variants}
+    run = runner.run(scenario.load(p))
+    for strength in ("bit-identical", "tolerance"):
+        verdict = G.check(run, out / sc.name, strength)
+        assert verdict.ok and verdict.strength == strength, str(verdict)
+    list(service.golden([p], out, 20, tolerance=False))
+    assert not (out / sc.name / G.TOLERANCE_FILE).exists()
