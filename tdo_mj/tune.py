@@ -298,7 +298,7 @@ def evaluate(st: Setup, c: Candidate, order: list, bound: float, budget: Budget)
                 maps[s] = analysis.LoopMap(one, one.variants[0])
             lin = maps[s].linearise(y, label)  # ranked by the radius at the point Newton
             r, verdict = float(np.abs(lin.eigenvalues[0])), lin.verdict  # ends at, as before
-            err = lin.certificate.radius_error if lin.certificate else math.inf
+            err = math.inf if lin.radius_error is None else lin.radius_error
         except (UserError, np.linalg.LinAlgError, FloatingPointError, ValueError):
             r, verdict, err = math.inf, "failed", math.inf
         c.radii[(label, s)] = r if math.isfinite(r) else math.inf
