@@ -638,13 +638,22 @@ def _header(res: dict, cmd: str) -> str:
               f"#   worst spectral radius of the linearised loop {c.worst:.6f} at {c.where[0]}"
               f", model_scale {c.where[1]:g} (as shipped: {b.worst:.6f} at {b.where[0]}, "
               f"model_scale {b.where[1]:g})",
-              "#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) "
-              "per pose and controller model_scale:"]
+              RADII_HEAD, *radius_rows(st, c)]
+    return "\n".join(lines) + "\n"
+
+
+RADII_HEAD = ("#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per "
+              "pose and controller model_scale:")
+
+
+def radius_rows(st: Setup, c: Candidate) -> list[str]:
+    """out: one comment row per pose — its output y and, per model scale, :func:`cell`."""
+    rows = []
     for p, y in st.poses:
         cells = "  ".join(f"m={s:g}: {cell(c, (p, s))}" for s in st.scales)
         ys = ", ".join(f"{v:.4g}" for v in y)
-        lines.append(f"#     {p:<8} y=[{ys}]  {cells}")
-    return "\n".join(lines) + "\n"
+        rows.append(f"#     {p:<8} y=[{ys}]  {cells}")
+    return rows
 
 
 def cell(c: Candidate, key: tuple) -> str:

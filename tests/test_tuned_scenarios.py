@@ -1,7 +1,15 @@
 """The shipped tuned scenarios (docs/theory.md §13.3): the radii their comments state are the
 linearised loops' own — ``analyze`` and tune's scoring on the file give them back, at every
-pose and model scale — and the SCARA's tuned input-aware TDO, stable by them, tracks."""
+pose and model scale, within the uncertainty each states and with the same certified verdict
+(docs/theory.md §14) — and the SCARA's tuned input-aware TDO, stable by them, tracks.
 
+Cross-machine: a radius is compared within its stated first-order uncertainty κ·ε, where ε is
+the Jacobian's error estimate — orders of magnitude above what another BLAS kernel moves the
+Jacobian by (≤ 3e-14 relative, docs/reproduction/DRIFT.md). A radius stated with
+uncertainty ∞ (eigenvalues too ill-conditioned for a first-order bound) is not a number
+another machine reproduces: there only its verdict, ``undecided``, is compared."""
+
+import math
 import re
 
 import numpy as np
@@ -10,17 +18,19 @@ import yaml
 from conftest import ROOT
 
 from tdo_mj import runner, scenario, service
-from tdo_mj import tune as T
 from tdo_mj.reproduce import tuned
 
 TUNED = sorted((ROOT / "scenarios").glob("*-tuned.yaml"))
 BLOCK = re.compile(r"^# variant (\S+), by `")
 ROW = re.compile(r"^#\s+(start|path\d+%|target)\s+y=\[[^]]*\]\s+(.*)$")
-CELL = re.compile(r"m=([0-9.]+): ([0-9.]+)")
+CELL = re.compile(r"m=([0-9.]+): ([0-9.]+|inf) ±(\S+) (stable|unstable|undecided|no rest point"
+                  r"|failed)")
+SLACK = 1e-9  # beside the stated uncertainty: the last printed digit (%.6f) is 5e-7 at most
 
 
 def stated(path) -> dict:
-    """out: {(variant, pose, model scale): radius} from the file's comment blocks."""
+    """out: {(variant, pose, model scale): (radius, its uncertainty, verdict)} from the file's
+    comment blocks."""
     out, v = {}, None
     for line in path.read_text(encoding="utf-8").splitlines():
         if not line.startswith("#"):
@@ -28,9 +38,18 @@ def stated(path) -> dict:
         if m := BLOCK.match(line):
             v = m.group(1)
         elif (m := ROW.match(line)) and v is not None:
-            for s, r in CELL.findall(m.group(2)):
-                out[(v, m.group(1), float(s))] = float(r)
+            for s, r, e, verdict in CELL.findall(m.group(2)):
+                out[(v, m.group(1), float(s))] = (float(r), float(e), verdict)
     return out
+
+
+def assert_rescored(key, claim: tuple, radius: float, verdict: str) -> None:
+    """The radius computed now against the one stated: the same verdict, and the radius within
+    the stated uncertainty (plus the printed rounding) where that is finite."""
+    r, err, want = claim
+    assert verdict == want, (key, verdict, want)
+    if want in ("stable", "unstable", "undecided") and math.isfinite(err):
+        assert abs(radius - r) <= err + 5e-7 + SLACK, (key, radius, r, err)
 
 
 def test_every_paper_case_has_a_tuned_file():
@@ -55,9 +74,10 @@ def test_stated_radii_are_the_loops_own(path):
     claims = {(v, p): r for (v, p, s), r in stated(path).items()
               if s == m and p in ("start", "target")}  # the points analyze linearises at
     assert len(claims) >= 4  # the true-state loop and at least one estimator, at both points
-    got = {(r.variant, r.point): r.radius for r in lins}
-    for key, r in claims.items():
-        assert got[key] == pytest.approx(r, abs=2e-6), key
+    got = {(r.variant, r.point): r for r in lins}
+    for key, claim in claims.items():
+        lin = got[key]
+        assert_rescored(key, claim, float(abs(lin.eigenvalues[0])), lin.verdict)
 
 
 @pytest.mark.parametrize("path", [p for p in TUNED if "error30" not in p.stem],
@@ -69,12 +89,9 @@ def test_every_stated_radius_is_rescored(path):
     claims = stated(path)
     assert {p for _, p, _ in claims} >= {"start", "path25%", "path50%", "path75%", "target"}
     for v in sorted({v for v, _, _ in claims}):
-        st = T.setup(path, v, tuned.MODEL_SCALES, 15)
-        c = T.candidate(st, {})
-        order = [(i, s) for s in st.scales for i in range(len(st.poses))]
-        T.evaluate(st, c, order, float("inf"), T.Budget(len(order)))
+        _, c = tuned.scored(path, v)
         for (label, s), r in c.radii.items():
-            assert r == pytest.approx(claims[(v, label, s)], abs=2e-6), (v, label, s)
+            assert_rescored((v, label, s), claims[(v, label, s)], r, c.verdicts[(label, s)])
 
 
 def test_a_changed_gain_changes_the_radius(tmp_path):
@@ -90,9 +107,9 @@ def test_a_changed_gain_changes_the_radius(tmp_path):
     other = tmp_path / "other.yaml"
     other.write_text("".join(ln + "\n" for ln in text.splitlines() if ln.startswith("#"))
                      + yaml.safe_dump(d))
-    want = stated(path)[("tdo-ia", "target", 1.0)]
+    want, err, _ = stated(path)[("tdo-ia", "target", 1.0)]
     got = {(r.variant, r.point): r.radius for r in service.analyze(other)[1]}
-    assert abs(got[("tdo-ia", "target")] - want) > 1e-4
+    assert math.isfinite(err) and abs(got[("tdo-ia", "target")] - want) > max(1e-4, 10 * err)
 
 
 def test_scara_tuned_input_aware_tdo_tracks():

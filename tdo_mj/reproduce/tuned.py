@@ -7,6 +7,8 @@ that one set of gains serves a case with and without modelling error.
 machine); the search is deterministic, so the files come out the same.
 """
 
+import math
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -107,10 +109,56 @@ def twin_text(case: str) -> str:
                                         default_flow_style=None)
 
 
+BLOCK = re.compile(r"^# variant (\S+), by `")
+ROW = re.compile(r"^#\s+(start|path\d+%|target)\s+y=")
+WORST = re.compile(r"(worst spectral radius of the linearised loop )\S+ at \S+, model_scale \S+")
+
+
+def scored(path: Path, variant: str) -> tuple:
+    """in: a tuned file, one of its variants.  out: (tune's Setup, the Candidate of the
+    file's own entries) with its radius, uncertainty and verdict at every pose and model
+    scale of MODEL_SCALES — tune's own scoring (docs/theory.md §13, §14)."""
+    st = T.setup(path, variant, MODEL_SCALES, 15)
+    c = T.candidate(st, {})
+    order = [(i, s) for s in st.scales for i in range(len(st.poses))]
+    T.evaluate(st, c, order, math.inf, T.Budget(len(order)))
+    return st, c
+
+
+def rescored_text(case: str) -> str:
+    """in: a case of PLAN.  out: its tuned file's text with every stated radius, uncertainty
+    and verdict (and each variant's worst radius) computed anew for the gains the file holds
+    — for a change of the linearisation that leaves the search's picks as they are."""
+    path, out, rows = path_of(case), [], []
+    for ln in path.read_text(encoding="utf-8").splitlines(True):
+        if m := BLOCK.match(ln):
+            st, c = scored(path, m.group(1))
+            rows = T.radius_rows(st, c)
+        elif ln.startswith("#   radius ρ"):
+            ln = T.RADII_HEAD + "\n"
+        elif WORST.search(ln):
+            worst = f"{c.worst:.6f} at {c.where[0]}, model_scale {c.where[1]:g}"
+            ln = WORST.sub(lambda w, worst=worst: w.group(1) + worst, ln)
+        elif ROW.match(ln) and rows:
+            ln = rows.pop(0) + "\n"
+        elif ln.startswith("# radii computed by "):
+            from tdo_mj import provenance
+
+            ln = f"# radii computed by {provenance.made_with()}\n"
+        out.append(ln)
+    return "".join(out)
+
+
 def main(argv: list[str]) -> int:
-    """in: cases (none: all).  Writes each case's tuned file; out: the exit status."""
-    for case in argv or [*PLAN, *TWINS]:
-        print(f"wrote {make(case)}")
+    """in: ``[--rescore] [CASE …]`` (no case: all).  Writes each case's tuned file (tuned
+    anew, or with ``--rescore`` its stated radii computed anew); out: the exit status."""
+    rescore = "--rescore" in argv
+    for case in [a for a in argv if a != "--rescore"] or [*PLAN, *TWINS]:
+        if rescore and case in PLAN:
+            path_of(case).write_text(rescored_text(case), encoding="utf-8")
+            print(f"rescored {path_of(case)}")
+        else:
+            print(f"wrote {make(case)}")
     return 0
 
 
