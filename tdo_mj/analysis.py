@@ -8,7 +8,8 @@ own observer and controller classes, as a matrix, and its eigenvalues.
   MuJoCo or analytic plant over one period, the observer, the controller and their
   one-sample delays), linearised about its rest point at an output (found by Newton's
   method with a cheap central-difference Jacobian, so unstable rest points are found too)
-  by Ridders' extrapolation with an entrywise error estimate, which the radius's
+  by Ridders' extrapolation with an entrywise error estimate — the plant's rows exact to
+  round-off where it has an analytic twin (docs/theory.md §14.6) — which the radius's
   certificate (:mod:`tdo_mj.certify`, docs/theory.md §14) takes; no radius where Newton
   finds no rest point (residual above :data:`REST_TOL`).
 - :func:`participation` / :func:`dominant_modes` (docs/theory.md §11.3): where a mode of the
@@ -16,6 +17,7 @@ own observer and controller classes, as a matrix, and its eigenvalues.
   controller, u(k−1)).
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -277,6 +279,7 @@ class LoopMap:
         self.obs.reset(self.robot.outputs_of(p.x0), p.x0)
         self.no = self.obs.get_state().shape[1]
         self.nc = self.ctl.get_state().shape[1]
+        self._held = _Held(self.nx)
 
     def blocks(self) -> dict:
         """out: {block: slice of the loop state} — plant, observer, controller, u(k−1)."""
@@ -340,10 +343,82 @@ class LoopMap:
         """out: ∂tick/∂s at s, cheap: central differences, step 1e-6 (Newton's)."""
         return _central_jacobian(lambda z: self.tick(z, yd), s, 1e-6)
 
-    def careful_jacobian(self, s: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """out: (∂tick/∂s at s, its entrywise error estimate) by Ridders' extrapolation
-        (:func:`ridders_jacobian`; docs/theory.md §14)."""
+    split = True  # careful_jacobian splits off the plant where it has a twin (§14.6)
+
+    def careful_jacobian(self, s: np.ndarray, yd: np.ndarray, *,
+                         split: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """in: the loop state s, the reference row, whether to split where the plant has an
+        analytic twin (None: the LoopMap's ``split``).  out: (∂tick/∂s at s, its entrywise
+        error estimate) — split (:meth:`split_jacobian`: the plant exact, the parts by
+        Ridders; docs/theory.md §14.6), or else the whole tick by Ridders' extrapolation
+        (:func:`ridders_jacobian`; docs/theory.md §14.2)."""
+        if self.split if split is None else split:
+            out = self.split_jacobian(s, yd)
+            if out is not None:
+                return out
         return ridders_jacobian(lambda z: self.tick(z, yd), s, self._first_step())
+
+    def parts_map(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """in: the loop state s = [x, observer state, controller state, u(k−1)], the
+        reference row.  out: [observer state', controller state', u(k)] — the loop's own
+        tick (:meth:`tdo_mj.loop.Loop.tick`) with the plant held at x (measured, not
+        advanced)."""
+        plant = self.parts.plant
+        self.parts.plant = self._held
+        try:
+            return self.tick(s, yd)[self.nx:]
+        finally:
+            self.parts.plant = plant
+
+    def twin(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray] | None:
+        """out: the plant's analytic twin ẋ = f(x, u) (the robot's equations with the
+        plant's own parameters), when the plant is one whose period map is n_sub classical
+        RK4 steps of exactly those equations: the analytic plant, or a MuJoCo plant
+        integrated by RK4 without damping or friction loss; else None (a plug-in plant,
+        another integrator: no split; docs/theory.md §14.6)."""
+        import mujoco
+
+        from tdo_mj.plants import AnalyticPlant, MujocoPlant
+
+        plant = getattr(self.parts.plant, "plant", None)
+        if isinstance(plant, MujocoPlant):
+            m = plant.model
+            if (m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
+                    or np.any(m.dof_damping) or np.any(m.dof_frictionloss)):
+                return None
+        elif not (isinstance(plant, AnalyticPlant) and plant.robot is self.robot):
+            return None
+        robot, params = self.robot, self.parts.true_params
+        return lambda x, u: robot.dynamics(x, u, params)
+
+    def split_jacobian(self, s: np.ndarray,
+                       yd: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """in: the loop state s, the reference row.  out: (∂tick/∂s, its entrywise error
+        bound) composed from the parts map's Ridders Jacobian G = ∂[so', sc', u]/∂s and the
+        plant's exact period Jacobian (:func:`tdo_mj.plants.variational.period_jacobian`):
+        ∂x'/∂s = Φ_x·[I 0 0 0] + Φ_u·∂u/∂s. The plant rows' bound: |Φ_u|·(G's u-row bound)
+        plus γ_K times the absolute-value recursion composed the same way. None without an analytic
+        twin, or when the twin's Φ(x, u) differs from the plant's by more than
+        :data:`TWIN_TOL` (docs/theory.md §14.6)."""
+        from tdo_mj.plants.variational import operations, period_jacobian
+
+        f = self.twin()
+        if f is None:
+            return None
+        nx, q = self.nx, self.robot.q
+        s = np.asarray(s, float)
+        G, EG = ridders_jacobian(lambda z: self.parts_map(z, yd), s, self._first_step())
+        u = self.parts_map(s, yd)[-q:]
+        x1, Px, Pu, Pa = period_jacobian(f, s[:nx], u, self.parts.plant.physics_dt,
+                                         self.parts.n_sub)
+        if np.abs(x1 - self.tick(s, yd)[:nx]).max() > TWIN_TOL * max(1.0, np.abs(x1).max()):
+            return None
+        Sx = np.eye(nx, len(s))
+        Jx = Px @ Sx + Pu @ G[-q:]
+        mag = Pa[:, :nx] @ Sx + Pa[:, nx:] @ np.abs(G[-q:])
+        K = operations(nx, q, self.parts.n_sub) + q + 1  # + the composition's product
+        Ex = np.abs(Pu) @ EG[-q:] + _gamma(K) * mag
+        return np.vstack([Jx, G]), np.vstack([Ex, EG])
 
     def _first_step(self) -> float:
         """out: Ridders' first relative step: RIDDERS_STEP; for an observer that declares a
@@ -416,6 +491,38 @@ class LoopMap:
         ev = ev[np.argsort(-np.abs(ev), kind="stable")]
         return Linearisation(self.v.name, point, y, ev, r0, dominant_modes(self, J, MODES),
                              J, cert, E)
+
+
+TWIN_TOL = 1e-12  # the twin's Φ(x, u) must equal the plant's to this (relative; §14.6)
+UNIT_ROUND = 2.2e-16  # u: the bound of one rounded operation, relative
+
+
+def _gamma(k: int) -> float:
+    """out: γ_k = k·u/(1 − k·u), the bound of k rounded operations in a chain (Higham)."""
+    return k * UNIT_ROUND / (1.0 - k * UNIT_ROUND)
+
+
+class _Held:
+    """The lane plant of :meth:`LoopMap.parts_map`: reset to x, measured, never advanced
+    (``apply`` only takes the torque)."""
+
+    lanes = 1
+
+    def __init__(self, nx: int):
+        self.x = np.zeros((1, nx))
+
+    def reset(self, x0: np.ndarray) -> None:
+        self.x[:] = x0
+
+    def state(self, out: np.ndarray) -> np.ndarray:
+        out[:] = self.x
+        return out
+
+    def apply(self, u: np.ndarray, n_sub: int, lanes: np.ndarray | None = None) -> None:
+        """in: the torque.  out: nothing (the plant stays at x)."""
+
+    def unstable(self) -> None:
+        return None
 
 
 POLISH = 3  # Newton steps with the careful Jacobian after the cheap ones, at most

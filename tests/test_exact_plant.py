@@ -1,0 +1,121 @@
+"""The plant's period map differentiated exactly (docs/theory.md §14.6): the analytic twin
+equals MuJoCo's Φ, the variational RK4 equals differences of Φ, the model functions are
+complex-safe, and the split Jacobian of a loop equals the whole-tick Ridders Jacobian."""
+
+import numpy as np
+import pytest
+
+from tdo_mj import analysis, runner, scenario
+from tdo_mj.models import ROBOTS
+from tdo_mj.paths import ROOT
+from tdo_mj.plants import MujocoPlant
+from tdo_mj.plants import variational as V
+
+ASSETS = {"flexarm": "flexarm.xml", "scara": "scara.xml", "flexjoint": "flexjoint.xml"}
+
+
+def _twin(kind: str):
+    mp = MujocoPlant(ROOT / "assets" / ASSETS[kind], physics_dt=1e-4)
+    r = ROBOTS[kind]
+    p = r.identify(mp.model)
+    return mp, r, (lambda x, u: r.dynamics(x, u, p))
+
+
+@pytest.mark.parametrize("kind", sorted(ASSETS))
+def test_the_analytic_twin_is_mujocos_period_map(kind):
+    """MuJoCo's Φ (10 RK4 steps of 1e-4 s) and the twin's at random states and torques.
+    Measured max relative difference: flexarm 4.7e-17, SCARA 0, flexjoint 9.6e-17."""
+    mp, r, f = _twin(kind)
+    rng = np.random.default_rng(0)
+    for x in r.random_states(5, rng):
+        u = rng.uniform(-5, 5, r.q)
+        mp.reset(x)
+        mp.set_torque(u)
+        mp.step(10)
+        xm = mp.state()
+        xa = V.period_map(f, x, u, 1e-4, 10)
+        assert np.abs(xm - xa).max() <= 1e-13 * max(1.0, np.abs(xm).max())
+
+
+@pytest.mark.parametrize("kind", sorted(ASSETS))
+def test_the_variational_rk4_is_the_derivative_of_the_period_map(kind):
+    """[Φ_x Φ_u] against central differences (step 1e-6) of Φ: agree to the differences'
+    own error (measured ≤ 4e-8 absolute on entries up to 144); x' is Φ(x, u) to the bit."""
+    _, r, f = _twin(kind)
+    rng = np.random.default_rng(1)
+    x, u = r.random_states(1, rng)[0], rng.uniform(-5, 5, r.q)
+    x1, Px, Pu, Pa = V.period_jacobian(f, x, u, 1e-4, 10)
+    assert np.array_equal(x1, V.period_map(f, x, u, 1e-4, 10))
+    n, z = len(x), np.r_[x, u]
+    P = np.hstack([Px, Pu])
+    assert np.all(Pa >= np.abs(P) * (1 - 1e-12))
+    for j in range(len(z)):
+        e = np.zeros(len(z))
+        e[j] = 1e-6 * max(1.0, abs(z[j]))
+        col = (V.period_map(f, (z + e)[:n], (z + e)[n:], 1e-4, 10)
+               - V.period_map(f, (z - e)[:n], (z - e)[n:], 1e-4, 10)) / (2 * e[j])
+        assert np.abs(col - P[:, j]).max() <= 1e-8 * max(1.0, np.abs(P).max())
+
+
+@pytest.mark.parametrize("kind", sorted(ASSETS))
+def test_the_dynamics_are_complex_safe(kind):
+    """No cast drops the imaginary part on the state path (the model code is unchanged: the
+    golden traces stay): the complex evaluation's real part is the real one to round-off
+    (complex products round differently), its imaginary part along a complex step is the
+    directional derivative."""
+    _, r, f = _twin(kind)
+    rng = np.random.default_rng(2)
+    X, U = r.random_states(3, rng), rng.uniform(-5, 5, (3, r.q))
+    dx = rng.standard_normal(X.shape)
+    fz = f(X + 1e-30j * dx, U.astype(complex))
+    assert np.allclose(fz.real, f(X, U), rtol=1e-14, atol=1e-14)
+    fd = (f(X + 1e-6 * dx, U) - f(X - 1e-6 * dx, U)) / 2e-6
+    assert np.allclose(fz.imag / 1e-30, fd, rtol=1e-6, atol=1e-6)
+
+
+def _compare(path: str, name: str, point: str) -> tuple[float, float]:
+    """out: (max over entries of |J_split − J_Ridders| / (E_Ridders + E_split + Ridders'
+    resolution 4u·max(1, |F_i|)/h_j at the smallest step), the same over the plant rows)."""
+    sc = scenario.load(ROOT / "scenarios" / path)
+    v = next(v for v in sc.variants if v.name == name)
+    lm = analysis.LoopMap(sc, v)
+    y = (sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))
+         if point == "start" else np.array(sc.reference.target))
+    s, yd, _ = lm.rest_point(y)
+    assert lm.twin() is not None
+    J1, E1 = lm.careful_jacobian(s, yd, split=False)
+    J2, E2 = lm.careful_jacobian(s, yd)
+    h = analysis.RIDDERS_STEP * np.maximum(1.0, np.abs(s)) / 2 ** (analysis.RIDDERS_LEVELS - 1)
+    F = np.maximum(1.0, np.abs(lm.tick(s, yd)))
+    r = np.abs(J1 - J2) / (E1 + E2 + analysis.ROUND_OFF * F[:, None] / h[None, :])
+    return float(r.max()), float(r[:lm.nx].max())
+
+
+@pytest.mark.parametrize("path, name, point", [
+    ("flexarm-iolc-paper-tuned.yaml", "tdo", "start"),
+    ("flexarm-iolc-paper-tuned.yaml", "oracle", "target"),
+    ("scara-tdc-paper-tuned.yaml", "tdo", "target"),
+])
+def test_the_split_jacobian_is_the_ridders_jacobian_within_its_estimate(path, name, point):
+    """The composed J (plant exact, parts by Ridders) against the whole tick by Ridders.
+    Measured: |ΔJ| / (E_R + E_split + resolution) ≤ 0.22 (arm IOLC oracle, tdo), 0.14 (SCARA
+    tdo target) — over all shipped flexarm-paper and SCARA variants at most 3.6 (arm kalman,
+    SCARA ekf target: 2.3), where fourth-order differences at steps 1e-2…1e-3 put the truth
+    nearer the split value: Ridders' own estimate is optimistic there, not the split off."""
+    worst, plant = _compare(path, name, point)
+    assert worst <= 1.0 and plant <= 1.0
+
+
+def test_the_split_keeps_the_rest_point_and_shrinks_the_plant_rows_error():
+    """The same rest point either way (the polish's Newton steps take the careful Jacobian),
+    and the balanced error ε drops by five decades."""
+    sc = scenario.load(ROOT / "scenarios" / "flexarm-iolc-paper-tuned.yaml")
+    v = next(v for v in sc.variants if v.name == "oracle")
+    lm = analysis.LoopMap(sc, v)
+    y = np.array(sc.reference.target)
+    a = lm.linearise(y, "target")
+    lm.split = False
+    b = lm.linearise(y, "target")
+    assert a.residual == b.residual
+    assert np.abs(a.jacobian - b.jacobian).max() <= 1e-6
+    assert a.certificate.epsilon < 1e-3 * b.certificate.epsilon  # measured 1.5e-12, 2.0e-7
