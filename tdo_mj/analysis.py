@@ -391,6 +391,29 @@ class LoopMap:
         robot, params = self.robot, self.parts.true_params
         return lambda x, u: robot.dynamics(x, u, params)
 
+    def _probe(self, s: np.ndarray) -> np.ndarray:
+        """out: a state offset away from rest (every plant state moved by ±TWIN_PROBE
+        relative, alternating signs) where the twin is checked too: at rest Φ(x, u) = x
+        whatever the inertias."""
+        d = np.zeros(len(s))
+        x = s[:self.nx]
+        d[:self.nx] = TWIN_PROBE * np.maximum(1.0, np.abs(x)) * (-1.0) ** np.arange(self.nx)
+        return d
+
+    def _twin_agrees(self, f, s: np.ndarray, yd: np.ndarray,
+                     x1: np.ndarray | None = None) -> bool:
+        """in: the twin f, a loop state, the reference row, the twin's Φ there if known.
+        out: whether the plant's own period map (one tick) equals the twin's RK4 there to
+        TWIN_TOL (relative)."""
+        from tdo_mj.plants.variational import period_map
+
+        nx, q = self.nx, self.robot.q
+        if x1 is None:
+            u = self.parts_map(s, yd)[-q:]
+            x1 = period_map(f, s[:nx], u, self.parts.plant.physics_dt, self.parts.n_sub)
+        xp = self.tick(s, yd)[:nx]
+        return bool(np.abs(x1 - xp).max() <= TWIN_TOL * max(1.0, np.abs(x1).max()))
+
     def split_jacobian(self, s: np.ndarray,
                        yd: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """in: the loop state s, the reference row.  out: (∂tick/∂s, its entrywise error
@@ -399,7 +422,7 @@ class LoopMap:
         ∂x'/∂s = Φ_x·[I 0 0 0] + Φ_u·∂u/∂s. The plant rows' bound: |Φ_u|·(G's u-row bound)
         plus γ_K times the absolute-value recursion composed the same way. None without an analytic
         twin, or when the twin's Φ(x, u) differs from the plant's by more than
-        :data:`TWIN_TOL` (docs/theory.md §14.6)."""
+        :data:`TWIN_TOL` at s or at s moved off rest (:meth:`_probe`; docs/theory.md §14.6)."""
         from tdo_mj.plants.variational import operations, period_jacobian
 
         f = self.twin()
@@ -411,7 +434,7 @@ class LoopMap:
         u = self.parts_map(s, yd)[-q:]
         x1, Px, Pu, Pa = period_jacobian(f, s[:nx], u, self.parts.plant.physics_dt,
                                          self.parts.n_sub)
-        if np.abs(x1 - self.tick(s, yd)[:nx]).max() > TWIN_TOL * max(1.0, np.abs(x1).max()):
+        if not (self._twin_agrees(f, s, yd, x1) and self._twin_agrees(f, s + self._probe(s), yd)):
             return None
         Sx = np.eye(nx, len(s))
         Jx = Px @ Sx + Pu @ G[-q:]
@@ -494,6 +517,7 @@ class LoopMap:
 
 
 TWIN_TOL = 1e-12  # the twin's Φ(x, u) must equal the plant's to this (relative; §14.6)
+TWIN_PROBE = 1e-2  # ... at the rest point and at a state this far off it (relative)
 UNIT_ROUND = 2.2e-16  # u: the bound of one rounded operation, relative
 
 

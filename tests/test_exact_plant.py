@@ -119,3 +119,29 @@ def test_the_split_keeps_the_rest_point_and_shrinks_the_plant_rows_error():
     assert a.residual == b.residual
     assert np.abs(a.jacobian - b.jacobian).max() <= 1e-6
     assert a.certificate.epsilon < 1e-3 * b.certificate.epsilon  # measured 1.5e-12, 2.0e-7
+
+
+def test_without_a_twin_the_whole_tick_is_differentiated():
+    """Another integrator, joint damping the equations lack, or parameters that are not the
+    plant's: no twin or no split — the careful Jacobian is the whole tick's Ridders
+    Jacobian, bit for bit."""
+    import mujoco
+
+    sc = scenario.load(ROOT / "scenarios" / "scara-tdc-paper-tuned.yaml")
+    v = next(v for v in sc.variants if v.name == "oracle")
+    lm = analysis.LoopMap(sc, v)
+    s, yd, _ = lm.rest_point(np.array(sc.reference.target))
+    model = lm.parts.plant.plant.model
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    assert lm.twin() is None and lm.split_jacobian(s, yd) is None
+    J, E = lm.careful_jacobian(s, yd)
+    J1, E1 = lm.careful_jacobian(s, yd, split=False)
+    assert np.array_equal(J, J1) and np.array_equal(E, E1)
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    assert lm.twin() is not None
+    model.dof_damping[0] = 0.1
+    assert lm.twin() is None
+    model.dof_damping[0] = 0.0
+    assert lm.split_jacobian(s, yd) is not None
+    lm.parts.true_params = sc.robot.scale(lm.parts.true_params, 1.1)  # not the plant's own
+    assert lm.split_jacobian(s, yd) is None  # caught off rest: at rest Φ(x, u) = x anyway
