@@ -145,3 +145,24 @@ def test_without_a_twin_the_whole_tick_is_differentiated():
     assert lm.split_jacobian(s, yd) is not None
     lm.parts.true_params = sc.robot.scale(lm.parts.true_params, 1.1)  # not the plant's own
     assert lm.split_jacobian(s, yd) is None  # caught off rest: at rest Φ(x, u) = x anyway
+
+
+@pytest.mark.parametrize("kind", ["flexarm", "flexjoint"])  # SCARA: no long-double solve
+def test_the_variational_rk4_is_within_its_round_off_bound(kind):
+    """The float64 [Φ_x Φ_u] against the same recursion in 80-bit long double: within
+    γ_K·|Φ| (K = :func:`operations`). Measured: ≤ 60 u·|Φ| (flexarm, K = 600), ≤ 1.2 u·|Φ|
+    (flexjoint, K = 400)."""
+    _, r, f = _twin(kind)
+    rng = np.random.default_rng(3)
+    for x in r.random_states(2, rng):
+        u = rng.uniform(-5, 5, r.q)
+        _, Px, Pu, Pa = V.period_jacobian(f, x, u, 1e-4, 10)
+        nx = len(x)
+        xl, ul = x.astype(np.longdouble), u.astype(np.longdouble)
+        M = np.hstack([np.eye(nx), np.zeros((nx, r.q))]).astype(np.longdouble)
+        Ma = M.copy()
+        for _ in range(10):
+            xl, M, Ma = V.rk4_step(f, xl, ul, np.longdouble(1e-4), M, Ma)
+        err = np.abs(np.hstack([Px, Pu]) - M.astype(float))
+        K = V.operations(nx, r.q, 10)
+        assert np.all(err <= K * 2.2e-16 * Pa)
