@@ -99,9 +99,10 @@ def _compare(path: str, name: str, point: str) -> tuple[float, float]:
 def test_the_split_jacobian_is_the_ridders_jacobian_within_its_estimate(path, name, point):
     """The composed J (plant exact, parts by Ridders) against the whole tick by Ridders.
     Measured: |ΔJ| / (E_R + E_split + resolution) ≤ 0.22 (arm IOLC oracle, tdo), 0.14 (SCARA
-    tdo target) — over all shipped flexarm-paper and SCARA variants at most 3.6 (arm kalman,
-    SCARA ekf target: 2.3), where fourth-order differences at steps 1e-2…1e-3 put the truth
-    nearer the split value: Ridders' own estimate is optimistic there, not the split off."""
+    tdo target) — over all flexarm-paper, SCARA and flexjoint variants at most 15.9 (arm
+    IOLTDC numdiff target; flexjoint targets 22), where fourth-order differences at steps
+    1e-2…1e-3 put the truth nearer the split value (docs/theory.md §14.6): Ridders' own
+    estimate is optimistic there, not the split off."""
     worst, plant = _compare(path, name, point)
     assert worst <= 1.0 and plant <= 1.0
 
