@@ -3,55 +3,55 @@
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   at the edge of the searched range in controller.pole_scale = 8 (upper end)
 #   worst spectral radius of the linearised loop 0.948129 at start, model_scale 0.7 (as shipped: 0.999962 at start, model_scale 0.7)
-#   radius ρ and margin 1 − ρ per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 0.948129 (+5.19e-02)  m=1: 0.930423 (+6.96e-02)
-#     path25%  y=[0.1255, 1.445]  m=0.7: 0.911870 (+8.81e-02)  m=1: 0.919432 (+8.06e-02)
-#     path50%  y=[0.2508, 1.32]  m=0.7: 0.917090 (+8.29e-02)  m=1: 0.910052 (+8.99e-02)
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.920135 (+7.99e-02)  m=1: 0.905293 (+9.47e-02)
-#     target   y=[0.5, 1.071]  m=0.7: 0.921172 (+7.88e-02)  m=1: 0.902767 (+9.72e-02)
+#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
+#     start    y=[0, 1.571]  m=0.7: 0.948129 ±3.8e-11 stable  m=1: 0.930423 ±5.2e-11 stable
+#     path25%  y=[0.1255, 1.445]  m=0.7: 0.911870 ±2.3e-10 stable  m=1: 0.919432 ±7.0e-11 stable
+#     path50%  y=[0.2508, 1.32]  m=0.7: 0.917090 ±1.8e-11 stable  m=1: 0.910052 ±3.6e-11 stable
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.920135 ±1.9e-11 stable  m=1: 0.905293 ±7.2e-11 stable
+#     target   y=[0.5, 1.071]  m=0.7: 0.921172 ±1.4e-11 stable  m=1: 0.902767 ±3.5e-11 stable
 # variant tdo, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.pole_ratio = 2 (lower end), observer.pole_base = 5 (lower end)
 #   worst spectral radius of the linearised loop 1.115728 at start, model_scale 0.7 (as shipped: 1.179635 at target, model_scale 1)
-#   radius ρ and margin 1 − ρ per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 1.115728 (-1.16e-01)  m=1: 1.115726 (-1.16e-01)
-#     path25%  y=[0.1255, 1.445]  m=0.7: 1.115728 (-1.16e-01)  m=1: 1.115726 (-1.16e-01)
-#     path50%  y=[0.2508, 1.32]  m=0.7: 1.115727 (-1.16e-01)  m=1: 1.115725 (-1.16e-01)
-#     path75%  y=[0.3757, 1.195]  m=0.7: 1.115725 (-1.16e-01)  m=1: 1.115724 (-1.16e-01)
-#     target   y=[0.5, 1.071]  m=0.7: 1.115723 (-1.16e-01)  m=1: 1.115722 (-1.16e-01)
+#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
+#     start    y=[0, 1.571]  m=0.7: 1.115728 ±9.8e-03 undecided  m=1: 1.115726 ±9.7e-03 undecided
+#     path25%  y=[0.1255, 1.445]  m=0.7: 1.115728 ±inf undecided  m=1: 1.115726 ±inf undecided
+#     path50%  y=[0.2508, 1.32]  m=0.7: 1.115727 ±inf undecided  m=1: 1.115725 ±inf undecided
+#     path75%  y=[0.3757, 1.195]  m=0.7: 1.115725 ±inf undecided  m=1: 1.115724 ±inf undecided
+#     target   y=[0.5, 1.071]  m=0.7: 1.115724 ±inf undecided  m=1: 1.115722 ±inf undecided
 # variant tdo-ia, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 114.326, observer.pick = 0
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.pole_ratio = 2 (lower end)
 #   worst spectral radius of the linearised loop 1.228265 at start, model_scale 0.7 (as shipped: 1.308000 at start, model_scale 0.7)
-#   radius ρ and margin 1 − ρ per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 1.228265 (-2.28e-01)  m=1: 1.025309 (-2.53e-02)
-#     path25%  y=[0.1255, 1.445]  m=0.7: 1.023411 (-2.34e-02)  m=1: 1.050097 (-5.01e-02)
-#     path50%  y=[0.2508, 1.32]  m=0.7: 0.994537 (+5.46e-03)  m=1: 0.990925 (+9.07e-03)
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.991342 (+8.66e-03)  m=1: 0.986271 (+1.37e-02)
-#     target   y=[0.5, 1.071]  m=0.7: 0.993217 (+6.78e-03)  m=1: 0.974128 (+2.59e-02)
+#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
+#     start    y=[0, 1.571]  m=0.7: 1.228265 ±4.7e-05 undecided  m=1: 1.025309 ±4.3e-04 undecided
+#     path25%  y=[0.1255, 1.445]  m=0.7: 1.023505 ±1.5e-01 undecided  m=1: 1.050609 ±4.0e-01 undecided
+#     path50%  y=[0.2508, 1.32]  m=0.7: 0.994335 ±3.6e-02 undecided  m=1: 0.990602 ±4.5e-02 undecided
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.991029 ±5.4e-01 undecided  m=1: 0.985809 ±5.5e-01 undecided
+#     target   y=[0.5, 1.071]  m=0.7: 0.987729 ±1.2e-02 undecided  m=1: 0.981570 ±2.6e-02 undecided
 # variant ekf, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 4641.59
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
-#   worst spectral radius of the linearised loop 0.988912 at start, model_scale 0.7 (as shipped: 1.005261 at start, model_scale 0.7)
-#   radius ρ and margin 1 − ρ per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 0.988912 (+1.11e-02)  m=1: 0.977184 (+2.28e-02)
-#     path25%  y=[0.1255, 1.445]  m=0.7: 0.982845 (+1.72e-02)  m=1: 0.976166 (+2.38e-02)
-#     path50%  y=[0.2508, 1.32]  m=0.7: 0.982846 (+1.72e-02)  m=1: 0.976166 (+2.38e-02)
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.984290 (+1.57e-02)  m=1: 0.976166 (+2.38e-02)
-#     target   y=[0.5, 1.071]  m=0.7: 0.988773 (+1.12e-02)  m=1: 0.976166 (+2.38e-02)
+#   worst spectral radius of the linearised loop 0.988803 at target, model_scale 0.7 (as shipped: 1.005261 at start, model_scale 0.7)
+#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
+#     start    y=[0, 1.571]  m=0.7: 0.982842 ±inf no rest point  m=1: 0.976166 ±inf undecided
+#     path25%  y=[0.1255, 1.445]  m=0.7: 0.982845 ±inf undecided  m=1: 0.976166 ±inf undecided
+#     path50%  y=[0.2508, 1.32]  m=0.7: 0.982846 ±inf undecided  m=1: 0.976166 ±inf no rest point
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.984328 ±inf no rest point  m=1: 0.978670 ±inf no rest point
+#     target   y=[0.5, 1.071]  m=0.7: 0.988803 ±inf no rest point  m=1: 0.977822 ±inf no rest point
 # variant kalman, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 1e-10
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.q = 1e-10 (lower end)
 #   worst spectral radius of the linearised loop 1.056741 at start, model_scale 1 (as shipped: 1.459055 at path75%, model_scale 1)
-#   radius ρ and margin 1 − ρ per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 1.056741 (-5.67e-02)  m=1: 1.056741 (-5.67e-02)
-#     path25%  y=[0.1255, 1.445]  m=0.7: 1.056740 (-5.67e-02)  m=1: 1.056740 (-5.67e-02)
-#     path50%  y=[0.2508, 1.32]  m=0.7: 1.056739 (-5.67e-02)  m=1: 1.056739 (-5.67e-02)
-#     path75%  y=[0.3757, 1.195]  m=0.7: 1.056736 (-5.67e-02)  m=1: 1.056736 (-5.67e-02)
-#     target   y=[0.5, 1.071]  m=0.7: 1.056733 (-5.67e-02)  m=1: 1.056733 (-5.67e-02)
+#   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
+#     start    y=[0, 1.571]  m=0.7: 1.056741 ±inf undecided  m=1: 1.056741 ±inf undecided
+#     path25%  y=[0.1255, 1.445]  m=0.7: 1.056740 ±inf undecided  m=1: 1.056740 ±inf undecided
+#     path50%  y=[0.2508, 1.32]  m=0.7: 1.056739 ±inf undecided  m=1: 1.056739 ±inf undecided
+#     path75%  y=[0.3757, 1.195]  m=0.7: 1.056736 ±inf undecided  m=1: 1.056736 ±inf undecided
+#     target   y=[0.5, 1.071]  m=0.7: 1.056733 ±inf undecided  m=1: 1.056733 ±inf undecided
 name: flexarm-iolc-paper-tuned
 description: 'the flexarm-iolc-paper case, the ekf and kalman variants added, with gains found by `tdo-mj
   tune` over controller model scales 0.7 and 1 (docs/theory.md §13.3): IOLC, model scale 1.0; true states
