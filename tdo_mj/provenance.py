@@ -41,16 +41,21 @@ def _cpu_model() -> str:
 
 
 def _blas() -> tuple[str, str]:
-    """out: (BLAS library and version, its core type) as numpy loaded it."""
+    """out: (each BLAS library loaded and its version, their core types) — numpy's and
+    scipy's (each wheel bundles its own OpenBLAS), both loaded first so the answer does not
+    depend on what was imported before, sorted so it does not depend on load order."""
     try:
+        import scipy.linalg  # noqa: F401 - loads scipy's BLAS beside numpy's
         from threadpoolctl import threadpool_info
-    except ImportError:  # pragma: no cover - a core dependency
+    except ImportError:  # pragma: no cover - core dependencies
         return "unknown", "unknown"
-    for info in threadpool_info():
-        if info.get("user_api") == "blas":
-            return (f"{info.get('internal_api')} {info.get('version')}",
-                    str(info.get("architecture") or "unknown"))
-    return "none", "none"
+    libs = sorted({(f"{i.get('internal_api')} {i.get('version')}",
+                    str(i.get("architecture") or "unknown"))
+                   for i in threadpool_info() if i.get("user_api") == "blas"})
+    if not libs:
+        return "none", "none"
+    return (" + ".join(lib for lib, _ in libs),
+            " + ".join(sorted({core for _, core in libs})))
 
 
 def _numpy_simd() -> str:
