@@ -76,6 +76,9 @@ def test_batched_replay_is_run_observer_lane_by_lane(scara):
         q_step = None if c.quantum is None else c.quantum[0]
         z1, d1 = shadow.run_observer(shadow.observer_for(sc, "tdo"), tr, q_step, c.noise[0],
                                      seed=c.seed)
+        # batched lane vs single run, measured under OpenBLAS Haswell and Sandybridge: Z and D
+        # bit-identical (0) in both; the pooled errors 7.1e-15 abs (2.1e-16 rel) in both.
+        # (The traces themselves move across kernels by 4.9e-16 rel; both sides move together.)
         np.testing.assert_allclose(Z[i], z1, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(D[i], d1, rtol=1e-12, atol=1e-9)
         ref = shadow.rms_errors(sc.kind, tr, z1, d1, skip=0.02)
@@ -134,7 +137,9 @@ def test_the_tdo_tunes_its_pole_scale_and_scale_1_is_the_shipped_gains(scara):
                                                                                scara.where)],
                                           conds, 0.02, notes)
     s1, s2 = f(np.array([1.0, 2.0]))
-    assert s1 == pytest.approx(shipped[0], abs=1e-6) and s2 != pytest.approx(s1)
+    # s1 - shipped: 6.7e-16 (Haswell), 5.6e-16 (Sandybridge) on a score of 0.25; ×1000
+    # (was abs=1e-6)
+    assert s1 == pytest.approx(shipped[0], abs=1e-12) and s2 != pytest.approx(s1)
     assert not notes
 
 
@@ -157,6 +162,8 @@ def test_tables_are_computed_from_the_runs(tiny_doc, scara, monkeypatch):
     entry = doc["robots"]["scara"]["estimators"]["tdo.tuned"]["entry"]
     again = accuracy.evaluate(scara, "tdo", entry, TINY.points(), TINY.evaluation_seeds,
                               TINY.skip(scara.base.duration), [])
+    # the same computation in one process: equal to the bit under Haswell and Sandybridge
+    # (the score itself moves 2.0e-15 between the two kernels); approx's default 1e-6 rel
     assert again["eva-step"]["score"] == pytest.approx(doc["open_loop"]["scara"]["tdo.tuned"]
                                                        ["eva-step"]["score"])
     # another tuning result: the tuned rows change, the others do not
