@@ -254,6 +254,8 @@ def test_cli_runs_the_ekf_and_analyze_linearises_it(tmp_path):
         print(point, ekf["spectral_radius"], actual["spectral_radius"], ekf["residual"])
         assert ekf["residual"] < 1e-10
         # the loop on the filter's estimate keeps the true-state loop's slowest modes
+        # measured 1.8e-7 (OpenBLAS Haswell), 1.9e-7 (Sandybridge); the EKF loop's radius
+        # moves 4.5e-8 between the two. A model-error bound (×500), not a round-off one
         assert ekf["spectral_radius"] == pytest.approx(actual["spectral_radius"], abs=1e-4)
         assert ekf["spectral_radius"] < 1.0
 

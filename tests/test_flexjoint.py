@@ -127,6 +127,7 @@ def test_static_rest_is_an_equilibrium_in_mujoco():
         assert x.shape == (4,) and u.shape == (1,)
         np.testing.assert_allclose(flexjoint.dynamics(x, u, P), 0.0, atol=1e-9)
         mj.reset(x, u)
+        # measured ≤ 7.6e-12 rad/s², identical under OpenBLAS Haswell and Sandybridge: ×130
         np.testing.assert_allclose(mj.d.qacc, 0.0, atol=1e-9)
     y = np.array([np.pi / 2])
     np.testing.assert_array_equal(R.rest_state(y, P), R.initial_states["rest"](P))

@@ -203,6 +203,8 @@ def test_kalman_increment_filter_is_the_abg_plugin():
             abg.update(y, np.zeros(2))
         out[0, k] = np.concatenate([obs.z_hat[0], obs.d_hat[0]])
         out[1, k] = np.concatenate([abg.z_hat, abg.d_hat])
+    # two implementations of one filter; measured |z| 3.9e-13, |d| 2.4e-10 (OpenBLAS Haswell),
+    # 3.8e-13 and 2.1e-10 (Sandybridge): ×2500 and ×4000
     np.testing.assert_allclose(out[0, :, :4], out[1, :, :4], rtol=0, atol=1e-9)
     np.testing.assert_allclose(out[0, :, 4:], out[1, :, 4:], rtol=0, atol=1e-6)
     assert np.abs(out[0, 100:, 4:]).max() > 1.0  # accelerations of the sines were tracked

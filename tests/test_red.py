@@ -165,6 +165,8 @@ def test_noise_error_scales_with_the_homogeneous_exponents(n):
     err = np.abs(est - true[:, None, :])[K // 2:].max(0)  # (B, n+1)
     for i in range(n + 1):
         slope = np.polyfit(np.log10(eps), np.log10(err[:, i]), 1)[0]
+        # |slope − theory| measured ≤ 0.031 (OpenBLAS Haswell), ≤ 0.026 (Sandybridge); the
+        # slope itself moves up to 7.3e-3 between the two (a sliding mode amplifies round-off)
         assert slope == pytest.approx((n + 1 - i) / (n + 1), abs=0.1), (i, slope)
         mu = err[:, i] / (lip ** (i / (n + 1)) * eps ** ((n + 1 - i) / (n + 1)))
         assert np.all(mu < 10), (i, mu)  # measured μ_i ≤ 5.7
@@ -306,6 +308,8 @@ def test_analyze_linearises_it_on_the_sliding_set(tmp_path):
     for point in ("start", "target"):
         a, b = res[("red10", point)], res[("red14", point)]
         assert np.isfinite(a["spectral_radius"]) and a["residual"] < 1e-9
+        # red10 vs red14: 2.2e-11 relative under both Haswell and Sandybridge (each radius
+        # moves 2e-15 between the kernels); ×46
         assert a["spectral_radius"] == pytest.approx(b["spectral_radius"], rel=1e-9)
         assert abs(res[("red4", point)]["spectral_radius"] - a["spectral_radius"]) > 0.01
 
