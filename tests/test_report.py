@@ -193,6 +193,8 @@ def test_analyze_rates_recomputes_the_loop_at_each_rate():
     doc = json.loads(proc.stdout)
     for v in ("oracle", "tdo", "numdiff"):
         want = max(r["spectral_radius"] for r in plain if r["variant"] == v)
+        # one linearisation, two processes: equal to the bit under OpenBLAS Haswell and
+        # Sandybridge alike, though numdiff's radius itself moves 1.6e-8 between the two
         assert doc["radius"]["1000"][v] == pytest.approx(want, rel=1e-12)
         assert doc["rate_per_s"]["1000"][v] == pytest.approx(1000 * np.log(want), rel=1e-9)
     assert doc["radius"]["2000"]["tdo"] != doc["radius"]["1000"]["tdo"]
