@@ -32,6 +32,8 @@ def test_tune_lowers_the_worst_radius(tuned_tdo):
     base, best = res["baseline"], res["best"][0]
     assert base.complete and best.complete
     # the baseline is the shipped loop: its nominal radius is analyze's (1.0024 at 1 kHz)
+    # 1.0024205 − 1.00242 = 4.7e-7 (the printed digits); the radius moves 2.0e-13 between
+    # OpenBLAS Haswell and Sandybridge (analysis.analyze, measured): 2e-5 is the print's
     assert base.radii[("target", 1.0)] == pytest.approx(1.00242, abs=2e-5)
     assert best.worst < base.worst
     assert all(c.values and c.complete for c in res["best"])  # the baseline is no candidate
@@ -45,6 +47,8 @@ def test_tuned_file_reproduces_the_radius(tuned_tdo):
     c = res["best"][res["chosen"]]
     got = {r.point: r.radius for r in service.analyze(out)[1] if r.variant == "tdo"}
     for point in ("start", "target"):
+        # file round trip vs the search's own number: equal to the bit under Sandybridge
+        # (measured), as under Haswell; radii of this loop move ≤ 4e-13 between the kernels
         assert got[point] == pytest.approx(c.radii[(point, 1.0)], rel=1e-9)
 
 
@@ -212,6 +216,8 @@ def test_arm_at_its_start_tuned_below_one(tmp_path):
     res = service.tune(ARM, "tdo-ia", model_scales=(1.0,), verify=1, out=out,
                        poses=("start",))
     base, best = res["baseline"], res["best"][0]
+    # 1.0053963 − 1.00540 = 3.7e-6 (the printed digits); this radius moves 1.0e-8 between
+    # OpenBLAS Haswell and Sandybridge (measured): 5e-5 is the print's, ×5000 the kernels'
     assert base.radii[("start", 1.0)] == pytest.approx(1.00540, abs=5e-5)
     assert best.worst < 1.0 < base.worst
     sc = scenario.load(out)
