@@ -131,6 +131,8 @@ def test_the_quick_measurement_is_complete_and_json(quick):
     sc = scenario.load(ROOT / "scenarios" / f"{stem}.yaml")
     want = max(x.radius for x in analysis.analyze(sc) if x.variant == "tdo")
     r1 = rates["tdo (printed)"][0]
+    # the same linearisation twice: equal to the bit under OpenBLAS Haswell and Sandybridge
+    # alike, though the radius itself moves 1.5e-9 between the two kernels (measured)
     assert r1["worst"] == pytest.approx(want, rel=1e-12) and want > 1
     assert r1["rate_per_s"] == pytest.approx(1000 * math.log(want))
     st = quick["stiffness"][stem]
