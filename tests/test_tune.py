@@ -47,8 +47,9 @@ def test_tuned_file_reproduces_the_radius(tuned_tdo):
     c = res["best"][res["chosen"]]
     got = {r.point: r.radius for r in service.analyze(out)[1] if r.variant == "tdo"}
     for point in ("start", "target"):
-        # file round trip vs the search's own number: equal to the bit under Sandybridge
-        # (measured), as under Haswell; radii of this loop move ≤ 4e-13 between the kernels
+        # file round trip vs the search's own number: equal to the bit under OpenBLAS
+        # Sandybridge (measured); the shipped loop's radii move ≤ 4e-13 between Haswell and
+        # Sandybridge, so rel 1e-9 is ×2500 that
         assert got[point] == pytest.approx(c.radii[(point, 1.0)], rel=1e-9)
 
 
