@@ -262,6 +262,8 @@ def test_a_diverged_run_is_reported_as_unstable_with_its_spread(quick_report):
             assert twin.spread[v] is outs
             assert [(o.backend, o.perturbed) for o in outs] == [
                 ("mujoco", False), ("mujoco", True), ("analytic", False), ("analytic", True)]
+            # the same tick read twice: measured ≤ 2.8e-17 s under OpenBLAS Sandybridge
+            # (10 variants); abs 1e-9 s is a millionth of the 1 ms tick
             assert times[0] == pytest.approx(r.metrics[v]["diverged_at"], abs=1e-9)
             assert times[2] == pytest.approx(twin.metrics[v]["diverged_at"], abs=1e-9)
             words = verdicts.unstable(outs)
