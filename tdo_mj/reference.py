@@ -25,15 +25,20 @@ def _expms(A: np.ndarray, taus: np.ndarray) -> np.ndarray:
         return np.stack([expm(float(t) * A) for t in taus])
 
 
-LEVELS = 4  # k written in base M = ⌈N^(1/4)⌉: 4 M expms, three products per sample
+BASE = 9  # k written in base 9, whatever N is: sample k's bits never depend on N (a shorter
+# run is a prefix of a longer one); a level whose digit is 0 multiplies by exp(0) = I, which
+# the fixed-order product leaves exact. Measured against 50 digits (tests/test_reference.py,
+# 6000 samples, the four pole sets there), worst ulps of a derivative's scale by base:
+# 4: 20, 6: 35, 8: 20, 9: 10.5, 10: 14, 16: 35, 32: 20 (scipy's expm is off by up to 46 ulps
+# at some τ; which τ a base uses decides how often it meets them)
 
 
-def _base(N: int) -> int:
-    """out: the smallest M ≥ 1 with M^LEVELS ≥ N."""
-    M = max(1, round(N ** (1 / LEVELS)))
-    while M**LEVELS < N:
-        M += 1
-    return M
+def _levels(N: int) -> int:
+    """out: the number of base-:data:`BASE` digits of N − 1 (at least 1)."""
+    levels, top = 1, BASE
+    while top < N:
+        levels, top = levels + 1, top * BASE
+    return levels
 
 
 def step_response(y0: np.ndarray, target: np.ndarray, poles: list[float], L: float,
@@ -46,8 +51,9 @@ def step_response(y0: np.ndarray, target: np.ndarray, poles: list[float], L: flo
     Â has O(1) entries whatever the bandwidth) the deviation from the target is
     e⁽ʲ⁾(t) = e(0) ωʲ Ê_j0(τ) with Ê(τ) = exp(Â τ), and the n-th derivative
     e⁽ⁿ⁾ = −e(0) Π|p| Ê_(n−1)(n−1) (Â Ê = Ê Â: no sum, no cancellation). With k written
-    in base M (:data:`LEVELS` digits d_ℓ), Ê(k ω L) = Π_ℓ Ê(d_ℓ M^ℓ ω L): LEVELS·M expms
-    (28 for N = 6000) and LEVELS − 1 fixed-order products per sample, each sample its own.
+    in base M = :data:`BASE` (digits d_ℓ), Ê(k ω L) = Π_ℓ Ê(d_ℓ M^ℓ ω L): at most 9 expms a
+    digit (36 for N = 6000) and one fixed-order product per further digit, each sample its
+    own and the same whatever N.
     Accuracy (tests/test_reference.py, against 50-digit arithmetic, 6000 samples): within
     11 ulps of each derivative's largest value for repeated, near-repeated and distinct
     poles — scipy's expm itself is off by up to 46 ulps of an entry's largest value at some
@@ -63,10 +69,10 @@ def step_response(y0: np.ndarray, target: np.ndarray, poles: list[float], L: flo
     h = w * L
     if N == 0:
         return np.zeros((0, len(y0), n + 1))
-    M = _base(N)
+    M = BASE
     k = np.arange(N)
     E = _expms(A, np.arange(min(M, N)) * h)[k % M]
-    for level in range(1, LEVELS):
+    for level in range(1, _levels(N)):
         digits = (k // M**level) % M
         used = int(digits.max()) + 1
         if used == 1:  # every digit 0: the factor is I

@@ -40,7 +40,7 @@ def _mp_step(y0: float, target: float, poles: list[float], dps: int = 50) -> np.
 
 @pytest.mark.parametrize("poles, measured", [
     # max over samples and both outputs of |error| / max|y_d⁽ʲ⁾|, in ulps, j = 0 … n:
-    # old (Taylor expm, e ← Ad e)               new (expm per sample, 4 base-M digits)
+    # old (Taylor expm, e ← Ad e)               new (expm per sample, base-9 digits)
     ([-20.0] * 4, "1.5e4 7.1e3 1.2e4 3.2e3 1.0e3 → 3.4 3.3 5.7 8.2 2.3"),  # the arm's
     ([-15.0] * 2, "82 67 16 → 1.2 2.9 1.8"),  # the SCARA's
     ([-12.5, -17.0, -23.0, -31.0], "1.6e4 1.2e4 2.0e4 5.3e3 1.6e3 → 5.0 2.9 7.0 10 3.0"),
@@ -71,7 +71,8 @@ def test_step_response_small_orders():
     for N_ in (1, 2, 15, 16, 17, 81):  # the base-M digits at and around M^ℓ
         Yd = reference.step_response(np.zeros(1), np.ones(1), [-30.0] * 2, L, N_)
         t = np.arange(N_) * 30.0 * L
-        np.testing.assert_allclose(Yd[:, 0, 0], 1 - np.exp(-t) * (1 + t), rtol=0, atol=8 * ULP)
+        # measured ≤ 10.5 ulps (N = 81, against 50 digits: scipy's expm at those τ)
+        np.testing.assert_allclose(Yd[:, 0, 0], 1 - np.exp(-t) * (1 + t), rtol=0, atol=16 * ULP)
 
 
 def test_sine_exact():
@@ -90,3 +91,14 @@ def test_sine_exact():
     # measured max 2.8 ulps (the direct sin(ω k L + j π/2) it replaces: 62)
     assert err.max() <= 6.0, err
 
+
+
+def test_a_shorter_run_is_a_prefix_of_a_longer_one():
+    """Sample k does not depend on N (the digits' base is fixed): a scenario shortened keeps
+    the bits of the longer run's first ticks — a round-off-amplifying loop run for 2.3 s and
+    for 3 s must start from the same reference."""
+    y0, target = np.array([0.0, 1.5708]), np.array([0.5, 1.0708])
+    full = reference.step_response(y0, target, [-20.0] * 4, L, 6000)
+    for n in (1, 9, 80, 81, 730, 2300):
+        assert np.array_equal(reference.step_response(y0, target, [-20.0] * 4, L, n),
+                              full[:n]), n
