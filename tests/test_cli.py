@@ -59,12 +59,15 @@ def test_mujoco_warnings_name_their_variant_and_a_rerun_says_what_it_replaced(tm
     """Issue 13, Deliver 6: no silent surprises."""
     from conftest import ROOT, short_scenario
 
-    p = short_scenario(ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml", tmp_path, 2.3,
-                       variants=[{"name": "tdo-ia", "observer": {"kind": "tdo-ia",
-                                                                 "gains": "paper"}}])
+    # the SCARA's paper-form TDO: certified unstable (ρ ≥ 1.09 at every pose, the tuned file),
+    # so it blows up whatever the round-off (at 0.26 s here) — unlike the arm's input-aware
+    # TDO, whose divergence within 3 s round-off decides (docs/theory.md §15)
+    p = short_scenario(ROOT / "scenarios" / "scara-tdc-paper.yaml", tmp_path, 1.0,
+                       variants=[{"name": "tdo", "observer": {"kind": "tdo", "gains": {
+                           "poles": [[-300, -30, -40], [-300, -30, -40]]}}}])
     first = run_cli("run", str(p), "--out", str(tmp_path / "o"), "--no-rrd")
     assert first.returncode == 0 and "replaced" not in first.stdout
-    assert "MuJoCo warning (tdo-ia): " in first.stderr  # it blows up near 2.17 s
+    assert "MuJoCo warning (tdo): " in first.stderr
     again = run_cli("run", str(p), "--out", str(tmp_path / "o"), "--no-rrd")
     assert "replaced the earlier run in" in again.stdout and "(2 files)" in again.stdout
 

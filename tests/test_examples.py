@@ -198,8 +198,12 @@ def test_pd_controller_plugin_runs(tmp_path):
         assert max(v["u_peak"]) <= 20.0  # the law's own limit: [20, 8]
     proc = run_cli("analyze", str(PD_SCEN), "--json")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["prediction"] == {"oracle": "stable", "numdiff": "stable",
-                                                     "abg": "stable"}
+    pred = json.loads(proc.stdout)["prediction"]
+    assert pred["oracle"] == pred["numdiff"] == "stable"
+    # abg at the target: the distance to the unit circle 1.05e-4 against the Jacobian's
+    # estimated error 1.09e-4 (measured) — a verdict round-off can flip either way, so only
+    # "never unstable" (its run completes) is asserted; at the start it is certified stable
+    assert pred["abg"] in ("stable", "undecided")
 
 
 def test_pd_controller_law():

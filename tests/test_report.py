@@ -76,8 +76,9 @@ def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     assert f"Made with {provenance.made_with()};" in text.splitlines()[4]
     # the stability map is computed: the paper's point has a finite radius, the grid points
     # are admissible (a map of NaN — e.g. a gain redesign that silently failed — is caught)
-    radii = re.findall(r"our poles \(1, 1\): radius ([0-9.]+)", text)
-    assert len(radii) == 2 and all(float(r) > 0 for r in radii), radii
+    at = re.findall(r"our poles \(1, 1\): (radius [0-9.]+|no rest point)", text)
+    assert len(at) == 2 and float(at[0].split()[1]) > 0, at  # the paper form has one there
+    # (the input-aware form's loop has none at the target since the polished Newton, §14.5)
     assert "of 0 admissible" not in text
 
 

@@ -470,9 +470,15 @@ def _linear_section(w, runs, region) -> None:
         tot = int(np.sum(np.isfinite(Rm)))
         w(f"- {form}: stable at {ok} of {tot} admissible (observer scale, controller scale) "
           f"points of the grid {so} × {scl}" + (
-              f"; at the paper's gains and our poles (1, 1): radius "
-              f"{Rm[so.index(1.0), scl.index(1.0)]:.5f}" if 1.0 in so and 1.0 in scl else ""))
+              f"; at the paper's gains and our poles (1, 1): "
+              f"{_radius_or_none(Rm[so.index(1.0), scl.index(1.0)])}"
+              if 1.0 in so and 1.0 in scl else ""))
     w("")
+
+
+def _radius_or_none(r: float) -> str:
+    """out: "radius 0.97413", or "no rest point" for a NaN (docs/theory.md §14.5)."""
+    return "no rest point (docs/theory.md §14.5)" if np.isnan(r) else f"radius {r:.5f}"
 
 
 def _theorem_section(w, bounds, errs) -> None:
