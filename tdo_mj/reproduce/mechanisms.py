@@ -510,8 +510,11 @@ def _rate_text(mech: dict) -> list[str]:
 
 
 def _rate_verdict(rs: list[dict]) -> str:
-    uns = [r["rate_hz"] for r in rs if r["worst"] >= 1]
+    uns = [r["rate_hz"] for r in rs if r["worst"] is not None and r["worst"] >= 1]
+    none = [r["rate_hz"] for r in rs if r["worst"] is None]
     g0, g1 = rs[0]["rate_per_s"], rs[-1]["rate_per_s"]
+    if none:  # no rest point at some rate (docs/theory.md §14.5): no radius to judge by
+        return f"no rest point at {', '.join(_khz(x) for x in none)}."
     if not uns:
         return "stable at every rate."
     if len(uns) == len(rs):
@@ -868,7 +871,9 @@ def _khz(r: float) -> str:
 
 
 def _seq(v: list, fmt: str) -> str:
-    return " → ".join(format(x, fmt) for x in v)
+    """out: the values joined by arrows, "no rest point" for a missing one (docs/theory.md
+    §14.5)."""
+    return " → ".join("no rest point" if x is None else format(x, fmt) for x in v)
 
 
 def _span(v: list) -> str:
