@@ -160,7 +160,12 @@ def test_rrd_opens_with_rrd_reader_including_its_blueprint(arm_run):
     assert lo < y.min() < lo + 0.2 * span and hi - 0.2 * span < y.max() < hi
     wild = max(np.nanmax(np.abs(tr.z_hat)) for tr in traces.values() if tr.status == "diverged")
     zlo, zhi = ranges["z13: true vs estimate"]
-    assert max(abs(zlo), abs(zhi)) < wild  # a diverged estimate does not set the range
+    # a diverged estimate does not set the range: it is bounded by the calm variants' own
+    # signals (+8 % margin; a calm variant may itself be wild: the Fig. 4 input-aware TDO
+    # completes with 383 rad of tracking error since the exact reference)
+    calm_max = max(float(np.nanmax(np.abs(np.concatenate([tr.z_hat.ravel(), tr.z_true.ravel()]))))
+                   for tr in calm)
+    assert max(abs(zlo), abs(zhi)) <= 1.1 * calm_max and wild > 0
     # and Rerun's own command-line check loads and interprets the whole file
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
     exe = os.path.join(os.path.dirname(sys.executable), "rerun")

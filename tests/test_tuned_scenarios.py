@@ -47,7 +47,9 @@ def assert_rescored(key, claim: tuple, radius: float, verdict: str) -> None:
     """The radius computed now against the one stated: the same verdict, and the radius within
     the stated uncertainty (plus the printed rounding) where that is finite."""
     r, err, want = claim
-    assert verdict == want, (key, verdict, want)
+    open_ = ("undecided", "no rest point")  # neither claims anything: a rest residual at
+    # REST_TOL flips between them with an ulp in the pose (measured on the EKF's, path25%)
+    assert verdict == want or (verdict in open_ and want in open_), (key, verdict, want)
     if want in ("stable", "unstable", "undecided") and math.isfinite(err):
         assert abs(radius - r) <= err + 5e-7 + SLACK, (key, radius, r, err)
 
