@@ -35,13 +35,11 @@ def _sweep(tmp_path, base="scara-tdc-paper", **kw) -> str:
     # arm IOLTDC from rest: the TDE and TDO lanes are bit-exact too; the oracle lane's model
     # functions round v**3 differently on arrays than on one row (models/robot.rows): ~1 ulp
     # per tick, carried by the loop. Measured, largest |batched − single| over each signal's
-    # range: 9.1e-17 (OpenBLAS Haswell), 1.5e-15 (Sandybridge) on the earlier reference;
-    # the unstable lanes amplify that ulp, so the bound stays 1e-7 (earlier: ≤ 4e-9)
-    ("flexarm-ioltdc-paper", {"initial_state": "rest"}, 1e-7),
+    # range: 9.1e-17 (OpenBLAS Haswell), 1.5e-15 (Sandybridge); 1e-11 is ×7000 (was 1e-7)
+    ("flexarm-ioltdc-paper", {"initial_state": "rest"}, 1e-11),
     # arm IOLC lanes (inverse canonical map and a(x), b(x) on arrays, as the oracle's):
-    # measured 9.6e-16 (Haswell), 4.8e-18 (Sandybridge) of the range on the earlier
-    # reference; 1e-7 as above
-    ("flexarm-iolc-paper", {"initial_state": "rest"}, 1e-7),
+    # measured 9.6e-16 (Haswell), 4.8e-18 (Sandybridge) of the range; ×10000 (was 1e-7)
+    ("flexarm-iolc-paper", {"initial_state": "rest"}, 1e-11),
     # a two-sample sensor delay, torque limits (lane-wise clip) and unmodelled friction
     ("scara-tdc-paper", {"sensor.delay": 2, "control.torque_limit": [2.0, 1.5],
                          "plant.friction": {"coulomb": [0.5, 0.2], "viscous": [1.0, 0.5]}},
