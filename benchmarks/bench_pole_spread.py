@@ -19,6 +19,7 @@ import json
 import numpy as np
 from scipy.linalg import expm
 
+from tdo_mj.certify import condition_numbers
 from tdo_mj.observers import linear
 from tdo_mj.poles import geometric
 
@@ -26,20 +27,6 @@ RHOS = (1.0, 1.01, 1.02, 1.03, 1.04, 1.05, 1.1)
 # (N, ω L): N = n + 1 for the ESO (the SCARA's n = 2: 3, the arms' n = 4: 5), N = n for the HGO
 CASES = ((2, 0.3), (3, 0.3), (4, 0.3), (5, 0.3), (5, 1.0))
 L = 1e-3
-
-
-def error_matrix(poles: np.ndarray) -> np.ndarray:
-    """out: the current form's error matrix (I − M e₁ᵀ) T in w = L^j z coordinates."""
-    N = len(poles)
-    M = np.array([float(x) for x in linear.scaled_gains(tuple(poles), L, "current")])
-    return (np.eye(N) - np.outer(M, np.eye(N)[0])) @ linear.pascal(N)
-
-
-def kappa(F: np.ndarray) -> float:
-    """out: the largest eigenvalue condition number of F."""
-    _, V = np.linalg.eig(F)
-    W = np.linalg.inv(V)
-    return float(np.max(np.linalg.norm(V, axis=0) * np.linalg.norm(W, axis=1)))
 
 
 def radius_rise(F: np.ndarray, eps: float = 1e-10, tries: int = 20) -> float:
@@ -78,9 +65,10 @@ def main() -> None:
         print("    ρ       κ        dρ(1e-10)   radius    bandwidth  settling")
         rows = []
         for rho in RHOS:
-            F = error_matrix(geometric(N, wl / L, rho - 1.0))
+            F = linear.error_matrix(geometric(N, wl / L, rho - 1.0), L)
             bw, ts = continuous(N, rho)
-            row = {"rho": rho, "kappa": kappa(F), "radius_rise": radius_rise(F),
+            row = {"rho": rho, "kappa": float(np.max(condition_numbers(F)[1])),
+                   "radius_rise": radius_rise(F),
                    "radius": float(np.max(np.abs(np.linalg.eigvals(F)))),
                    "bandwidth": bw / bw0, "settling": ts / ts0}
             rows.append(row)

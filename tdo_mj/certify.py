@@ -77,16 +77,23 @@ def epsilon(B: np.ndarray, eB: np.ndarray) -> float:
     return max(float(np.linalg.norm(eB)), FLOOR_C * len(B) * U * float(np.linalg.norm(B)))
 
 
+def condition_numbers(B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """in: a square matrix.  out: (its eigenvalues λ_i, their condition numbers
+    κ_i = ‖y_i‖‖x_i‖/|y_iᴴ x_i| from the left and right eigenvectors; inf where y_iᴴ x_i = 0,
+    a defective eigenvalue)."""
+    w, vl, vr = sl.eig(B, left=True, right=True, check_finite=False)
+    dots = np.abs(np.einsum("ij,ij->j", vl.conj(), vr))
+    norms = np.linalg.norm(vl, axis=0) * np.linalg.norm(vr, axis=0)
+    with np.errstate(divide="ignore"):
+        return w, np.where(dots > 0, norms / np.maximum(dots, 1e-300), np.inf)
+
+
 def radius_error(B: np.ndarray, eps: float) -> tuple[float, float]:
     """in: a square matrix, a perturbation size.  out: (ρ, max_i(|λ_i| + κ_i ε) − ρ) with
     κ_i = ‖y_i‖‖x_i‖/|y_iᴴ x_i| from the left and right eigenvectors (first order; inf
     when some κ_i ε ≥ 1, where the first-order bound says nothing)."""
-    w, vl, vr = sl.eig(B, left=True, right=True, check_finite=False)
+    w, kappa = condition_numbers(B)
     rho = float(np.abs(w).max())
-    dots = np.abs(np.einsum("ij,ij->j", vl.conj(), vr))
-    norms = np.linalg.norm(vl, axis=0) * np.linalg.norm(vr, axis=0)
-    with np.errstate(divide="ignore"):
-        kappa = np.where(dots > 0, norms / np.maximum(dots, 1e-300), np.inf)
     spread = kappa * eps
     if not np.all(spread < 1.0):  # first order says nothing once it spans the unit radius
         return rho, np.inf

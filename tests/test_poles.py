@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from tdo_mj import poles, tune
+from tdo_mj.certify import condition_numbers
 from tdo_mj.observers import linear
 from tdo_mj.observers.hgo import hgo_poles
 
@@ -39,15 +40,9 @@ def test_spread_repeats():
                                rtol=1e-14)
 
 
-def _error_matrix(p: np.ndarray) -> np.ndarray:
-    N = len(p)
-    M = np.array([float(x) for x in linear.scaled_gains(tuple(p), L, "current")])
-    return (np.eye(N) - np.outer(M, np.eye(N)[0])) @ linear.pascal(N)
-
-
-def _kappa(F: np.ndarray) -> float:
-    _, V = np.linalg.eig(F)
-    return float(np.max(np.linalg.norm(V, axis=0) * np.linalg.norm(np.linalg.inv(V), axis=1)))
+def _kappa(p: np.ndarray) -> float:
+    """out: the largest eigenvalue condition number of the error matrix of poles p."""
+    return float(np.max(condition_numbers(linear.error_matrix(p, L))[1]))
 
 
 def _bandwidth(p: np.ndarray) -> float:
@@ -65,5 +60,5 @@ def test_spread_conditions_the_error_matrix(N):
     """ω L = 0.3. Measured κ (spread 0 → 0.04): N = 3 1.1e10 → 6.2e3, N = 5 4.4e12 →
     1.5e7; bandwidth ratio 1.0004 and 1.0014 (settling 1.0007, 1.0024)."""
     rep, spr = poles.geometric(N, 300.0, 0.0), poles.geometric(N, 300.0)
-    assert _kappa(_error_matrix(spr)) < 1e-4 * _kappa(_error_matrix(rep))
+    assert _kappa(spr) < 1e-4 * _kappa(rep)
     assert abs(_bandwidth(spr) / _bandwidth(rep) - 1) < 0.01

@@ -126,6 +126,15 @@ def scaled_gains(poles: Sequence[complex], L: float, form: str) -> list[Fraction
     return g[::-1]
 
 
+def error_matrix(poles: Sequence[complex], L: float, form: str = "current") -> np.ndarray:
+    """in: N continuous error poles, L, the form.  out: the observer's error transition
+    (I − M_w e₁ᵀ) T over one period in w_j = L^j z_j (:func:`scaled_gains`, :func:`pascal`);
+    its eigenvalues are the discrete error poles."""
+    N = len(poles)
+    M = np.array([float(x) for x in scaled_gains(tuple(poles), L, form)])
+    return (np.eye(N) - np.outer(M, np.eye(N)[0])) @ pascal(N)
+
+
 @cache
 def block(n: int, N: int, poles: tuple[complex, ...], L: float, form: str,
           with_input: bool, d: str | None) -> np.ndarray:

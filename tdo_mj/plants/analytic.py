@@ -5,6 +5,7 @@ from collections.abc import Callable
 import numpy as np
 
 from tdo_mj.models import ROBOTS
+from tdo_mj.plants.variational import period_map
 
 
 class AnalyticPlant:
@@ -44,14 +45,7 @@ class AnalyticPlant:
         self._u[:] = u
 
     def step(self, n: int = 1) -> None:
-        f, h, u, x = self._f, self.physics_dt, self._u, self._x
-        for _ in range(n):
-            k1 = f(x, u)
-            k2 = f(x + 0.5 * h * k1, u)
-            k3 = f(x + 0.5 * h * k2, u)
-            k4 = f(x + h * k3, u)
-            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        self._x = x
+        self._x = period_map(self._f, self._x, self._u, self.physics_dt, n)
         self._steps += n
 
     def unstable(self) -> bool:

@@ -14,6 +14,7 @@ import numpy as np
 
 from tdo_mj.models.robot import Params, Robot
 from tdo_mj.plants.mujoco_plant import MujocoPlant
+from tdo_mj.plants.variational import period_map
 
 
 class One:
@@ -111,15 +112,9 @@ class AnalyticLanes:
     def apply(self, u: np.ndarray, n_sub: int, lanes: np.ndarray | None = None) -> None:
         ia = slice(None) if lanes is None else lanes
         self._u[ia] = u[ia]
-        f = self.robot.dynamics
-        h, p, x, uu = self.physics_dt, self.params, self._x[ia], self._u[ia]
-        for _ in range(n_sub):
-            k1 = f(x, uu, p)
-            k2 = f(x + 0.5 * h * k1, uu, p)
-            k3 = f(x + 0.5 * h * k2, uu, p)
-            k4 = f(x + h * k3, uu, p)
-            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        self._x[ia] = x
+        robot, p = self.robot, self.params
+        self._x[ia] = period_map(lambda x, u: robot.dynamics(x, u, p), self._x[ia],
+                                 self._u[ia], self.physics_dt, n_sub)
 
     def unstable(self) -> np.ndarray | None:
         bad = ~np.isfinite(self._x).all(axis=1)

@@ -77,8 +77,8 @@ def operations(nx: int, m: int, n_sub: int) -> int:
 
 
 def period_map(f: Dynamics, x: np.ndarray, u: np.ndarray, h: float, n_sub: int) -> np.ndarray:
-    """out: Φ(x, u) alone: n_sub classical RK4 steps, the arithmetic of
-    :class:`tdo_mj.plants.AnalyticPlant`."""
+    """out: Φ(x, u) alone: n_sub classical RK4 steps — the integrator of
+    :class:`tdo_mj.plants.AnalyticPlant` (its ``step`` calls this)."""
     x = np.asarray(x, float)
     for _ in range(n_sub):
         k1 = f(x, u)
