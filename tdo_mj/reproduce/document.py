@@ -217,27 +217,24 @@ def _likely_reasons(runs, region, tuned_runs=()) -> str:
         for v in r.traces:
             tot += 1
             same += r.metrics[v]["diverged"] == twin.metrics[v]["diverged"]
-    radii = [x for x in (r.predicted("tdo").radius for r in runs if r.lin) if x is not None] or [
-        float("nan")]  # no rest point anywhere: no radius (docs/theory.md §14)
+    lins = [r.predicted("tdo") for r in runs if r.lin]
+    radii = [x.radius for x in lins if x.radius is not None] or [float("nan")]  # §14
     n_div = sum(bool(r.metrics["tdo"]["diverged"]) for r in runs)
-    so = region["obs_scales"]
-    ia = region["radius"]["tdo-ia"]
-    stable_rows = [so[i] for i in range(len(so)) if np.any(ia[i] < 1)]
-    paper = region["radius"]["tdo"]
+    so, V = region["obs_scales"], region["verdict"]
+    stable_rows = [so[i] for i, row in enumerate(V["tdo-ia"]) if "stable" in row]
     robust = (f"It diverges in {n_div} of {len(runs)} runs — both plants, both initial "
-              f"states — and is stable at none of the stability-region grid's gain scales, so "
-              f"this does not hinge on our model choices."
-              if n_div == len(runs) and not np.any(paper < 1)
+              f"states — and is certified stable at none of the stability-region grid's gain "
+              f"scales, so this does not hinge on our model choices."
+              if n_div == len(runs) and _count(V["tdo"], "stable") == 0
               else f"It diverges in {n_div} of {len(runs)} runs.")
     lines = ["**What differs from the paper, and the likely reasons.**\n",
              f"- *The observer in the loop.* The paper-form TDO's linearised loop has spectral "
-             f"radius {min(radii):.4f} … {max(radii):.4f} (> 1) at the target in every case: "
+             f"radius {min(radii):.4f} … {max(radii):.4f} at the target ({_tally(lins)}): "
              f"it estimates y⁽ⁿ⁾ one sample late and the controllers subtract that estimate, a "
              f"loop docs/theory.md §9 shows unstable on a chain of integrators. {robust}",
-             f"- *Gains.* Over the stability-region grid the paper-form TDO is stable at "
-             f"{int(np.sum(paper < 1))} of {int(np.sum(np.isfinite(paper)))} points; the "
-             f"input-aware form at {int(np.sum(ia < 1))} of {int(np.sum(np.isfinite(ia)))}"
-             + (f", with observer poles scaled by {', '.join(f'{s:g}' for s in stable_rows)}"
+             f"- *Gains.* Over the stability-region grid the paper-form TDO is "
+             f"{_grid_words(V['tdo'])}; the input-aware form {_grid_words(V['tdo-ia'])}"
+             + (f", stable with observer poles scaled by {', '.join(f'{s:g}' for s in stable_rows)}"
                 if stable_rows else "") +
              ". The paper's controller gains and step targets are not printed; ours are in "
              "the scenario files.",
@@ -466,14 +463,32 @@ def _linear_section(w, runs, region) -> None:
     w("![stability region](stability_region.png)\n")
     so, scl = region["obs_scales"], region["ctl_scales"]
     for form, Rm in region["radius"].items():
-        ok = int(np.sum(Rm < 1))
-        tot = int(np.sum(np.isfinite(Rm)))
-        w(f"- {form}: stable at {ok} of {tot} admissible (observer scale, controller scale) "
-          f"points of the grid {so} × {scl}" + (
+        w(f"- {form}: {_grid_words(region['verdict'][form])} (observer scale, controller "
+          f"scale) points of the grid {so} × {scl}" + (
               f"; at the paper's gains and our poles (1, 1): "
               f"{_radius_or_none(Rm[so.index(1.0), scl.index(1.0)])}"
               if 1.0 in so and 1.0 in scl else ""))
     w("")
+
+
+def _count(V: list[list[str]], verdict: str) -> int:
+    """out: how many cells of a verdict grid say ``verdict``."""
+    return sum(row.count(verdict) for row in V)
+
+
+def _grid_words(V: list[list[str]]) -> str:
+    """in: a stability-region verdict grid ("" where the poles admit no gains).
+    out: "certified stable at a, unstable at b, undecided at c, no rest point at d of N"."""
+    n = sum(bool(v) for row in V for v in row)
+    parts = [f"{k} at {_count(V, k)}" for k in ("stable", "unstable", "undecided",
+                                                 "no rest point") if _count(V, k)]
+    return f"certified {', '.join(parts) or 'nothing'} of {n} admissible"
+
+
+def _tally(lins: list) -> str:
+    """out: "unstable 4, undecided 4" — the certified verdicts of linearisations, counted."""
+    vs = [x.verdict for x in lins]
+    return ", ".join(f"{v} {vs.count(v)}" for v in dict.fromkeys(sorted(vs))) or "none"
 
 
 def _radius_or_none(r: float) -> str:

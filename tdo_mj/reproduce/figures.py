@@ -160,7 +160,8 @@ def stability_region(reg: dict, out: Path) -> Path:
         ax.set_yticks(range(len(so)), [f"{s:g}" for s in so])
         ax.set_xlabel(f"controller pole scale (1 = {reg['ctl_poles'][0]:g} rad/s)")
         ax.set_ylabel("observer pole scale (1 = paper's gains)")
-        ax.set_title(f"{STYLE[form][0]}: green = stable (radius < 1)", fontsize=9)
+        ax.set_title(f"{STYLE[form][0]}: green: radius < 1 (certified verdicts: REPORT.md)",
+                     fontsize=9)
         if 1.0 in so and 1.0 in scl:
             ax.add_patch(plt.Rectangle((scl.index(1.0) - 0.5, so.index(1.0) - 0.5), 1, 1,
                                        fill=False, ec="k", lw=2))

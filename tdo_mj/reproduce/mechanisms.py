@@ -665,7 +665,7 @@ def _modes_text(mech: dict) -> list[str]:
         for pt in d:
             m = d[pt]["modes"][0]
             out.append(f"- {fig}, the printed design at the {pt}: its dominant mode "
-                       f"({'unstable' if m['modulus'] >= 1 else 'stable'}, "
+                       f"(modulus {m['modulus']:.5f}, "
                        f"{m['rate_per_s']:+.3g} /s at {m['freq_rad_s']:.3g} rad/s) lives in "
                        f"the {m['lives_in']} ({m['shares'][m['lives_in']]:.2f}), "
                        + _spread(m["shares"]) + f"; it is {_dominant_kind(m)}.")

@@ -269,7 +269,9 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
                      progress: Callable | None = None) -> dict:
     """in: factors on the paper TDO's error poles and on the tracking poles.  out: for the
     arm under IOLTDC (Fig. 4 case, MuJoCo, linearised at the target) the spectral radius of
-    each TDO form over the grid (NaN where the scaled poles admit no gains)."""
+    each TDO form over the grid (``radius``, NaN where the scaled poles admit no gains or
+    there is no rest point) and its certified verdict (``verdict``, docs/theory.md §14;
+    ``""`` where no gains)."""
     import numpy as np
 
     from tdo_mj.errors import UserError
@@ -279,10 +281,11 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
     base = SCENARIOS / f"{case.stem}.yaml"
     d0 = yaml.load(base.read_text(), Loader=scenario.YamlLoader)
     target = np.array(d0["reference"]["target"])
-    out = {}
+    out, verdicts = {}, {}
     for form in ("tdo", "tdo-ia"):
         d0["variants"] = [{"name": form, "observer": {"kind": form, "gains": "paper"}}]
         R = np.full((len(obs_scales), len(ctl_scales)), np.nan)
+        V = [[""] * len(ctl_scales) for _ in obs_scales]
         for i, so in enumerate(obs_scales):
             for j, scl in enumerate(ctl_scales):
                 try:  # the sweep's derived axes: gains redesigned at the α nearest the paper's
@@ -292,10 +295,11 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
                     break
                 sc = scenario.parse(d, base=base.parent, path=base)
                 lm = analysis.LoopMap(sc, sc.variants[0])
-                rho = lm.linearise(target, "target").radius
-                R[i, j] = np.nan if rho is None else rho  # no rest point (§14)
+                lin = lm.linearise(target, "target")
+                R[i, j] = np.nan if lin.radius is None else lin.radius  # no rest point (§14)
+                V[i][j] = lin.verdict
             if progress:
                 progress(f"stability region: {form}, observer scale {so:g}")
-        out[form] = R
+        out[form], verdicts[form] = R, V
     return {"obs_scales": list(obs_scales), "ctl_scales": list(ctl_scales),
-            "ctl_poles": d0["controller"]["poles"], "radius": out}
+            "ctl_poles": d0["controller"]["poles"], "radius": out, "verdict": verdicts}

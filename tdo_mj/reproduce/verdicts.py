@@ -303,16 +303,18 @@ def _reason(runs: list[Run], head: str, checks: list[Check]) -> str:
                      f"misses (a) ({failed[0].config}: {failed[0].numbers})")
     div = [r for r in runs if r.metrics["tdo"]["diverged"]]
     if div:
-        pred = [x for x in (r.predicted("tdo").radius for r in runs if r.lin)
-                if x is not None] or [float("nan")]  # no rest point: no radius (§14)
+        lins = [r.predicted("tdo") for r in runs if r.lin]
+        radii = [x.radius for x in lins if x.radius is not None]  # no rest point: none (§14)
+        certified = {x.verdict for x in lins} == {"unstable"}
         outs = spread_of(runs, "tdo")
         notes.append(f"the paper-form TDO diverges in {len(div)} of {len(runs)} runs"
                      + (f", {unstable(outs)}" if outs else "")
-                     + f"; its linearised loop has spectral radius up to {max(pred):.4f} "
-                     + ("> 1" if max(pred) > 1 else "≤ 1")
-                     + " at the target"
-                     + (", so the loop is unstable there (docs/theory.md §9 finds the same for "
-                        "time delay control on a chain of integrators)" if max(pred) > 1 else ""))
+                     + (f"; its linearised loop has spectral radius up to {max(radii):.4f} at "
+                        f"the target, " if radii else "; its linearised loop at the target: ")
+                     + ("certified unstable there (docs/theory.md §9 finds the same for time "
+                        "delay control on a chain of integrators)" if certified else
+                        "verdicts " + ", ".join(sorted({x.verdict for x in lins}))
+                        + " (docs/theory.md §14)"))
     return "; ".join(notes)
 
 
