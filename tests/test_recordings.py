@@ -262,7 +262,10 @@ def test_interrupted_run_leaves_readable_files(sig, tmp_path):
     deadline = time.monotonic() + 120
     while not (partial / "oracle.mcap").exists() and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(1.5)  # well into the run: several 1000-tick blocks written
+    sizes = {0}  # well into the run: wait for two more 1000-tick blocks, whatever the load
+    while len(sizes) < 4 and time.monotonic() < deadline:
+        sizes.add((partial / "oracle.mcap").stat().st_size)
+        time.sleep(0.05)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
