@@ -21,13 +21,16 @@ def alive(pid: int) -> bool:
 
 def remove_dead(folder: Path, pattern: str) -> list[Path]:
     """in: a folder, a regular expression whose group ``pid`` is the owner's process id.
-    out: the sub-folders it matches whose owner (not this process) is gone, now removed."""
+    out: the entries (folders or files) it matches whose owner (not this process) is gone,
+    now removed."""
     rx = re.compile(pattern)
     gone = []
     for d in folder.iterdir() if folder.is_dir() else ():
         m = rx.fullmatch(d.name)
-        if m and d.is_dir() and int(m.group("pid")) != os.getpid() \
-                and not alive(int(m.group("pid"))):
-            shutil.rmtree(d, ignore_errors=True)
+        if m and int(m.group("pid")) != os.getpid() and not alive(int(m.group("pid"))):
+            if d.is_dir() and not d.is_symlink():
+                shutil.rmtree(d, ignore_errors=True)
+            else:
+                d.unlink(missing_ok=True)
             gone.append(d)
     return gone

@@ -4,8 +4,6 @@ document only) and the figures — one folder, written aside and renamed into pl
 """
 
 import json
-import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -268,18 +266,15 @@ def _cost(doc: dict) -> list[str]:
 def write(out: Path, doc: dict) -> tuple[Path, list[Path], list[str]]:
     """in: the output folder, compare.json's document.  out: (the folder, its files, a note
     when the figures were skipped). Everything goes into ``.<name>.partial-<pid>`` beside
-    it first, which then replaces the folder whole (:mod:`tdo_mj.record.session`)."""
+    it first, which then replaces the folder whole (:class:`tdo_mj.atomic.Folder`; a failed
+    write is a UserError, the previous folder kept)."""
     import importlib.util
 
-    from tdo_mj.leftovers import remove_dead
+    from tdo_mj.atomic import Folder
 
     out = Path(out)
-    remove_dead(out.parent, r"\..+\.(partial|old)-(?P<pid>\d+)")  # of killed processes
-    tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
     note = []
-    try:
+    with Folder(out) as tmp:  # dead runs' leftovers swept; removed on any failure
         figs = []
         if importlib.util.find_spec("matplotlib") is None:
             note = ["figures skipped: they need matplotlib, pip install 'tdo-mj[report]'"]
@@ -291,13 +286,5 @@ def write(out: Path, doc: dict) -> tuple[Path, list[Path], list[str]]:
         (tmp / "compare.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
         text = markdown(doc) + "".join(f"\n![{f.stem}]({f.name})\n" for f in figs)
         (tmp / "COMPARE.md").write_text(text)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = out.with_name(f".{out.name}.old-{os.getpid()}")
-    if out.exists():
-        os.rename(out, old)
-    os.rename(tmp, out)
-    shutil.rmtree(old, ignore_errors=True)
     files = [out / "compare.json", out / "COMPARE.md"] + [out / f.name for f in figs]
     return out, files, note

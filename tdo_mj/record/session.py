@@ -10,7 +10,6 @@ process killed outright leaves only the hidden partial folder. The caller runs i
 
 import errno
 import json
-import os
 import shutil
 from pathlib import Path
 
@@ -41,9 +40,9 @@ def header(sc: Scenario) -> dict[str, str]:
 def sweep_leftovers(out: Path) -> list[Path]:
     """in: an output folder.  out: the hidden ``.<name>.partial-<pid>`` / ``.old-<pid>``
     folders of runs whose process is gone (killed outright), now removed."""
-    from tdo_mj.leftovers import remove_dead
+    from tdo_mj import atomic
 
-    return remove_dead(out, r"\..+\.(partial|old)-(?P<pid>\d+)")
+    return atomic.sweep(out)
 
 
 class Recorder:
@@ -53,14 +52,11 @@ class Recorder:
 
     def __init__(self, sc: Scenario, out: str | Path, rrd: bool = True, mcap: bool = True,
                  pose_rate: float = 50.0, decimate: int = 1):
+        from tdo_mj.atomic import Folder
         from tdo_mj.plants.mujoco_plant import MujocoPlant
 
-        self.final = Path(out) / sc.name
-        self.tmp = Path(out) / f".{sc.name}.partial-{os.getpid()}"
-        sweep_leftovers(Path(out))
-        if self.tmp.exists():
-            shutil.rmtree(self.tmp)
-        self.tmp.mkdir(parents=True)
+        self.folder = Folder(Path(out) / sc.name)  # sweeps dead runs' leftovers too
+        self.final, self.tmp = self.folder.final, self.folder.tmp
         self.header = header(sc)
         draw = MujocoPlant(sc.plant.model)  # its own MjData, for forward kinematics only
         self._shapes = shapes(draw.model)
@@ -110,7 +106,7 @@ class Recorder:
                 close()
             except Exception:  # the folder goes anyway
                 pass
-        shutil.rmtree(self.tmp, ignore_errors=True)
+        self.folder.abort()
 
     def finish(self, doc: dict | None) -> Path:
         """Close everything, write ``metrics.json`` (when given) and move the folder into
@@ -119,13 +115,6 @@ class Recorder:
             self.rrd.close()
         if doc is not None:
             (self.tmp / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
-        old = None
-        self.replaced = 0
-        if self.final.exists():
-            self.replaced = sum(1 for _ in self.final.iterdir())
-            old = self.final.with_name(f".{self.final.name}.old-{os.getpid()}")
-            os.rename(self.final, old)
-        os.rename(self.tmp, self.final)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        self.folder.commit()
+        self.replaced = self.folder.replaced
         return self.final

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tdo_mj import provenance
+from tdo_mj import atomic, provenance
 from tdo_mj.errors import UserError
 from tdo_mj.leftovers import alive
 from tdo_mj.sweep.execute import Lane
@@ -122,9 +122,8 @@ def write_parquet(rows: list[dict], path: Path) -> None:
             cols.setdefault(k, [])
     table = pa.table({k: [_cell(r.get(k)) for r in rows] for k in cols},
                      metadata={"tdo_mj.fingerprint": provenance.as_json()})
-    tmp = path.with_suffix(".parquet.tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    with atomic.file(path) as tmp:
+        pq.write_table(table, tmp)
 
 
 def summary(rows: list[dict], axes: list[str]) -> dict:

@@ -1,0 +1,214 @@
+"""Writing a result whole or not at all: a file or a folder is built under a hidden name
+beside its destination (``.<name>.partial-<pid>``) and renamed into place only when it is
+complete, so the destination always holds the new result or the previous one — never a
+mixture, whatever fails (a full disk, a Ctrl-C, a crash). A process killed outright leaves
+only the hidden temporary, which :func:`sweep` removes once its owner is gone.
+
+:func:`check_destination` refuses, before any work starts, a destination that could not
+take the result (a folder where a file is wanted or the reverse, ``/proc`` or ``/sys``, a
+name too long for the filesystem, a parent that is missing or not writable, ``.`` and the
+folders that hold the current one). A failed write becomes a :class:`UserError` naming the
+path and the reason ("No space left on device"), exit 2.
+"""
+
+import os
+import re
+import shutil
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from tdo_mj.errors import UserError
+from tdo_mj.schema import short
+
+LEFTOVER = r"\..+\.(partial|old)-(?P<pid>\d+)"  # what a killed writer leaves
+SPECIAL = (Path("/proc"), Path("/sys"))
+
+
+def partial(path: Path, kind: str = "partial") -> Path:
+    """in: a destination.  out: its hidden temporary beside it, owned by this process."""
+    return path.with_name(f".{path.name}.{kind}-{os.getpid()}")
+
+
+def sweep(folder: Path) -> list[Path]:
+    """in: a folder.  out: the temporaries of writers that are gone (folders and files), now
+    removed."""
+    from tdo_mj.leftovers import remove_dead
+
+    return remove_dead(folder, LEFTOVER)
+
+
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        p.unlink(missing_ok=True)
+
+
+def _failed(path: Path, e: OSError, what: str) -> UserError:
+    return UserError(f"{what} {short(str(path), 80)}: cannot write ({e.strerror or e})")
+
+
+def check_destination(path: str | Path, kind: str = "file", what: str = "--out") -> Path:
+    """in: where a result goes, ``kind`` "file" or "folder", the option that named it.
+    out: the path; UserError (one line) when it cannot take the result — checked before
+    any work starts. A file's folder must exist; a folder's missing parents are created
+    later, so the nearest existing one must be writable."""
+    p = Path(path)
+    say = f"{what} {short(str(p), 80)}"
+    real, here = p.resolve(), Path.cwd().resolve()
+    if p.name in ("", ".", "..") or real == here or real in here.parents:
+        raise UserError(f"{say}: names the current folder or one that holds it; give the "
+                        f"new {kind} a name of its own")
+    inside = next((s for s in SPECIAL if s == real or s in real.parents), None)
+    if inside is not None:
+        raise UserError(f"{say}: is inside {inside}, where results cannot be written")
+    if kind == "file" and p.is_dir():
+        raise UserError(f"{say}: is a folder; expected a file")
+    if kind == "folder" and p.exists() and not p.is_dir():
+        raise UserError(f"{say}: is a file, not a folder")
+    base = p.parent if kind == "file" else next(a for a in (p.parent, *p.parent.parents)
+                                                if a.exists())
+    if not base.is_dir():
+        raise UserError(f"{say}: its folder does not exist")
+    _check_names(p, base, say)
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise UserError(f"{say}: cannot write in {short(str(base), 80)} (permission denied)")
+    return p
+
+
+def _check_names(p: Path, base: Path, say: str) -> None:
+    """UserError when a name to create under ``base`` — the last one as its temporary —
+    is longer than the filesystem allows."""
+    names = [*p.relative_to(base).parts[:-1], partial(p).name]
+    most = os.pathconf(base, "PC_NAME_MAX")
+    if max(len(n.encode()) for n in names) > most:
+        extra = len(partial(p).name) - len(p.name)
+        raise UserError(f"{say}: a name too long for the filesystem (at most {most} bytes, "
+                        f"{extra} of them for the temporary it is written under)")
+
+
+@contextmanager
+def file(path: str | Path, what: str = "--out") -> Iterator[Path]:
+    """in: a destination file.  Yields its temporary for the caller to write; on leaving
+    the block the temporary is flushed to disk and renamed over ``path``. On any failure it
+    is removed (``path`` stays as it was); an OSError becomes a UserError."""
+    path = Path(path)
+    tmp = partial(path)
+    try:
+        yield tmp
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except OSError as e:
+        _remove(tmp)
+        raise _failed(path, e, what) from None
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def write_bytes(path: str | Path, data: bytes, what: str = "--out") -> Path:
+    """in: a destination, its content.  out: the path, written whole (or left as it was,
+    with a UserError)."""
+    with file(path, what) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def write_text(path: str | Path, text: str, what: str = "--out") -> Path:
+    """in: a destination, its text (UTF-8).  out: as :func:`write_bytes`."""
+    return write_bytes(path, text.encode("utf-8"), what)
+
+
+class Folder:
+    """in: a destination folder, whether to carry over the previous folder's entries the new
+    one does not write (hard links: a report's folder holds files it does not make).
+    :attr:`tmp` is built by the caller; :meth:`commit` swaps it in (the previous folder is
+    kept until the swap, then removed); :meth:`abort` removes it. As a context manager it
+    yields :attr:`tmp` and commits on success, aborts on any failure or signal (SIGTERM
+    raises KeyboardInterrupt within it when nothing else handles it); an OSError becomes a
+    UserError."""
+
+    def __init__(self, final: str | Path, carry: bool = False, what: str = "--out"):
+        self.final, self.carry, self.what = Path(final), carry, what
+        self.tmp = partial(self.final)
+        self.replaced = 0
+        try:
+            sweep(self.final.parent)
+            _remove(self.tmp)
+            self.tmp.mkdir(parents=True)
+        except OSError as e:
+            raise _failed(self.final, e, what) from None
+
+    def commit(self) -> Path:
+        """out: the destination, now the new folder."""
+        old = partial(self.final, "old")
+        if self.final.exists():
+            self.replaced = sum(1 for _ in self.final.iterdir())
+            if self.carry:
+                _carry(self.final, self.tmp)
+            os.rename(self.final, old)
+        os.rename(self.tmp, self.final)
+        shutil.rmtree(old, ignore_errors=True)
+        return self.final
+
+    def abort(self) -> None:
+        """Remove the temporary: the previous folder stays as it was."""
+        _remove(self.tmp)
+
+    def __enter__(self) -> Path:
+        self._term = _term_as_interrupt()
+        return self.tmp
+
+    def __exit__(self, kind, e, tb) -> bool:
+        self._term()
+        if kind is None:
+            try:
+                self.commit()
+            except OSError as err:
+                self.abort()
+                raise _failed(self.final, err, self.what) from None
+            return False
+        self.abort()
+        if isinstance(e, OSError):
+            raise _failed(self.final, e, self.what) from None
+        return False
+
+
+def _carry(old: Path, new: Path) -> None:
+    """Hard-link (copy where links fail) every entry of ``old`` that ``new`` lacks."""
+    for src in old.iterdir():
+        dst = new / src.name
+        if dst.exists() or re.fullmatch(LEFTOVER, src.name):
+            continue
+        if src.is_dir() and not src.is_symlink():
+            shutil.copytree(src, dst, symlinks=True, copy_function=_link)
+        else:
+            _link(src, dst)
+
+
+def _link(src, dst) -> None:
+    try:
+        os.link(src, dst, follow_symlinks=False)
+    except OSError:
+        shutil.copy2(src, dst, follow_symlinks=False)
+
+
+def _term_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt until the returned function is called (only when
+    SIGTERM has its default action, in the main thread).  out: the restoring function."""
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return lambda: None
+
+    def stop(*_):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    return lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL)
