@@ -23,7 +23,8 @@ from pathlib import Path
 from tdo_mj.errors import UserError
 from tdo_mj.schema import short
 
-LEFTOVER = r"\..+\.(partial|old)-(?P<pid>\d+)"  # what a killed writer leaves
+LEFTOVER = r"\..*\.(partial|old)-(?P<pid>\d+)"  # what a killed writer leaves (or one
+# given ``--out .`` before destinations were checked: ``..partial-<pid>``)
 SPECIAL = (Path("/proc"), Path("/sys"))
 
 

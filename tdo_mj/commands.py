@@ -179,20 +179,20 @@ def _view_screenshot(files: list, png: str, port: int) -> int:
     import sys
     from pathlib import Path
 
+    from tdo_mj import atomic
     from tdo_mj.viewer import WebViewer, capture, chromium, settled
 
-    chromium()  # UserError now, before anything is served
     out = Path(png)
-    if out.suffix.lower() != ".png" or not out.parent.is_dir():
+    if out.suffix.lower() != ".png":
         raise UserError(f"--screenshot: expected a .png path in an existing folder, got {png}")
+    atomic.check_destination(out, "file", "--screenshot")  # before the minute of capture
+    chromium()  # UserError now, before anything is served
     with WebViewer(files, "127.0.0.1", port) as w:
         shot, seen = capture(w)
     if not settled(seen):
         print("note: the viewer had not settled within the wait; the screenshot may show it "
               "still loading", file=sys.stderr)
-    tmp = out.with_name(f".{out.name}.partial")
-    tmp.write_bytes(shot)
-    tmp.replace(out)
+    atomic.write_bytes(out, shot, "--screenshot")
     print(f"wrote {out}")
     return 0
 

@@ -121,9 +121,11 @@ def tune(path: str | Path, variant: str | None = None, budget: int = 800,
     (docs/theory.md §13)."""
     from tdo_mj import tune as T
 
-    _check_out(out)
+    if out is not None:
+        T.check_out(out, path)
     res = T.tune(path, variant, budget, model_scales, verify, progress, poses, keep_poles)
-    res["written"] = None if out is None else T.write(res, path, out)
+    opts = dict(budget=budget, poses=poses, verify=verify, keep_poles=keep_poles)
+    res["written"] = None if out is None else T.write(res, path, out, options=opts)
     return res
 
 
@@ -137,21 +139,15 @@ def tune_many(path: str | Path, variants: list[str], budget: int = 800,
     None}."""
     from tdo_mj import tune as T
 
-    _check_out(out)
+    if out is not None:
+        T.check_out(out, path)
     if len(set(variants)) != len(variants):
         raise UserError(f"--variant: each variant once, got {' '.join(variants)}")
     res = T.tune_many(path, variants, budget, model_scales, verify, progress, poses,
                       keep_poles)
-    return {"results": res, "written": None if out is None else T.write(res, path, out)}
-
-
-def _check_out(out: str | Path | None) -> None:
-    if out is not None and Path(out).suffix.lower() not in (".yaml", ".yml"):
-        raise UserError(f"--out {short(str(out), 80)}: expected a .yaml file")
-    if out is not None and not Path(out).resolve().parent.is_dir():
-        raise UserError(f"--out {short(str(out), 80)}: its folder does not exist")
-    if out is not None and Path(out).is_dir():
-        raise UserError(f"--out {short(str(out), 80)}: is a folder; expected a .yaml file")
+    opts = dict(budget=budget, poses=poses, verify=verify, keep_poles=keep_poles)
+    return {"results": res,
+            "written": None if out is None else T.write(res, path, out, options=opts)}
 
 
 def analyze_rates(path: str | Path, rates: list[float]) -> tuple[scenario.Scenario, dict]:
@@ -205,10 +201,11 @@ def compare(out: str | Path = "logs/compare", quick: bool = False,
     :func:`tdo_mj.compare.protocol.build`'s result ({"doc", "folder", "files", "notes"}): every
     estimator tuned and compared by one protocol (docs/theory.md §12.7), the folder
     written whole. Options are checked (UserError) before anything runs."""
+    from tdo_mj.atomic import check_destination
     from tdo_mj.compare import protocol as C
 
     cfg = C.config(quick, duration_scale, robots, kinds)
-    writable(out)
+    writable(check_destination(out, "folder"))  # a folder of its own: it is replaced whole
     with interrupt.deferred():
         return C.build(Path(out), cfg, progress)
 

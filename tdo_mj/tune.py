@@ -544,14 +544,17 @@ def _as_json(res: dict) -> dict:
 
 
 def write(results: "dict | list[dict]", source: str | Path, out: str | Path,
-          label: str | None = None) -> Path:
+          label: str | None = None, options: dict | None = None,
+          name: str | None = None) -> Path:
     """in: :func:`tune`'s result (or :func:`tune_many`'s list), the scenario it tuned, a
-    .yaml path, the command the comments name (default the ``tdo-mj tune`` one).  out: the
-    path: the
-    scenario document with each tuned variant's observer
-    entry replaced by its chosen candidate's, the controller's poles by the first's, their
-    radii and margins 1 − ρ as comments. UserError when no variant has a candidate that
-    beats the scenario as it is, or the file cannot be written."""
+    .yaml path, the command the comments name (default: :func:`command` of ``options``, the
+    search's options), the written scenario's name (default: :func:`tuned_name`).  out: the
+    path: the scenario document with each tuned variant's observer entry replaced by its
+    chosen candidate's, the controller's poles by the first's, their radii and margins
+    1 − ρ as comments — written whole, or the previous file kept (:mod:`tdo_mj.atomic`).
+    UserError when no variant has a candidate that beats the scenario as it is, ``out`` is
+    the scenario itself, or the file cannot be written."""
+    check_out(out, source)
     results = [results] if isinstance(results, dict) else list(results)
     if all(chosen(r) is None for r in results):
         r = next((r for r in results if r["chosen"] is None), None)
@@ -574,19 +577,59 @@ def write(results: "dict | list[dict]", source: str | Path, out: str | Path,
         (chosen(results[0]) or results[0]["baseline"]).ctl["poles"])}
     out = Path(out)
     doc["plant"] = {**doc["plant"], "model": _model_path(doc["plant"]["model"], src, out)}
-    cmd = label or (f"tdo-mj tune {src} --variant "
-                    f"{' '.join(r['setup'].sc.variants[0].name for r in results)} --model-scales "
-                    f"{' '.join(f'{m:g}' for m in results[0]['setup'].scales)}")
-    from tdo_mj import provenance  # the machine the radii were computed on
+    doc["name"] = name or tuned_name(doc["name"], out)
+    cmd = label or command(src, results, out, options or {})
+    from tdo_mj import atomic, provenance  # provenance: the machine the radii were computed on
 
     text = "".join(_header(r, cmd) for r in results) + (
         f"# radii computed by {provenance.made_with()}\n") + yaml.safe_dump(
         doc, allow_unicode=True, sort_keys=False, width=100, default_flow_style=None)
-    try:
-        out.write_text(text, encoding="utf-8")
-    except OSError as e:
-        raise UserError(f"--out {out}: cannot write ({e.strerror or e})") from None
-    return out
+    return atomic.write_text(out, text)
+
+
+def check_out(out: str | Path, source: str | Path) -> None:
+    """in: tune's ``--out`` and the scenario it tunes.  UserError (one line) when ``out``
+    is not a .yaml file that can be written (:func:`tdo_mj.atomic.check_destination`) or
+    is the scenario itself (directly or through a link)."""
+    from tdo_mj.atomic import check_destination
+    from tdo_mj.schema import short
+
+    if Path(out).suffix.lower() not in (".yaml", ".yml"):
+        raise UserError(f"--out {short(str(out), 80)}: expected a .yaml file")
+    check_destination(out, "file")
+    if Path(out).resolve() == Path(source).resolve():
+        raise UserError(f"--out {short(str(out), 80)}: is the scenario being tuned; write "
+                        f"the tuned one to another file")
+
+
+def tuned_name(name: str, out: Path) -> str:
+    """in: the tuned scenario's name, the file it is written to.  out: the written
+    scenario's name: the file's stem (its runs go to their own ``logs/<stem>/``), or
+    ``<name>-tuned`` when the stem is not a scenario name or is the tuned one's own."""
+    stem = out.stem
+    ok = scenario._NAME.fullmatch(stem) and len(stem) <= 100 and stem != name
+    return stem if ok else f"{name[:94]}-tuned"
+
+
+def command(src: Path, results: list[dict], out: Path, options: dict) -> str:
+    """in: the tuned scenario, the results, ``--out``, the search's other options (budget,
+    poses, verify, keep_poles; those absent are left out).  out: the ``tdo-mj tune``
+    command line that repeats the search, every option spelled out."""
+    import shlex
+
+    st = results[0]["setup"]
+    argv = ["tdo-mj", "tune", str(src), "--variant",
+            *(r["setup"].sc.variants[0].name for r in results)]
+    if "budget" in options:
+        argv += ["--budget", str(options["budget"])]
+    if "poses" in options:
+        argv += ["--poses", *options["poses"]]
+    argv += ["--model-scales", *(f"{m:g}" for m in st.scales)]
+    if "verify" in options:
+        argv += ["--verify", str(options["verify"])]
+    if options.get("keep_poles"):
+        argv += ["--keep-poles"]
+    return shlex.join([*argv, "--out", str(out)])
 
 
 def _model_path(model: str, src: Path, out: Path) -> str:

@@ -189,7 +189,7 @@ def capture(w: WebViewer, size: tuple[int, int] = (1400, 900), limit_s: float = 
 
     t_end = time.monotonic() + limit_s
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium(), headless=True, args=CHROMIUM_ARGS)
+        b = launch(p)
         try:
             page = b.new_page(viewport={"width": size[0], "height": size[1]})
             page.goto(w.url)
@@ -204,6 +204,27 @@ def capture(w: WebViewer, size: tuple[int, int] = (1400, 900), limit_s: float = 
                     return png, seen
         finally:
             b.close()
+
+
+def launch(p):
+    """in: a started playwright.  out: headless Chromium (the system's) launched in it;
+    UserError (one line) when it does not start (e.g. too little address space,
+    ``ulimit -v``): playwright's first line and how the browser exited."""
+    from playwright.sync_api import Error
+
+    exe = chromium()
+    try:
+        return p.chromium.launch(executable_path=exe, headless=True, args=CHROMIUM_ARGS)
+    except Error as e:
+        raise UserError(f"--screenshot: {exe} did not start: {_why(str(e))}") from None
+
+
+def _why(message: str) -> str:
+    """out: a playwright error's first line, with the browser's exit when it names one."""
+    lines = [ln.strip() for ln in message.splitlines() if ln.strip()] or ["no reason given"]
+    exit_ = next((ln.split("process did exit:", 1)[1].strip(" >") for ln in lines
+                  if "process did exit:" in ln), None)
+    return lines[0][:200] + (f" (the browser exited: {exit_})" if exit_ else "")
 
 
 def settled(seen: list, ready=lambda m: True) -> bool:

@@ -33,12 +33,28 @@ def build(out: Path, duration_scale: float = 1.0, grid: tuple = FULL_GRID,
     """in: output folder, a factor on the scenarios' durations, the stability-region grid,
     the folder of the tuned scenarios (``<stem>-tuned.yaml``).  out: {"figures": [...],
     "report": path, "verdicts": [...] (printed gains), "tuned_verdicts": [...], "runs",
-    "tuned_runs"}; writes them under ``out``."""
+    "tuned_runs"}; writes them under ``out`` whole: built in a hidden folder beside it and
+    swapped in at the end (:class:`tdo_mj.atomic.Folder`), so ``out`` holds the new
+    figures, REPORT.md and compare/ or, after any failure or Ctrl-C, the previous ones;
+    files there the report does not make (DRIFT.md) are kept. ``out`` is checked first."""
+    from tdo_mj.atomic import Folder, check_destination
+
+    out = check_destination(out, "folder")
+    with Folder(out, carry=True) as tmp:
+        res = _build(tmp, duration_scale, grid, progress, tuned)
+    moved = {"figures": [out / f.relative_to(tmp) for f in res["figures"]],
+             "report": out / res["report"].relative_to(tmp)}
+    return {**res, **moved}
+
+
+def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | None,
+           tuned: Path) -> dict:
+    """in: as :func:`build`, ``out`` an empty folder.  out: as :func:`build`, its paths in
+    ``out``."""
     from tdo_mj.reproduce import figures as F
     from tdo_mj.reproduce import mechanisms as M
 
     say = progress or (lambda s: None)
-    out.mkdir(parents=True, exist_ok=True)
     runs = R.run_all(duration_scale, say)
     tuned_runs, unavailable = R.run_tuned(duration_scale, say, tuned)
     figs = []

@@ -77,7 +77,7 @@ def make(case: str, progress: bool = True) -> Path:
         res = T.tune_many(start, list(PLAN[case][0]), model_scales=MODEL_SCALES,
                           progress=progress)
         return T.write(res, start, path_of(case), label=f"python -m tdo_mj.reproduce.tuned "
-                                                           f"{case}")
+                                                           f"{case}", name=f"{case}-tuned")
 
 
 def twin(case: str) -> Path:
