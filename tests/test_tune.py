@@ -131,7 +131,7 @@ def test_json_and_cli(tmp_path):
     assert done  # the settled torque: one number per input, ≤ the peak
     for s in done:
         assert len(s["u_end"]) == 1 and 0 < s["u_end"][0] <= s["u_peak"][0]
-    assert scenario.load(out).name == "flexjoint-iolc"
+    assert scenario.load(out).name == "t"  # the written file's own (its runs: logs/t/)
 
 
 def test_no_pose_selected_is_one_line(tmp_path):
