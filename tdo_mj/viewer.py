@@ -216,7 +216,19 @@ def launch(p):
     try:
         return p.chromium.launch(executable_path=exe, headless=True, args=CHROMIUM_ARGS)
     except Error as e:
-        raise UserError(f"--screenshot: {exe} did not start: {_why(str(e))}") from None
+        raise UserError(f"--screenshot: {exe} did not start: {_why(str(e))}{_limited()}") \
+            from None
+
+
+def _limited() -> str:
+    """out: a note when this process's address space is capped (Chromium reserves far more
+    than it uses: under ``ulimit -v 6000000`` it dies at launch), else ""."""
+    import resource
+
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    return "" if soft == resource.RLIM_INFINITY else (
+        f"; the address space is capped at {soft / 2**30:.3g} GiB (ulimit -v), too little "
+        f"for Chromium")
 
 
 def _why(message: str) -> str:

@@ -358,8 +358,13 @@ def test_chromium_that_cannot_start_is_one_line(monkeypatch):
     class P:
         chromium = Chromium()
 
+    import resource
+
     monkeypatch.setattr(viewer, "chromium", lambda: "/usr/bin/chromium")
     with pytest.raises(UserError) as e:
         viewer.launch(P())
     msg = str(e.value)
     assert "\n" not in msg and "did not start" in msg and "signal=SIGTRAP" in msg, msg
+    monkeypatch.setattr(resource, "getrlimit", lambda r: (6 * 2**30, resource.RLIM_INFINITY))
+    with pytest.raises(UserError, match=r"capped at 6 GiB \(ulimit -v\)"):
+        viewer.launch(P())
