@@ -35,9 +35,16 @@ def partial(path: Path, kind: str = "partial") -> Path:
 
 def sweep(folder: Path) -> list[Path]:
     """in: a folder.  out: the temporaries of writers that are gone (folders and files), now
-    removed."""
-    from tdo_mj.leftovers import remove_dead
+    removed — except a previous result set aside for a swap that never happened (killed
+    between its two renames), which is put back."""
+    from tdo_mj.leftovers import alive, remove_dead
 
+    rx = re.compile(r"\.(?P<name>.+)\.old-(?P<pid>\d+)")
+    for d in folder.iterdir() if folder.is_dir() else ():
+        m = rx.fullmatch(d.name)
+        if m and not (folder / m["name"]).exists() and int(m["pid"]) != os.getpid() \
+                and not alive(int(m["pid"])):
+            os.rename(d, folder / m["name"])
     return remove_dead(folder, LEFTOVER)
 
 
@@ -48,8 +55,12 @@ def _remove(p: Path) -> None:
         p.unlink(missing_ok=True)
 
 
-def _failed(path: Path, e: OSError, what: str) -> UserError:
-    return UserError(f"{what} {short(str(path), 80)}: cannot write ({e.strerror or e})")
+def _failed(path: Path, e: OSError, what: str, verb: str = "cannot write") -> UserError:
+    """out: the one line of a failed write: the destination, the reason and, when another
+    file failed (one inside a folder being built), that file's name."""
+    where = Path(e.filename).name if e.filename and Path(e.filename) != path else ""
+    return UserError(f"{what} {short(str(path), 80)}: {verb} ({e.strerror or e}"
+                     f"{': ' + where if where else ''})")
 
 
 def check_destination(path: str | Path, kind: str = "file", what: str = "--out") -> Path:
@@ -155,7 +166,12 @@ class Folder:
             if self.carry:
                 _carry(self.final, self.tmp)
             os.rename(self.final, old)
-        os.rename(self.tmp, self.final)
+        try:
+            os.rename(self.tmp, self.final)
+        except OSError:
+            if old.exists() and not self.final.exists():
+                os.rename(old, self.final)  # the previous folder back
+            raise
         shutil.rmtree(old, ignore_errors=True)
         return self.final
 
@@ -177,8 +193,8 @@ class Folder:
                 raise _failed(self.final, err, self.what) from None
             return False
         self.abort()
-        if isinstance(e, OSError):
-            raise _failed(self.final, e, self.what) from None
+        if isinstance(e, OSError):  # the previous folder kept
+            raise _failed(self.final, e, self.what, "not written") from None
         return False
 
 

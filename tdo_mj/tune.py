@@ -597,7 +597,8 @@ def check_out(out: str | Path, source: str | Path) -> None:
     if Path(out).suffix.lower() not in (".yaml", ".yml"):
         raise UserError(f"--out {short(str(out), 80)}: expected a .yaml file")
     check_destination(out, "file")
-    if Path(out).resolve() == Path(source).resolve():
+    if Path(out).resolve() == Path(source).resolve() or (
+            Path(out).exists() and os.path.samefile(out, source)):  # a link, hard or soft
         raise UserError(f"--out {short(str(out), 80)}: is the scenario being tuned; write "
                         f"the tuned one to another file")
 

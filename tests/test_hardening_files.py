@@ -100,8 +100,22 @@ def test_dead_writers_leftovers_are_swept_even_unnamed_ones(tmp_path):
         (tmp_path / name).mkdir()
     (tmp_path / f".shot.png.partial-{dead.pid}").write_bytes(b"half")
     (tmp_path / f".mine.partial-{os.getpid()}").mkdir()  # this process's own: kept
+    (tmp_path / "cmp").mkdir()  # the swap happened: its .old is a leftover
     atomic.sweep(tmp_path)
-    assert [p.name for p in tmp_path.iterdir()] == [f".mine.partial-{os.getpid()}"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f".mine.partial-{os.getpid()}", "cmp"]
+
+
+def test_a_previous_folder_set_aside_by_a_killed_swap_is_put_back(tmp_path):
+    """Killed between the swap's two renames: the previous result is ``.<name>.old-<pid>``
+    and ``<name>`` is missing; the next writer puts it back, not away."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp_path / f".cmp.old-{dead.pid}").mkdir()
+    (tmp_path / f".cmp.old-{dead.pid}" / "COMPARE.md").write_text("previous")
+    (tmp_path / f".cmp.partial-{dead.pid}").mkdir()
+    atomic.sweep(tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["cmp"]
+    assert (tmp_path / "cmp" / "COMPARE.md").read_text() == "previous"
 
 
 @pytest.mark.parametrize("kind,make,needle", [
@@ -163,11 +177,12 @@ def test_tune_out_on_a_full_disk_keeps_the_old_file(tuned, tmp_path, monkeypatch
 def test_tune_refuses_to_overwrite_its_scenario(tmp_path, capsys, monkeypatch):
     """Defect 7: ``tune S.yaml --out S.yaml``, or through a link, overwrote the input."""
     sc = short_scenario(FLEXJOINT, tmp_path, duration=0.2)
-    link = tmp_path / "link.yaml"
+    link, hard = tmp_path / "link.yaml", tmp_path / "hard.yaml"
     link.symlink_to(sc)
+    os.link(sc, hard)
     before = sc.read_text()
     monkeypatch.setattr(T, "tune", refuse)
-    for out, src in ((sc, sc), (link, sc), (sc, link)):
+    for out, src in ((sc, sc), (link, sc), (sc, link), (hard, sc)):
         code = cli.main(["tune", str(src), "--variant", "eso", "--out", str(out)])
         one_line(capsys, code, "is the scenario being tuned")
     assert sc.read_text() == before
