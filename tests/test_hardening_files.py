@@ -383,3 +383,18 @@ def test_chromium_that_cannot_start_is_one_line(monkeypatch):
     monkeypatch.setattr(resource, "getrlimit", lambda r: (6 * 2**30, resource.RLIM_INFINITY))
     with pytest.raises(UserError, match=r"capped at 6 GiB \(ulimit -v\)"):
         viewer.launch(P())
+
+
+def test_a_full_disk_at_a_runs_metrics_keeps_the_previous_output(tmp_path, monkeypatch, capsys):
+    """The run completes, then ``metrics.json`` meets a full disk: one line, exit 2, the
+    previous output folder as it was, no temporary left."""
+    sc = short_scenario(FLEXJOINT, tmp_path, duration=0.05)
+    out = tmp_path / "o"
+    assert cli.main(["run", str(sc), "--out", str(out), "--no-rrd"]) == 0
+    files = lambda: {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}  # noqa: E731
+    before = files()
+    capsys.readouterr()
+    full_disk(monkeypatch, after=10)
+    assert cli.main(["run", str(sc), "--out", str(out), "--no-rrd"]) == 2
+    one_line(capsys, 2, "metrics.json", "No space left")
+    assert files() == before and hidden(out) == []

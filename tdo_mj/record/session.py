@@ -14,6 +14,7 @@ import shutil
 from pathlib import Path
 
 from tdo_mj import provenance
+from tdo_mj.errors import UserError
 from tdo_mj.record.geometry import shapes
 from tdo_mj.record.mcapio import McapTraceWriter
 from tdo_mj.record.rrdio import RrdScenarioWriter
@@ -111,10 +112,15 @@ class Recorder:
     def finish(self, doc: dict | None) -> Path:
         """Close everything, write ``metrics.json`` (when given) and move the folder into
         place.  out: the final folder."""
-        if self.rrd:
-            self.rrd.close()
-        if doc is not None:
-            (self.tmp / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
-        self.folder.commit()
+        try:
+            if self.rrd:
+                self.rrd.close()
+            if doc is not None:
+                (self.tmp / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+            self.folder.commit()
+        except OSError as e:  # a full disk at the end: one line, the previous output stays
+            self.abort()
+            raise UserError(f"{e.filename or self.final}: cannot write "
+                            f"({e.strerror or e})") from None
         self.replaced = self.folder.replaced
         return self.final
