@@ -1,4 +1,4 @@
-# hostile: an alias bomb as controller.kind
+# hostile (exit 2): an alias bomb as controller.kind
 a: &a [x, x, x, x, x, x, x, x, x]
 b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]
 c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]

@@ -1,4 +1,4 @@
-# hostile: a billion-laughs alias bomb quoted back as the name
+# hostile (exit 2): a billion-laughs alias bomb quoted back as the name
 a: &a [x, x, x, x, x, x, x, x, x]
 b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]
 c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]

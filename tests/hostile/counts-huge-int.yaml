@@ -1,4 +1,4 @@
-# hostile: a 400-digit integer
+# hostile (exit 2): a 400-digit integer
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

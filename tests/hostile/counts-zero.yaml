@@ -1,4 +1,4 @@
-# hostile: zero resolver counts
+# hostile (exit 2): zero resolver counts
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: a 10^9-sample delay
+# hostile (exit 2): a 10^9-sample delay
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

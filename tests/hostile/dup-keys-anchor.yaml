@@ -1,3 +1,3 @@
-# hostile: an alias to an unknown key
+# hostile (exit 2): an alias to an unknown key
 name: &a x
 name2: *a

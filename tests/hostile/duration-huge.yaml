@@ -1,4 +1,4 @@
-# hostile: a 10^9 s run (refused with its estimate)
+# hostile (exit 2): a 10^9 s run (refused with its estimate)
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: infinite duration
+# hostile (exit 2): infinite duration
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

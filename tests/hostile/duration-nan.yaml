@@ -1,4 +1,4 @@
-# hostile: NaN duration
+# hostile (exit 2): NaN duration
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,1 +1,1 @@
-# hostile: an empty file
+# hostile (exit 2): an empty file

@@ -1,5 +1,5 @@
-# hostile: a UTF-8 byte-order mark (valid: exit 0)
-﻿name: scara-tdc-paper
+﻿# hostile (exit 0): a UTF-8 byte-order mark before the first line
+name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.
 plant:

@@ -1,2 +1,2 @@
-# hostile: Latin-1 bytes
+# hostile (exit 2): Latin-1 bytes
 name: café

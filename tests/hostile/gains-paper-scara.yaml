@@ -1,4 +1,4 @@
-# hostile: the arm's printed gains on the SCARA
+# hostile (exit 2): the arm's printed gains on the SCARA
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

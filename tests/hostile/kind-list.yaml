@@ -1,4 +1,4 @@
-# hostile: a controller kind that is a list
+# hostile (exit 2): a controller kind that is a list
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

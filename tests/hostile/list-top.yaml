@@ -1,3 +1,3 @@
-# hostile: a list, not a mapping
+# hostile (exit 2): a list, not a mapping
 - a
 - b

@@ -1,4 +1,4 @@
-# hostile: a model that is YAML
+# hostile (exit 2): a model that is YAML
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

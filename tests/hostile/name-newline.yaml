@@ -1,4 +1,4 @@
-# hostile: a name ending in a newline
+# hostile (exit 2): a name ending in a newline
 name: 'abc
 
   '

@@ -1,4 +1,4 @@
-# hostile: a name that is a path
+# hostile (exit 2): a name that is a path
 name: ../escape
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: noise as text
+# hostile (exit 2): noise as text
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: an observer kind that is a mapping
+# hostile (exit 2): an observer kind that is a mapping
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,1 +1,1 @@
-# nothing here
+# hostile (exit 2): nothing here, a file of only comments

@@ -1,4 +1,4 @@
-# hostile: 10^6 physics steps a tick
+# hostile (exit 2): 10^6 physics steps a tick
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: a plug-in that calls sys.exit(0) on import
+# hostile (exit 2): a plug-in that calls sys.exit(0) on import
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: a plug-in that is not a class
+# hostile (exit 2): a plug-in that is not a class
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

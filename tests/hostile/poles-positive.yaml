@@ -1,4 +1,4 @@
-# hostile: unstable tracking poles
+# hostile (exit 2): unstable tracking poles
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: sine keys on a step reference
+# hostile (exit 2): sine keys on a step reference
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

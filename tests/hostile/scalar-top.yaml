@@ -1,2 +1,2 @@
-# hostile: a number, not a mapping
+# hostile (exit 2): a number, not a mapping
 42

@@ -1,4 +1,4 @@
-# hostile: a derived axis value that is not a number
+# hostile (exit 2): a derived axis value that is not a number
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 axes:

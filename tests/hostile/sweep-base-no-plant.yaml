@@ -1,4 +1,4 @@
-# hostile: a base without plant
+# hostile (exit 2): a base without plant
 name: s
 base: sweep-base-no-plant-base.yaml
 axes:

@@ -1,4 +1,4 @@
-# hostile: a base that is a list
+# hostile (exit 2): a base that is a list
 name: s
 base: list-top.yaml
 axes:

@@ -1,4 +1,4 @@
-# hostile: a sweep whose base is itself
+# hostile (exit 2): a sweep whose base is itself
 name: s
 base: sweep-base-self.yaml
 axes:

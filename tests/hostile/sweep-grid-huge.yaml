@@ -1,4 +1,4 @@
-# hostile: a 10^6-member grid
+# hostile (exit 2): a 10^6-member grid
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 axes:

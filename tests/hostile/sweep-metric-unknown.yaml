@@ -1,4 +1,4 @@
-# hostile: an unknown metric
+# hostile (exit 2): an unknown metric
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 metric: tracking_rsm

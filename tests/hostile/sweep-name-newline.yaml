@@ -1,4 +1,4 @@
-# hostile: a sweep name ending in a newline
+# hostile (exit 2): a sweep name ending in a newline
 name: 's
 
   '

@@ -1,4 +1,4 @@
-# hostile: an override of the wrong type
+# hostile (exit 2): an override of the wrong type
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 overrides:

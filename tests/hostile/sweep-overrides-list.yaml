@@ -1,4 +1,4 @@
-# hostile: overrides that are a list
+# hostile (exit 2): overrides that are a list
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 overrides:

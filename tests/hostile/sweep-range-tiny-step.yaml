@@ -1,4 +1,4 @@
-# hostile: a range with step 1e-9
+# hostile (exit 2): a range with step 1e-9
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 axes:

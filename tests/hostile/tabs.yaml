@@ -1,3 +1,3 @@
-# hostile: tabs (not YAML indentation)
+# hostile (exit 2): tabs (not YAML indentation)
 name:	x
 	duration: 1

@@ -1,4 +1,4 @@
-# hostile: a zero torque limit
+# hostile (exit 2): a zero torque limit
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,2 +1,2 @@
-# hostile: an unclosed flow list
+# hostile (exit 2): an unclosed flow list
 name: [a, b

@@ -1,4 +1,4 @@
-# hostile: a valid scenario (exit 0)
+# hostile (exit 0): a valid scenario
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

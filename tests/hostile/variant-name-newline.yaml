@@ -1,4 +1,4 @@
-# hostile: a variant name ending in a newline
+# hostile (exit 2): a variant name ending in a newline
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,4 @@
-# hostile: a variant name twice
+# hostile (exit 2): a variant name twice
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.
