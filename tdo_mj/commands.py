@@ -322,9 +322,11 @@ def _eig(e: complex) -> str:
 
 def _analyze_rates(args: argparse.Namespace) -> int:
     from tdo_mj import service
+    from tdo_mj.scenario import ControlSection
+    from tdo_mj.schema import field_value
 
-    if any(not (r > 0) for r in args.rates):
-        raise UserError(f"--rates: expected rates > 0 Hz, got {args.rates}")
+    for r in args.rates:  # each rate as control.rate takes it
+        field_value(ControlSection, "rate", r, "--rates")
     sc, by_rate = service.analyze_rates(args.scenario, args.rates)
     worst = {r: _worst(res) for r, res in by_rate.items()}
     # ρ tends to 1 as L → 0 for any loop: ln ρ / L (1/s, the slowest mode's rate) compares

@@ -180,9 +180,11 @@ def _build_tde(params: list[dict], ctx) -> TDE:
 
 def _register() -> None:
     from tdo_mj.registry import Kind, Param, register
+    from tdo_mj.schema import POLE_LIMIT
 
     poles = Param("poles", "tracking poles: the error obeys Π(s − p_i) e = 0 (one per "
-                  "derivative, n of them)", type="numbers", length="n", hi=0, hi_open=True)
+                  "derivative, n of them)", type="numbers", length="n", lo=-POLE_LIMIT, hi=0,
+                  hi_open=True)
     axes = {"controller.pole_scale": _pole_scale_axis}
     for name, build, doc in (
             ("iolc", _build_iolc, "input-output linearisation u = (v − a(x̂)) / b(x̂) on the "

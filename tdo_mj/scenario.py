@@ -84,7 +84,7 @@ class PlantSection:
 
 @dataclass
 class ControlSection:
-    rate: float = P("control rate, Hz (L = 1/rate)", "number", 1000.0, lo=0, lo_open=True)
+    rate: float = P("control rate, Hz (L = 1/rate)", "number", 1000.0, lo=1e-3, hi=1e6)
     torque_limit: list[float] | None = P("symmetric motor-torque clamp per input", "numbers",
                                          None, length="q", lo=0, lo_open=True)
 
@@ -97,7 +97,7 @@ class ReferenceSection:
                                    length="q")
     model_poles: list[float] | None = P("step (required): reference model Π(−p)/Π(s−p), "
                                         "giving y_d … y_d⁽ⁿ⁾", "numbers", None, length="n",
-                                        hi=0, hi_open=True)
+                                        lo=-schema.POLE_LIMIT, hi=0, hi_open=True)
     amplitude: list[float] | None = P("sine (required): A in offset + A sin(2πft)", "numbers",
                                       None, length="q")
     frequency_hz: list[float] | None = P("sine (required): f, Hz", "numbers", None,
@@ -145,8 +145,8 @@ class ControllerSection:
 
     kind: str = P("a registered controller kind (see below)", "any", type_doc="name")
     model_scale: float = P("every inertia of the controller's model × this (the robot's "
-                           "`scale`); the paper's 30 % case is 0.7", "number", 1.0, lo=0,
-                           lo_open=True)
+                           "`scale`); the paper's 30 % case is 0.7", "number", 1.0, lo=1e-3,
+                           hi=1e3)
     params: dict = field(default_factory=dict)
 
 
@@ -180,7 +180,8 @@ def _controller(v: Any, path: str, where: registry.Where) -> ControllerSection:
     if not isinstance(v, dict):
         raise UserError(f"{path}: expected a mapping, got {_tname(v)}")
     kind = registry.lookup("controller", v.get("kind"), f"{path}.kind", where.robot)
-    scale = _num(v.get("model_scale", 1.0), f"{path}.model_scale", lo=0, lo_open=True)
+    scale = schema.field_value(ControllerSection, "model_scale", v.get("model_scale", 1.0),
+                               f"{path}.model_scale")
     params = registry.parse_params(
         kind, {k: x for k, x in v.items() if k not in ("kind", "model_scale")}, path, where)
     return ControllerSection(kind.name, float(scale), params)
@@ -342,7 +343,7 @@ def read_yaml(path: str | Path, what: str = "scenario") -> tuple[str, Any]:
     except OSError as e:
         raise UserError(f"{p}: cannot read ({e.strerror})") from None
     try:
-        return text, yaml.load(text, Loader=YamlLoader)
+        data = yaml.load(text, Loader=YamlLoader)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark else ""
@@ -350,8 +351,30 @@ def read_yaml(path: str | Path, what: str = "scenario") -> tuple[str, Any]:
                         f"({short(str(getattr(e, 'problem', e)), 80)})") from None
     except RecursionError:
         raise UserError(f"{p}: nested too deeply to be a {what}") from None
+    if _too_deep(data, MAX_DEPTH):
+        raise UserError(f"{p}: nested too deeply to be a {what} (more than {MAX_DEPTH} "
+                        f"levels)")
+    return text, data
 
 
+def _too_deep(data: Any, limit: int) -> bool:
+    """in: a YAML document, a depth.  out: whether any value lies more than ``limit``
+    mappings or lists deep. Iterative, and each (node, depth) is visited once, so an alias
+    bomb or a self-referencing anchor costs no more than its distinct nodes."""
+    stack, seen = [(data, 0)], set()
+    while stack:
+        node, d = stack.pop()
+        if not isinstance(node, dict | list) or (id(node), d) in seen:
+            continue
+        if d >= limit:
+            return True
+        seen.add((id(node), d))
+        items = list(node.keys()) + list(node.values()) if isinstance(node, dict) else node
+        stack.extend((x, d + 1) for x in items)
+    return False
+
+
+MAX_DEPTH = 64  # a scenario or sweep is about 6 levels deep; deeper is not one
 MAX_FILE_BYTES = 16 * 2**20  # a scenario or sweep file larger than this is not one
 
 
@@ -363,10 +386,7 @@ def load(path: str | Path, base: Path | None = None) -> Scenario:
     text, data = read_yaml(p)
     if not isinstance(data, dict):
         raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(data)}")
-    try:
-        return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
-    except RecursionError:
-        raise UserError(f"{p}: nested too deeply to be a scenario") from None
+    return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
 
 
 def parse(data: Any, base: Path | None = None, source: str = "",

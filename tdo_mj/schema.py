@@ -12,6 +12,9 @@ from typing import Any
 from tdo_mj.errors import UserError
 
 REQUIRED = object()  # a Param's default when the key must be given
+# rad/s: the largest |pole| any pole list takes — a million times the Nyquist rate of a
+# 1 kHz loop; far beyond it the gain designs' coefficients (products of n + 1 poles) overflow
+POLE_LIMIT = 1e9
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,13 @@ def value(p: Param, v: Any, key: str, where: Any) -> Any:
             raise UserError(f"{key}: expected a file path, got {tname(v)}")
         return v
     return check_value(v, key, p, where)
+
+
+def field_value(cls: type, name: str, v: Any, key: str) -> Any:
+    """in: a section dataclass, one of its fields, a value, the key (or CLI option) to name.
+    out: v checked by that field's Param — a CLI option that sets a scenario key (``--rates``
+    sets ``control.rate``) takes exactly the values the key does."""
+    return value(params_of(cls)[name], v, key, None)
 
 
 def rows(cls: type, prefix: str = "") -> list[tuple[str, Param]]:

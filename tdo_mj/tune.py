@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tdo_mj import analysis, metrics, poles, reference, registry, runner, scenario
+from tdo_mj import analysis, metrics, poles, reference, registry, runner, scenario, schema
 from tdo_mj.compare.estimators import tune_key, with_value
 from tdo_mj.errors import UserError
 from tdo_mj.jsonable import finite
@@ -187,8 +187,10 @@ def setup(path: "str | Path | Scenario", variant: str | None, scales, coarse: in
                         f"{' '.join(map(str, which)) or 'nothing'}")
     sc = path if isinstance(path, Scenario) else scenario.load(path)
     v = pick_variant(sc, variant)
-    if not scales or any(not (s > 0 and math.isfinite(s)) for s in scales):
-        raise UserError(f"--model-scales: expected positive numbers, got {scales}")
+    if not scales:
+        raise UserError("--model-scales: expected positive numbers, got none")
+    for s in scales:  # each scale as controller.model_scale takes it
+        schema.field_value(ControllerSection, "model_scale", s, "--model-scales")
     kind = registry.kinds("observer")[v.observer.kind]
     where = registry.Where(sc.robot, sc.L, sc.path.parent if sc.path else None)
     one = dataclasses.replace(sc, variants=[v])

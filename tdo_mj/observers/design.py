@@ -115,10 +115,26 @@ def design(poles: list[complex], L: float) -> list[Design]:
     Raises UserError naming the condition that fails when there is none."""
     poles = [complex(p) for p in poles]
     _check_poles(poles, L)
+    out, roots, constraint, A = _solve(poles, L)
+    if not out:
+        rs = ", ".join(_fmt(r) for r in roots)
+        extra = ""
+        if len(poles) == 3:
+            extra = (f"; for n = 2 a real c needs A1² ≥ 4·A2, here A1² = {A[0] ** 2:.6g} < "
+                     f"4·A2 = {4 * A[1]:.6g}" if A[0] ** 2 < 4 * A[1] else "")
+        raise UserError(f"poles {' '.join(_fmt(p) for p in poles)}: no admissible solution — "
+                        f"the constraint {constraint} has no real root c > 0 (roots: {rs})"
+                        f"{extra}{_suggestion(poles, L)}")
+    return out
+
+
+def _solve(poles: list[complex], L: float) -> tuple[list[Design], np.ndarray, str, np.ndarray]:
+    """in: n + 1 checked poles, L.  out: (the admissible solutions, possibly none; the roots
+    c of the constraint; the constraint as text; the coefficients A1 … A_(n+1))."""
     A = np.real(np.poly(poles))[1:]  # A1 .. A_(n+1)
     n = len(poles) - 1
     # K_j as polynomials in c (low power first): K1 = c − A1, K_j = −A_j − c K_(j−1).
-    Kc = [np.array([-A[0], 1.0])]
+    Kc = [np.array([-A[0], 1.0])] if n > 1 else []  # n = 1: K1 = −αL·A2 alone
     for j in range(1, n - 1):
         Kc.append(P.polysub([-A[j]], P.polymulx(Kc[-1])))
     if n == 1:
@@ -139,45 +155,40 @@ def design(poles: list[complex], L: float) -> list[Design]:
         want = _sorted(np.array(poles))
         if np.all(np.abs(got - want) <= 1e-6 * np.maximum(np.abs(want), 1.0)):
             out.append(Design(alpha, tuple(K), tuple(complex(p) for p in got), L))
-    if not out:
-        rs = ", ".join(_fmt(r) for r in roots)
-        extra = ""
-        if n == 2:
-            extra = (f"; for n = 2 a real c needs A1² ≥ 4·A2, here A1² = {A[0] ** 2:.6g} < "
-                     f"4·A2 = {4 * A[1]:.6g}" if A[0] ** 2 < 4 * A[1] else "")
-        raise UserError(f"poles {' '.join(_fmt(p) for p in poles)}: no admissible solution — "
-                        f"the constraint {constraint} has no real root c > 0 (roots: {rs})"
-                        f"{extra}{_suggestion(poles, L)}")
-    return out
+    return out, roots, constraint, A
 
 
 def _suggestion(poles: list[complex], L: float) -> str:
     """out: a nearby admissible pole set, as text ('' if none is found): the fastest pole
-    moved further left (it acts as the observer's filter pole, c ≈ its magnitude)."""
+    moved further left (it acts as the observer's filter pole, c ≈ its magnitude). Each
+    trial is solved, not designed: a failing trial suggests nothing in turn."""
     i = int(np.argmax([abs(p) for p in poles]))
     if poles[i].imag != 0:
         return ""
     for f in np.geomspace(1.25, 50, 40):
         trial = list(poles)
         trial[i] = poles[i] * f
-        try:
-            design(trial, L)
-        except UserError:
-            continue
-        return (f"; admissible, e.g.: {' '.join(_fmt(p) for p in trial)} (the fastest pole "
-                f"× {f:.3g})")
+        if _solve(trial, L)[0]:
+            return (f"; admissible, e.g.: {' '.join(_fmt(p) for p in trial)} (the fastest "
+                    f"pole × {f:.3g})")
     return ""
 
 
 def _check_poles(poles: list[complex], L: float) -> None:
-    if not (np.isfinite(L) and L > 0):
-        raise UserError(f"--L: must be a positive sample time, got {L}")
+    """The poles and L as ``tdo-mj design-gains`` takes them: L the period of an accepted
+    ``control.rate``, each |pole| ≤ POLE_LIMIT, in the open left half-plane, in conjugate
+    pairs; UserError naming the first that is not."""
+    from tdo_mj.schema import POLE_LIMIT, num
+
+    num(L, "--L", lo=1e-6, hi=1e3)  # 1/control.rate (tdo_mj/scenario.py)
     if len(poles) < 2:
         raise UserError(f"--poles: need n + 1 ≥ 2 poles for an n-state subsystem, got "
                         f"{len(poles)}")
     for p in poles:
         if not np.isfinite(p):
             raise UserError(f"--poles: {p} is not finite")
+        if abs(p) > POLE_LIMIT:
+            raise UserError(f"--poles: {_fmt(p)}: |p| must be ≤ {POLE_LIMIT:g} rad/s")
         if p.real >= 0:
             raise UserError(f"--poles: {_fmt(p)} is not in the open left half-plane")
     rest = [p for p in poles if p.imag != 0]

@@ -170,7 +170,7 @@ def parse_gains(v, path: str, where) -> dict:
     gain design, docs/theory.md §4.3).  out: ``{"K": [[…] per output], "alpha": [… per
     output], "label": …}``."""
     from tdo_mj.errors import UserError
-    from tdo_mj.schema import nums, tname, unknown_key
+    from tdo_mj.schema import POLE_LIMIT, nums, tname, unknown_key
 
     q, n = where.q, where.n
     if v == "paper":
@@ -193,7 +193,8 @@ def parse_gains(v, path: str, where) -> dict:
         pick = v.get("pick", 0)
         if isinstance(pick, bool) or not isinstance(pick, int) or pick < 0:
             raise UserError(f"{path}.pick: expected an integer ≥ 0, got {pick!r}")
-        checked = [nums(pp, f"{path}.poles[{i}]", length=n + 1, hi=0, hi_open=True)
+        checked = [nums(pp, f"{path}.poles[{i}]", length=n + 1, lo=-POLE_LIMIT, hi=0,
+                        hi_open=True)
                    for i, pp in enumerate(P)]
         return {**_designed(checked, pick, where.L, path), "label": f"designed from poles {P}"}
     for key in ("K", "alpha"):
@@ -323,6 +324,7 @@ def _register() -> None:
 
     gains = Param("gains", "`paper` (the two-link arm's printed gains), `{K: [[…] per output], "
                   "alpha: [… per output]}`, or `{poles: [[n + 1 poles] per output], pick: i}` "
+                  "(each pole a number in [−1e9, 0)) "
                   "designed by docs/theory.md §4.3 (solution i, default 0)", type="custom",
                   parse=parse_gains, type_doc="paper \\| {K, alpha} \\| {poles, pick}")
     axes = {"observer.alpha": _alpha_axis, "observer.pole_scale": _pole_scale_axis,

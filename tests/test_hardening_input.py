@@ -1,0 +1,127 @@
+"""[hardening] Bad input, issue 21 (the input helper's defects): each reproduced first.
+
+Bad input is one line naming the key (or option) and the accepted range, exit 2, never a
+traceback; the hostile files of these defects are ``tests/hostile/input-*.yaml``."""
+
+import copy
+
+import pytest
+import yaml
+from conftest import ROOT, assert_one_line_error, run_cli
+
+from tdo_mj import scenario
+from tdo_mj.errors import UserError
+from tdo_mj.observers import design
+
+VALID = ROOT / "tests" / "hostile" / "valid.yaml"  # the SCARA's TDC, 0.05 s
+
+
+def _doc() -> dict:
+    return yaml.load(VALID.read_text(), Loader=scenario.YamlLoader)
+
+
+def _load(tmp_path, doc: dict):
+    """in: a scenario document (the model path as valid.yaml has it).  out: its load."""
+    doc = copy.deepcopy(doc)
+    doc["plant"]["model"] = str(ROOT / "assets" / "scara.xml")
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    return scenario.load(p)
+
+
+def _refused(tmp_path, doc: dict, *needles: str) -> str:
+    with pytest.raises(UserError) as e:
+        _load(tmp_path, doc)
+    msg = str(e.value)
+    assert "\n" not in msg and len(msg) < 300, msg
+    for n in needles:
+        assert n in msg, (n, msg)
+    return msg
+
+
+# 11. extreme numbers
+
+
+def test_design_of_one_state_places_both_poles():
+    """n = 1 (two poles, which the message allows) broadcast K against a 2-gain vector."""
+    (sol,) = design.design([-300, -100], 0.001)
+    assert len(sol.K) == 1
+    assert sorted(p.real for p in sol.poles) == pytest.approx([-300, -100])
+
+
+def test_design_without_solution_says_so_instead_of_recursing():
+    """The suggestion tried nearby sets by calling design, whose failures suggested again:
+    a RecursionError 2510 lines long."""
+    with pytest.raises(UserError, match="no admissible solution") as e:
+        design.design([-600, -630, -600, -630, -660], 0.001)
+    assert "admissible, e.g.:" in str(e.value)
+
+
+def test_design_gains_cli_one_state_and_no_solution():
+    assert run_cli("design-gains", "--poles", "-300", "-100", "--L", "0.001").returncode == 0
+    assert_one_line_error(run_cli("design-gains", "--poles", "-600", "-630", "-600", "-630",
+                                  "-660", "--L", "0.001"), "no admissible solution")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--poles", "-1e200", "-30", "-40", "--L", "0.001"], "|p| must be ≤ 1e+09"),
+    (["--poles", "-300", "-30", "-40", "--L", "1e308"], "--L: must be in [1e-06, 1000]"),
+])
+def test_design_gains_refuses_extreme_numbers(args, needle):
+    assert_one_line_error(run_cli("design-gains", *args), needle)
+
+
+def test_tdo_pole_beyond_the_limit_is_refused_naming_it(tmp_path):
+    d = _doc()
+    d["variants"][1]["observer"]["gains"]["poles"][0][0] = -1e200
+    _refused(tmp_path, d, "variants[1].observer.gains.poles[0][0]", "[-1e+09, 0)")
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("controller.model_scale", 1e-308, "controller.model_scale: must be in [0.001, 1000]"),
+    ("controller.poles", [-1e200, -15], "controller.poles[0]: must be in [-1e+09, 0)"),
+    ("reference.model_poles", [-1e200, -15], "reference.model_poles[0]: must be in"),
+])
+def test_extreme_scenario_numbers_are_refused_with_their_range(tmp_path, key, value, needle):
+    d = _doc()
+    sec, k = key.split(".")
+    d[sec][k] = value
+    _refused(tmp_path, d, needle)
+
+
+def test_cli_number_options_take_the_keys_ranges():
+    """tune --model-scales and analyze --rates set scenario keys: the same range, one line
+    naming the option (analyze --rates 1e308 was a 2510-line RecursionError)."""
+    assert_one_line_error(run_cli("tune", str(VALID), "--model-scales", "1e-308"),
+                          "--model-scales: must be in [0.001, 1000], got 1e-308")
+    assert_one_line_error(run_cli("analyze", str(VALID), "--rates", "1e308"),
+                          "--rates: must be in [0.001, 1e+06], got 1e+308")
+
+
+# 25. the nesting message only for nesting
+
+
+def test_a_huge_rate_says_rate_not_nesting(tmp_path):
+    d = _doc()
+    d["control"]["rate"] = 1e308
+    msg = _refused(tmp_path, d, "control.rate: must be in [0.001, 1e+06], got 1e+308")
+    assert "nested" not in msg
+
+
+def test_nesting_is_measured_not_inferred_from_a_recursion_error(tmp_path):
+    deep = "x"
+    for _ in range(70):
+        deep = [deep]
+    d = _doc()
+    d["description"] = deep  # 70 levels: loads in YAML, would recurse nowhere
+    _refused(tmp_path, d, "nested too deeply", "more than 64 levels")
+    d["description"] = [[["x"]]]  # a few levels: the schema's own message
+    msg = _refused(tmp_path, d, "description: expected a string")
+    assert "nested" not in msg
+
+
+def test_a_self_referencing_anchor_is_nesting(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text("name: &a [*a]\n")
+    with pytest.raises(UserError, match="nested too deeply"):
+        scenario.load(p)
