@@ -125,3 +125,30 @@ def test_a_self_referencing_anchor_is_nesting(tmp_path):
     p.write_text("name: &a [*a]\n")
     with pytest.raises(UserError, match="nested too deeply"):
         scenario.load(p)
+
+
+# 16. diff of recordings that cannot be compared
+
+GOLDEN = ROOT / "tests" / "golden"
+
+
+def test_diff_of_two_robots_is_not_comparable_exit_2():
+    """It raised a broadcast error (exit 1, 'they differ') on the shared variant."""
+    for b in ("flexjoint-iolc", "flexjoint-iolc/oracle.mcap"):
+        proc = run_cli("diff", str(GOLDEN / "scara-tdc-paper"), str(GOLDEN / b))
+        assert_one_line_error(proc, "not comparable", "other robots", "scara", "flexjoint")
+
+
+def test_traces_without_a_shared_variant_or_of_other_widths_are_not_comparable():
+    import dataclasses
+
+    from tdo_mj.record import compare, load
+
+    a = load(GOLDEN / "scara-tdc-paper" / "oracle.mcap")
+    renamed = {"other": dataclasses.replace(a["oracle"], variant="other")}
+    with pytest.raises(UserError, match="no variant in common"):
+        compare(a, renamed)
+    narrow = {"oracle": dataclasses.replace(a["oracle"], z_hat=a["oracle"].z_hat[:, :3])}
+    with pytest.raises(UserError, match=r"oracle: z_hat is \(4,\) .* \(3,\) in expected"):
+        compare(a, narrow)
+    assert compare(a, {}) != []  # one side empty: the variant is a difference

@@ -15,6 +15,7 @@ import numpy as np
 from tdo_mj.errors import UserError
 from tdo_mj.record import mcapio, rrdio
 from tdo_mj.record.layout import GROUPS, columns
+from tdo_mj.schema import short
 from tdo_mj.trace import Trace
 
 MCAP_MAGIC, RRD_MAGIC = b"\x89MCAP0\r\n", b"RRF2"
@@ -142,10 +143,33 @@ def _select(kind: str, signals: list[str] | None) -> dict[str, list[int]]:
     return out
 
 
+def comparable(actual: dict[str, Trace], expected: dict[str, Trace]) -> None:
+    """in: {variant: Trace} twice.  Raises UserError ``not comparable: <why>`` when the two
+    cannot be compared signal by signal, so that no answer of equal or different would mean
+    anything: recordings of other robots, no variant in common (when both hold some), or a
+    shared variant whose signal has another width."""
+    robots = [sorted({str(tr.meta.get("kind")) for tr in d.values() if tr.meta.get("kind")})
+              for d in (actual, expected)]
+    if all(robots) and robots[0] != robots[1]:
+        raise UserError(f"not comparable: recordings of other robots (actual: "
+                        f"{', '.join(robots[0])}; expected: {', '.join(robots[1])})")
+    if actual and expected and not set(actual) & set(expected):
+        raise UserError(f"not comparable: no variant in common (actual: "
+                        f"{short(', '.join(sorted(actual)), 80)}; expected: "
+                        f"{short(', '.join(sorted(expected)), 80)})")
+    for v in sorted(set(actual) & set(expected)):
+        for g in GROUPS:
+            a, e = getattr(actual[v], g), getattr(expected[v], g)
+            if a is not None and e is not None and a.shape[1:] != e.shape[1:]:
+                raise UserError(f"not comparable: variant {v}: {g} is {a.shape[1:]} per tick "
+                                f"in actual, {e.shape[1:]} in expected")
+
+
 def compare(actual: dict[str, Trace], expected: dict[str, Trace], rtol: float = 0.0,
             atol: float = 0.0, signals: list[str] | None = None) -> list[Difference]:
     """in: {variant: Trace} twice.  out: every variant's differences (a variant present in
-    only one side is a difference)."""
+    only one side is a difference); UserError when they are not :func:`comparable`."""
+    comparable(actual, expected)
     out = []
     for v in sorted(set(actual) | set(expected)):
         if v not in actual or v not in expected:
