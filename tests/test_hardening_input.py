@@ -4,6 +4,7 @@ Bad input is one line naming the key (or option) and the accepted range, exit 2,
 traceback; the hostile files of these defects are ``tests/hostile/input-*.yaml``."""
 
 import copy
+from pathlib import Path
 
 import pytest
 import yaml
@@ -152,3 +153,66 @@ def test_traces_without_a_shared_variant_or_of_other_widths_are_not_comparable()
     with pytest.raises(UserError, match=r"oracle: z_hat is \(4,\) .* \(3,\) in expected"):
         compare(a, narrow)
     assert compare(a, {}) != []  # one side empty: the variant is a difference
+
+
+# 17. sweep overrides (and axes) of every shape
+
+
+def _sweep(tmp_path, overrides, axes=None) -> Path:
+    doc = {"name": "s", "base": str(VALID), "overrides": overrides,
+           "axes": axes or [{"path": "sensor.seed", "values": [0, 1]}]}
+    p = tmp_path / "sw.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    return p
+
+
+@pytest.mark.parametrize("overrides, needle", [
+    ({"plant": 3}, "plant: expected a mapping, got int"),  # was 'int' not subscriptable
+    ({"plant.model": 3}, "plant.model: expected a file path"),
+    ({"plant.model": "nope.xml"}, "plant.model: no such file"),
+    ({"control": 3}, "control: expected a mapping"),
+    ({"control.rate": "fast"}, "control.rate: expected a number"),
+    ({"variants": 3}, "variants: expected a non-empty list"),
+    ({"variants[0]": 3}, "variants[0]: expected a mapping"),
+    ({"duration": "long"}, "duration: expected a number"),
+    ({"sensor.noise_std[7]": 1}, "unknown path"),
+    ({"": 1}, "bad path"),
+    (3, "overrides: expected a mapping"),
+    ("plant", "overrides: expected a mapping"),
+])
+def test_every_override_shape_is_one_line(tmp_path, overrides, needle):
+    from tdo_mj.sweep import spec
+
+    with pytest.raises(UserError) as e:
+        spec.load(_sweep(tmp_path, overrides))
+    assert needle in str(e.value) and "\n" not in str(e.value), str(e.value)
+
+
+def test_a_bad_override_with_a_duration_scale_or_variant_selection_is_one_line(tmp_path):
+    """The report scales a sweep's duration and a sweep may select variants: both read the
+    overridden base before it was validated (float('long'), 3['name'])."""
+    from tdo_mj.sweep import spec
+
+    with pytest.raises(UserError, match="duration: expected a number"):
+        spec.load(_sweep(tmp_path, {"duration": "long"}), duration_scale=0.5)
+    p = _sweep(tmp_path, {"variants": [3]})
+    doc = yaml.safe_load(p.read_text())
+    doc["variants"] = ["oracle"]
+    p.write_text(yaml.safe_dump(doc))
+    with pytest.raises(UserError, match=r"variants\[0\]: expected a mapping"):
+        spec.load(p)
+
+
+def test_an_axis_that_replaces_a_section_before_a_derived_axis_is_one_line(tmp_path):
+    from tdo_mj.sweep import spec
+
+    axes = [{"path": "control", "values": [3]},
+            {"path": "controller.pole_scale", "values": [1.0]}]
+    with pytest.raises(UserError, match="control"):
+        spec.load(_sweep(tmp_path, {}, axes))
+
+
+def test_a_sweep_with_an_int_plant_override_exits_2():
+    assert_one_line_error(run_cli("sweep", str(ROOT / "tests" / "hostile" /
+                                              "input-sweep-overrides-plant-int.yaml")),
+                          "plant: expected a mapping")

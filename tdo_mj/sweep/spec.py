@@ -407,6 +407,8 @@ def load(path: str | Path, duration_scale: float = 1.0, large: bool = False) -> 
         raise UserError("overrides: expected a mapping of dotted path → value")
     for k, v in over.items():
         _set(base_data, str(k), v, f"overrides.{k}")
+    if over:  # the overridden base, whole, before anything below reads its sections
+        _validate(base_data, base_path, "base with its overrides")
     base_data["plant"]["model"] = str(resolve(base_data["plant"]["model"], base_path.parent))
     if duration_scale != 1.0:
         base_data["duration"] = float(base_data["duration"]) * duration_scale

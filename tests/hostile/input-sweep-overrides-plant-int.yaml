@@ -1,0 +1,11 @@
+# hostile (exit 2): an override that replaces the plant section by a number
+# command: sweep
+name: s
+base: valid.yaml
+overrides:
+  plant: 3
+axes:
+- path: sensor.seed
+  values:
+  - 0
+  - 1
