@@ -5,6 +5,7 @@ import argparse
 import os
 import re
 import sys
+import warnings
 from collections.abc import Sequence
 
 from tdo_mj.errors import UserError
@@ -97,7 +98,25 @@ def _mujoco_warning(msg: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """in: argv.  out: exit status (0 ok, 1 a check failed or traces differ, 2 bad input)."""
+    """in: argv.  out: exit status (0 ok, 1 a check failed or traces differ, 2 bad input).
+    Python warnings (numpy's RuntimeWarnings: an overflow on the way to the check that
+    refuses the value) are held while the command runs: a refusal (exit 2) is its one line
+    alone, any other end prints them after the command's own output."""
+    refused = False
+    with warnings.catch_warnings(record=True) as held:
+        try:
+            code = _command(argv)
+            refused = code == 2
+            return code
+        finally:
+            if not refused:
+                for w in held:
+                    sys.stderr.write(warnings.formatwarning(w.message, w.category, w.filename,
+                                                            w.lineno, w.line))
+
+
+def _command(argv: Sequence[str] | None) -> int:
+    """in: argv.  out: the command's exit status; a UserError is its one line and 2."""
     import mujoco
 
     mujoco.set_mju_user_warning(_mujoco_warning)

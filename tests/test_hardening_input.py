@@ -216,3 +216,42 @@ def test_a_sweep_with_an_int_plant_override_exits_2():
     assert_one_line_error(run_cli("sweep", str(ROOT / "tests" / "hostile" /
                                               "input-sweep-overrides-plant-int.yaml")),
                           "plant: expected a mapping")
+
+
+# 24. numpy warnings on the way to a refusal
+
+
+def test_kalman_r_beyond_its_range_is_refused_naming_r(tmp_path):
+    """r: 1e300 squared to R = inf (a RuntimeWarning, then an error naming observer.q);
+    r: 1e-300 squared to 0, the same. R = r² must be a normal float: r in [1e-150, 1e150]."""
+    d = _doc()
+    for r in (1e300, 1e-300):
+        d["variants"] = [{"name": "k", "observer": {"kind": "kalman", "q": 1e10, "r": r}}]
+        _refused(tmp_path, d, "variants[0].observer.r: must be in [1e-150, 1e+150]")
+
+
+def _cli_with(body: str) -> tuple[int, str]:
+    """in: the body of a ``run`` command (Python, indented 4).  out: (exit code, stderr) of
+    tdo-mj run with that body, in a fresh interpreter (pytest would catch the warnings)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nimport numpy as np\nfrom tdo_mj import cli, commands\n"
+            "from tdo_mj.errors import UserError\n"
+            f"def body(args):\n{body}\n"
+            "commands._run = body\n"
+            f"sys.exit(cli.main(['run', {str(VALID)!r}]))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT)
+    return proc.returncode, proc.stderr
+
+
+def test_a_refusal_prints_one_line_without_numpy_warnings():
+    code, err = _cli_with("    np.float64(1e308) * 10\n"  # RuntimeWarning: overflow
+                          "    raise UserError('observer.r: must be in [1e-150, 1e+150]')")
+    assert code == 2 and err == "tdo-mj: error: observer.r: must be in [1e-150, 1e+150]\n", err
+
+
+def test_the_warnings_of_a_command_that_goes_on_are_still_printed():
+    code, err = _cli_with("    np.float64(1e308) * 10\n    return 0")
+    assert code == 0 and "RuntimeWarning: overflow encountered" in err, err

@@ -402,7 +402,7 @@ def test_runs_through_the_cli_and_analyze_gives_a_spectral_radius(tmp_path):
     ({"kind": "kalman"}, ["observer.q", "required"]),
     ({"kind": "kalman", "q": 0}, ["observer.q", "must be > 0"]),
     ({"kind": "kalman", "q": [1, 2]}, ["observer.q", "expected 1 values"]),
-    ({"kind": "kalman", "q": 1e10, "r": -1}, ["observer.r", "must be > 0"]),
+    ({"kind": "kalman", "q": 1e10, "r": -1}, ["observer.r", "must be in [1e-150, 1e+150]"]),
     ({"kind": "kalman", "q": 1e10, "process": "white"}, ["observer.process", "continuous"]),
     ({"kind": "kalman", "q": 1e10, "qq": 1}, ["unknown key"]),
     ({"kind": "kalman", "q": 1e60, "r": 1e-15, "process": "increment"}, ["observer.q",

@@ -321,16 +321,22 @@ class ChainKalman:
 
 # --- The scenario kind 'kalman' ----------------------------------------------------------
 
-def _positive(name: str):
-    """out: a parser of ``name``: a number > 0 for every output, or a list of q of them."""
+R_STD_RANGE = (1e-150, 1e150)  # r's range: R = r² a normal float, neither 0 nor inf
+
+
+def _positive(name: str, lo: float = 0, hi: float | None = None):
+    """out: a parser of ``name``: a number > 0 (in [lo, hi] when lo > 0) for every output,
+    or a list of q of them."""
     from tdo_mj.schema import num, nums
+
+    kw = {"lo": lo, "lo_open": lo == 0, "hi": hi}
 
     def parse(v, path: str, where) -> float | list[float] | None:
         if v is None:
             return None
         if isinstance(v, list):
-            return nums(v, path, length=where.q, lo=0, lo_open=True)
-        return float(num(v, path, lo=0, lo_open=True))
+            return nums(v, path, length=where.q, **kw)
+        return float(num(v, path, **kw))
 
     return parse
 
@@ -396,7 +402,8 @@ def _register() -> None:
         Param("r", "measurement-noise standard deviation per sample (rad; R = r², the "
               "EKF's `r` and the sensor's `noise_std` alike); default: the sensor's "
               "√(σ² + Δ²/12), an exact sensor taken as 1e-9 rad", type="custom",
-              parse=_positive("r"), type_doc="number > 0 \\| q numbers > 0", default=None,
+              parse=_positive("r", *R_STD_RANGE), default=None,
+              type_doc="number in [1e-150, 1e150] \\| q numbers in it",
               default_doc="the sensor's"),
         Param("process", "how the white noise enters the sampled model: `continuous` "
               "(exact, Van Loan), `held` (y⁽ⁿ⁺¹⁾ held over a sample) or `increment` (the "
