@@ -249,6 +249,15 @@ def _finite(x: float | None) -> float | None:
     return None if x is None or not np.isfinite(x) else float(x)
 
 
+class NotLinearisableError(UserError):
+    """A variant whose loop cannot be linearised: its observer or controller exposes no
+    state (``get_state`` / ``set_state``). ``variant`` and ``reason`` say which and why."""
+
+    def __init__(self, variant: str, reason: str):
+        super().__init__(f"{variant}: cannot be linearised: {reason}")
+        self.variant, self.reason = variant, reason
+
+
 class LoopMap:
     """in: a scenario variant.  out: its one-tick map s(k) → s(k+1) — the loop's own tick
     (:meth:`tdo_mj.loop.Loop.tick`) on its own parts, one lane, with the loop state
@@ -266,8 +275,8 @@ class LoopMap:
         for part, what in ((p.observer, "observer"), (p.controller, "controller")):
             if not isinstance(part, Linearisable):
                 name = getattr(part, "name", type(part).__name__)
-                raise UserError(f"{v.name}: the {what} ({name}) cannot be "
-                                f"linearised: it exposes no get_state/set_state")
+                raise NotLinearisableError(v.name, f"the {what} ({name}) exposes no "
+                                                   f"get_state/set_state")
         p.sensor, p.N, p.bound = ExactSensor(), 2, np.inf
         self._yd = np.zeros((2, sc.robot.q, sc.robot.order + 1))  # tick 1's row is set
         p.Yd = [self._yd]  # per linearisation, the loop reads it
@@ -616,16 +625,33 @@ def _ridders_column(f, s, j, h, levels, f0) -> tuple[np.ndarray, np.ndarray]:
 
 def analyze(sc: Scenario) -> list[Linearisation]:
     """in: a scenario.  out: each variant's loop linearised at the start output and at the
-    step target (or the sine's offset)."""
+    step target (or the sine's offset); NotLinearisableError (a UserError) for the first variant
+    that cannot be."""
+    return [lin for v in sc.variants for lin in _points(sc, v)]
+
+
+def analyze_each(sc: Scenario) -> tuple[list[Linearisation], dict[str, str]]:
+    """in: a scenario.  out: (:func:`analyze` of every variant that can be linearised,
+    {variant: why not} of the others); NotLinearisableError when none can."""
+    out, cannot, errors = [], {}, []
+    for v in sc.variants:
+        try:
+            out += _points(sc, v)
+        except NotLinearisableError as e:
+            cannot[v.name] = e.reason
+            errors.append(e)
+    if not out:
+        raise errors[0]
+    return out, cannot
+
+
+def _points(sc: Scenario, v: Variant) -> list[Linearisation]:
+    """out: the variant's loop linearised at its start output and at its target."""
     from tdo_mj import runner
 
-    out = []
-    for v in sc.variants:
-        lm = LoopMap(sc, v)
-        y0 = sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))
-        r = sc.reference
-        target = np.array(r.target) if r.kind == "step" else (
-            np.array(r.offset) if r.offset is not None else y0)
-        for point, y in (("start", y0), ("target", target)):
-            out.append(lm.linearise(y, point))
-    return out
+    lm = LoopMap(sc, v)
+    y0 = sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))
+    r = sc.reference
+    target = np.array(r.target) if r.kind == "step" else (
+        np.array(r.offset) if r.offset is not None else y0)
+    return [lm.linearise(y, point) for point, y in (("start", y0), ("target", target))]

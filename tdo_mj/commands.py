@@ -256,13 +256,15 @@ def _analyze(args: argparse.Namespace) -> int:
 
     if args.rates:
         return _analyze_rates(args)
-    sc, res = service.analyze(args.scenario)
+    sc, res, cannot = service.analyze_each(args.scenario)
     if args.json:
         tgt = [r for r in res if r.point == "target"]
         print(json.dumps({"scenario": sc.name, "results": [r.as_json() for r in res],
-                          "prediction": {r.variant: r.verdict for r in tgt},
+                          "prediction": {**{r.variant: r.verdict for r in tgt},
+                                         **dict.fromkeys(cannot, CANNOT)},
                           "counts": {w: sum(r.verdict == w for r in tgt) for w in
-                                     ("stable", "unstable", "undecided", "no rest point")}}))
+                                     ("stable", "unstable", "undecided", "no rest point")},
+                          "cannot_linearise": cannot}))
         return 0
     print(f"{sc.name}: {sc.controller.kind.upper()}, {sc.plant.backend} backend, "
           f"L = {1e3 * sc.L:g} ms;"
@@ -277,6 +279,8 @@ def _analyze(args: argparse.Namespace) -> int:
         home = f"{r.lives_in[0]} {r.lives_in[1]:.2f}" if r.lives_in and r.rest else "—"
         print(f"{r.variant:<12}{r.point:<8}{y:<22}{_rho(r):<26}{r.verdict:<15}{home:<18}"
               f"{ev}{flag}")
+    for v, why in cannot.items():
+        print(f"{v:<12}{'—':<8}{'—':<22}{'—':<26}{CANNOT}: {why}")
     print("\nρ ± δ: δ = max_i(|λ_i| + κ_i ε) − ρ, first order in the Jacobian's estimated error "
           "ε; verdict: certified stable / unstable when the distance d = min over |z| = 1 of "
           "σ_min(zI − J) (balanced) exceeds ε, else undecided (docs/theory.md §14)")
@@ -284,8 +288,12 @@ def _analyze(args: argparse.Namespace) -> int:
           "the largest share of the dominant mode's participation factors (docs/theory.md "
           "§11.3)")
     print(f"\nprediction (at the target, where the loop settles): "
-          f"{_prediction([r for r in res if r.point == 'target'])}")
+          f"{_prediction([r for r in res if r.point == 'target'])}"
+          + (f"; {CANNOT}: {', '.join(cannot)}" if cannot else ""))
     return 0
+
+
+CANNOT = "cannot linearise"  # the verdict of a variant whose parts expose no state
 
 
 def _rho(r) -> str:
@@ -327,7 +335,7 @@ def _analyze_rates(args: argparse.Namespace) -> int:
 
     for r in args.rates:  # each rate as control.rate takes it
         field_value(ControlSection, "rate", r, "--rates")
-    sc, by_rate = service.analyze_rates(args.scenario, args.rates)
+    sc, by_rate, cannot = service.analyze_rates(args.scenario, args.rates)
     worst = {r: _worst(res) for r, res in by_rate.items()}
     # ρ tends to 1 as L → 0 for any loop: ln ρ / L (1/s, the slowest mode's rate) compares
     rate = {r: {v: (None if x is None else math.log(x[0]) * r) for v, x in w.items()}
@@ -339,13 +347,17 @@ def _analyze_rates(args: argparse.Namespace) -> int:
                           "verdict": {f"{r:g}": {v: x[1] if x else "no rest point"
                                                  for v, x in w.items()}
                                       for r, w in worst.items()},
-                          "rate_per_s": {f"{r:g}": w for r, w in rate.items()}}))
+                          "rate_per_s": {f"{r:g}": w for r, w in rate.items()},
+                          "cannot_linearise": cannot}))
         return 0
     print(f"{sc.name}: worst spectral radius ρ of the linearised loop (start, target), its "
           f"verdict and ln ρ / L in 1/s (> 0: unstable) against the control rate; printed "
           f"gains kept, pole-designed gains designed for each period (docs/theory.md §14)")
     print(f"{'variant':<12}" + "".join(f"{f'{r:g} Hz':>32}" for r in by_rate))
     for v in (x.name for x in sc.variants):
+        if v in cannot:
+            print(f"{v:<12}{CANNOT}: {cannot[v]}")
+            continue
         print(f"{v:<12}" + "".join(f"{_rate_cell(worst[r][v], rate[r][v]):>32}"
                                    for r in by_rate))
     return 0

@@ -107,6 +107,16 @@ def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
     return sc, analysis.analyze(sc)
 
 
+def analyze_each(path: str | Path) -> tuple[scenario.Scenario, list, dict[str, str]]:
+    """in: a scenario path.  out: :func:`analyze` of the variants that can be linearised, and
+    {variant: why it cannot be} of the others (``tdo-mj analyze``; UserError when none
+    can)."""
+    from tdo_mj import analysis
+
+    sc = scenario.load(path)
+    return (sc, *analysis.analyze_each(sc))
+
+
 def tune(path: str | Path, variant: str | None = None, budget: int = 800,
          model_scales: tuple = (0.7, 1.0, 1.3), verify: int = 3, out: str | Path | None = None,
          progress: bool = False, poses: tuple = ("start", "path", "target"),
@@ -154,10 +164,12 @@ def _check_out(out: str | Path | None) -> None:
         raise UserError(f"--out {short(str(out), 80)}: is a folder; expected a .yaml file")
 
 
-def analyze_rates(path: str | Path, rates: list[float]) -> tuple[scenario.Scenario, dict]:
+def analyze_rates(path: str | Path,
+                  rates: list[float]) -> tuple[scenario.Scenario, dict, dict[str, str]]:
     """in: a scenario path, control rates (Hz).  out: (the scenario, {rate: each variant's
     loop linearised at start and target with ``control.rate`` set to that rate, each with
-    its certificate and verdict (docs/theory.md §14)}). Gains
+    its certificate and verdict (docs/theory.md §14)}, {variant: why it cannot be
+    linearised} of the variants left out, as :func:`analyze_each`). Gains
     given as numbers (the TDO's ``paper`` gains) are kept; gains given as poles are
     designed anew for each period (docs/theory.md §4.3, §11)."""
     from tdo_mj import analysis
@@ -166,12 +178,12 @@ def analyze_rates(path: str | Path, rates: list[float]) -> tuple[scenario.Scenar
     p = Path(path)
     sc0 = scenario.load(p)
     _, doc = scenario.read_yaml(p)
-    out = {}
+    out, cannot = {}, {}
     for r in rates:
         d = apply(doc, {"control.rate": float(r)}, where=f"--rates {r:g}", folder=p.parent)
         sc = scenario.parse(d, base=p.parent, path=p)
-        out[float(r)] = analysis.analyze(sc)
-    return sc0, out
+        out[float(r)], cannot = analysis.analyze_each(sc)
+    return sc0, out, cannot
 
 
 def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",

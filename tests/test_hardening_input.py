@@ -255,3 +255,59 @@ def test_a_refusal_prints_one_line_without_numpy_warnings():
 def test_the_warnings_of_a_command_that_goes_on_are_still_printed():
     code, err = _cli_with("    np.float64(1e308) * 10\n    return 0")
     assert code == 0 and "RuntimeWarning: overflow encountered" in err, err
+
+
+# 26. analyze: the variants it can linearise, and the one it cannot named
+
+BLIND = '''
+import numpy as np
+
+
+class Blind:
+    """An observer that keeps no state it exposes (no get_state/set_state)."""
+
+    def __init__(self, ctx):
+        self.z_hat, self.d_hat = np.zeros(sum(ctx.degrees)), np.zeros(ctx.q)
+
+    def reset(self, y0, x=None):
+        pass
+
+    def update(self, y, u_prev, x=None):
+        pass
+'''
+
+
+def _blind_scenario(tmp_path, with_oracle: bool) -> Path:
+    (tmp_path / "blind_observer.py").write_text(BLIND)
+    d = _doc()
+    d["plant"]["model"] = str(ROOT / "assets" / "scara.xml")
+    blind = {"name": "blind", "observer": {"kind": "plugin", "class": "blind_observer:Blind"}}
+    d["variants"] = ([{"name": "oracle", "observer": {"kind": "oracle"}}] if with_oracle
+                     else []) + [blind]
+    p = tmp_path / "blind.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def test_analyze_reports_the_others_and_names_the_variant_it_cannot_linearise(tmp_path):
+    """One plug-in without get_state aborted the whole command (exit 2, nothing analysed)."""
+    import json
+
+    p = _blind_scenario(tmp_path, with_oracle=True)
+    proc = run_cli("analyze", str(p))
+    assert proc.returncode == 0, proc.stderr
+    rows = {ln.split()[0]: ln for ln in proc.stdout.splitlines() if ln.split()[:1] in
+            (["oracle"], ["blind"])}
+    assert "stable" in rows["oracle"], proc.stdout
+    assert "cannot linearise: the observer (Blind) exposes no" in rows["blind"], proc.stdout
+    assert "get_state" in rows["blind"]
+    proc = run_cli("analyze", str(p), "--json")
+    doc = json.loads(proc.stdout)
+    assert {r["variant"] for r in doc["results"]} == {"oracle"}
+    assert "get_state" in doc["cannot_linearise"]["blind"]
+    assert doc["prediction"]["blind"] == "cannot linearise"
+
+
+def test_analyze_with_no_linearisable_variant_is_refused(tmp_path):
+    assert_one_line_error(run_cli("analyze", str(_blind_scenario(tmp_path, False))),
+                          "blind: cannot be linearised: the observer (Blind)")
