@@ -27,11 +27,13 @@ class _Parser(argparse.ArgumentParser):
 
 def _check_model(args: argparse.Namespace) -> int:
     from tdo_mj import checkmodel
+    from tdo_mj.schema import num
 
-    if args.states < 1:
-        raise UserError(f"--states: must be ≥ 1 (random states to compare at), got "
-                        f"{args.states}")
+    num(args.states, "--states", lo=1, hi=MAX_STATES, integer=True)  # random states compared
     return checkmodel.run(args.model, n_states=args.states, seed=args.seed)
+
+
+MAX_STATES = 10**5  # check-model --states: at most 500 times the default 200
 
 
 DESCRIPTION = """Simulate observer-based control of stiff robots in MuJoCo at 1 kHz: run a

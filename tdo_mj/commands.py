@@ -47,9 +47,9 @@ def add_design_gains(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from tdo_mj import service
+    from tdo_mj.schema import num
 
-    if args.pose_rate < 0:
-        raise UserError(f"--pose-rate: must be ≥ 0, got {args.pose_rate:g}")
+    num(args.pose_rate, "--pose-rate", lo=0, hi=1e6)  # Hz, 0: none; at most control.rate's
     sc, _, doc = service.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
                                       mcap=not args.no_mcap, pose_rate=args.pose_rate,
                                       large=args.large)

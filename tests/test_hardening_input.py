@@ -311,3 +311,14 @@ def test_analyze_reports_the_others_and_names_the_variant_it_cannot_linearise(tm
 def test_analyze_with_no_linearisable_variant_is_refused(tmp_path):
     assert_one_line_error(run_cli("analyze", str(_blind_scenario(tmp_path, False))),
                           "blind: cannot be linearised: the observer (Blind)")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["check-model", str(ROOT / "assets" / "scara.xml"), "--states", "1000000000000"],
+     "--states: must be in [1, 100000]"),  # was a 29 TiB allocation's traceback
+    (["run", str(VALID), "--pose-rate", "nan"], "--pose-rate: must be finite"),  # ran
+    (["run", str(VALID), "--pose-rate", "1e308"], "--pose-rate: must be in [0, 1e+06]"),
+])
+def test_other_number_options_have_ranges(args, needle, tmp_path):
+    assert_one_line_error(run_cli(*args, cwd=tmp_path), needle)
+    assert not (tmp_path / "logs").exists()
