@@ -7,7 +7,9 @@ A file's first line is ``# hostile (exit N): what it tries`` (after a byte-order
 the file tries one); a file that cannot carry that line (a binary encoding) is listed in
 ``tests/hostile/EXPECTED`` as ``name exit-code reason``. An optional second line
 ``# command: <subcommand> [options]`` says what runs it (default ``run``, ``sweep`` for
-``sweep-*.yaml``); the file's path and, where the subcommand writes, ``--out`` follow."""
+``sweep-*.yaml``); the file's path goes right after the subcommand (an option of several
+values, ``--rates 1e308``, would take a path after it), ``--out`` after the options where the
+subcommand writes."""
 
 import re
 import resource
@@ -62,13 +64,14 @@ def expectation(path: Path) -> tuple[int, list[str]]:
 
 
 def command(path: Path, out: Path) -> list[str]:
-    """out: the tdo-mj argument list of a hostile file, its path and --out appended."""
+    """out: the tdo-mj argument list of a hostile file: the subcommand, the file's path, the
+    options, --out."""
     _, cmd = expectation(path)
     tail = ["--out", str(out)] if cmd[0] in OUT_FOLDER else []
     if cmd[0] in OUT_FILE:
         out.mkdir()
         tail = ["--out", str(out / "tuned.yaml")]
-    return [*cmd, str(path), *tail]
+    return [cmd[0], str(path), *cmd[1:], *tail]
 
 
 def test_there_are_at_least_forty_hostile_files():
@@ -91,7 +94,8 @@ def test_a_second_line_names_the_command(tmp_path):
     f.write_text("# hostile (exit 2): a tiny model scale\n"
                  "# command: tune --model-scales 1e-308\nname: x\n")
     assert expectation(f) == (2, ["tune", "--model-scales", "1e-308"])
-    assert command(f, tmp_path / "out")[-2:] == ["--out", str(tmp_path / "out" / "tuned.yaml")]
+    assert command(f, tmp_path / "out") == ["tune", str(f), "--model-scales", "1e-308", "--out",
+                                            str(tmp_path / "out" / "tuned.yaml")]
 
 
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.stem)
