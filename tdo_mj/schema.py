@@ -12,8 +12,9 @@ from typing import Any
 from tdo_mj.errors import UserError
 
 REQUIRED = object()  # a Param's default when the key must be given
-# rad/s: the largest |pole| any pole list takes — a million times the Nyquist rate of a
-# 1 kHz loop; far beyond it the gain designs' coefficients (products of n + 1 poles) overflow
+# rad/s: the largest |pole| any pole list takes — 3·10⁵ times the Nyquist rate (π·10³ rad/s)
+# of a 1 kHz loop; far beyond it the gain designs' coefficients (products of n + 1 poles) lose
+# their digits (no design is found from about 1e20) and then overflow
 POLE_LIMIT = 1e9
 
 
