@@ -64,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="tdo-mj", description=DESCRIPTION,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"tdo-mj {__version__}")
+    p.add_argument("--debug", action="store_true",
+                   help="with an error, print the traceback of what caused it (a plug-in's "
+                        "own file and line) before its one line; also TDO_MJ_DEBUG=1")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     c = sub.add_parser("check-model", help="identify a model's parameters and check its dynamics")
     c.add_argument("model", help="MJCF file (e.g. assets/flexarm.xml)")
@@ -96,11 +99,17 @@ def _mujoco_warning(msg: str) -> None:
     print(f"MuJoCo warning{who}: {msg}", file=sys.stderr)
 
 
+def _debug(args: argparse.Namespace | None) -> bool:
+    """out: whether ``--debug`` or ``TDO_MJ_DEBUG=1`` asks for tracebacks."""
+    return bool(getattr(args, "debug", False)) or os.environ.get("TDO_MJ_DEBUG", "") == "1"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """in: argv.  out: exit status (0 ok, 1 a check failed or traces differ, 2 bad input)."""
     import mujoco
 
     mujoco.set_mju_user_warning(_mujoco_warning)
+    args = None
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -115,6 +124,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     except UserError as e:
+        if _debug(args) and e.__cause__ is not None:
+            import traceback
+
+            traceback.print_exception(e.__cause__, file=sys.stderr)
         print(f"tdo-mj: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

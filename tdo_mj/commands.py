@@ -555,6 +555,9 @@ def print_table(sc: "Scenario", doc: dict) -> None:
             row += f"{_g(m['estimation_rms'][z]):>11}"
         row += f"{'/'.join(_g(u) for u in m['u_peak']):>20}"
         print(row)
+    for name, m in doc["variants"].items():  # why each stopped variant stopped
+        if m.get("reason"):
+            print(f"  {name}: {m['status']}: {m['reason']}")
 
 
 def _g(v) -> str:

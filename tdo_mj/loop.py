@@ -8,8 +8,12 @@ Each tick k, for every active lane at once:
 The single run (one lane), the batched sweep (B lanes), ``tdo-mj analyze`` (one lane,
 exact sensor, states set from outside) and the report's offline observers (a recorded
 plant) all run :meth:`Loop.tick`. No file I/O, logging or array allocation happens inside
-it beyond what the parts do. A lane whose state turns non-finite or leaves ``bound``, or
-whose physics breaks down, stops there (diverged at t); the others go on.
+it beyond what the parts do. A lane stops there, diverged at t with its reason, when its state
+turns non-finite or leaves ``bound``, its control or (in a closed loop) its estimate ẑ,
+d_hat turns non-finite — at t = kL, row k recorded as computed — or its physics did not do
+what it was asked (MuJoCo reset it or zeroed its control) — at t = (k + 1)L, the first state
+that did not happen, the trace ending at row k; the others go on. Parts get the loop's
+arrays as read-only views (:mod:`tdo_mj.parts`).
 """
 
 import time
@@ -20,7 +24,7 @@ import numpy as np
 
 from tdo_mj import interrupt
 from tdo_mj.models.robot import Params, Robot
-from tdo_mj.parts import Controller, Observer, Plant, Sensor
+from tdo_mj.parts import Controller, Observer, Plant, Sensor, observer_attr, read_only
 from tdo_mj.trace import Trace, allocate_lanes
 
 CHUNK = 1000  # ticks per truth fill and per recording flush (fixed: traces never depend on
@@ -45,6 +49,8 @@ class Parts:
     true_params: Params  # the plant's own (for z_true, d_true)
     bound: float = 1e6  # |x| beyond this is divergence
     fill_truth: bool = True  # compute z_true, d_true from x (off for a recorded plant)
+    closed: bool = True  # the estimates drive the plant: a non-finite ẑ or d_hat ends the
+    # lane (off for a recorded plant, where it is a result: compare scores it +inf)
 
     @property
     def lanes(self) -> int:
@@ -68,7 +74,10 @@ class Loop:
         self.all_active = True
         self.n_written = np.zeros(B, int)
         self.diverged_at = np.full(B, np.nan)
-        self._x_obs = self.x if p.observer.needs_state else None
+        self.reason: list[str | None] = [None] * B
+        self._x_obs = read_only(self.x) if observer_attr(p.observer, "needs_state") else None
+        self._u_obs = read_only(self.u_prev)
+        self._y_src = self._y_obs = None
         tr = self.traces[0]
         self._one = (tr.x, tr.y_true, tr.y_meas, tr.z_hat, tr.d_hat, tr.u) if B == 1 else None
         self._x0, self._yt0 = self.x[0], self.y_true[0]
@@ -94,26 +103,28 @@ class Loop:
     def tick(self, k: int) -> bool:
         """One tick of every active lane.  out: whether any lane is still active."""
         p = self.parts
+        obs = p.observer
         x = p.plant.state(self.x)
-        y = p.sensor.measure(self.y_true, k)
+        y = self._read_only_y(p.sensor.measure(self.y_true, k))
         if k == 0:
-            p.observer.reset(y, self._x_obs)
+            obs.reset(y, self._x_obs)
         else:
-            p.observer.update(y, self.u_prev, self._x_obs)
-        u = p.controller(p.observer, self.yd(k), y)
+            obs.update(y, self._u_obs, self._x_obs)
+        u = p.controller(obs, self.yd(k), y)
         self._record(k, x, y, u)
         us = u.sum()  # non-finite u ⇒ us − us is NaN; NaN in x fails the bound
+        if p.closed:  # and so does a non-finite estimate
+            us += obs.z_hat.sum() + obs.d_hat.sum()
         if not (self.all_active and x.max() <= p.bound and -x.min() <= p.bound
                 and us - us == 0.0):
-            ok = (np.abs(x).max(axis=1) <= p.bound) & np.isfinite(u).all(axis=1)
-            self._stop(self.active & ~ok, k * p.L)
+            self._stop_non_finite(k, x, u)
             if not self.active.any():
                 return False
         ia = None if self.all_active else np.nonzero(self.active)[0]
         p.plant.apply(u, p.n_sub, ia)
         bad = p.plant.unstable()
         if bad is not None:
-            self._stop(self.active & bad, (k + 1) * p.L)
+            self._stop(self.active & bad, (k + 1) * p.L, p.plant.breakdown)
         self.u_prev[:] = u
         return self.all_active or bool(self.active.any())
 
@@ -136,7 +147,32 @@ class Loop:
         b["u"][ia, k] = u[ia]
         self.n_written[ia] = k + 1
 
-    def _stop(self, lanes: np.ndarray, t: float) -> None:
+    def _read_only_y(self, y: np.ndarray) -> np.ndarray:
+        """out: a read-only view of the sensor's output (made once per array it returns)."""
+        if y is not self._y_src:
+            self._y_src, self._y_obs = y, read_only(y)
+        return self._y_obs
+
+    def _stop_non_finite(self, k: int, x: np.ndarray, u: np.ndarray) -> None:
+        """Stop, at t = kL, each active lane whose state, control or (closed loop) estimate
+        fails, with the first failing check as its reason."""
+        p, obs = self.parts, self.parts.observer
+        checks = [(~np.isfinite(x).all(axis=1), "the plant state turned non-finite"),
+                  (np.abs(x).max(axis=1) > p.bound,
+                   f"|x| exceeded divergence.max_abs_state = {p.bound:g}"),
+                  (~np.isfinite(u).all(axis=1), "the control u turned non-finite")]
+        if p.closed:
+            checks += [(~np.isfinite(obs.z_hat).all(axis=1), "the observer's z_hat turned "
+                        "non-finite"), (~np.isfinite(obs.d_hat).all(axis=1),
+                                        "the observer's d_hat turned non-finite")]
+        for bad, why in checks:
+            self._stop(self.active & bad, k * p.L, why)
+
+    def _stop(self, lanes: np.ndarray, t: float, why: str | Callable[[int], str]) -> None:
+        """in: the lanes to stop, the time, the reason (or a function of the lane giving
+        it)."""
+        for i in np.nonzero(lanes)[0]:
+            self.reason[i] = why(int(i)) if callable(why) else why
         self.diverged_at[lanes] = t
         self.active &= ~lanes
         self.all_active = bool(self.active.all())
@@ -175,6 +211,7 @@ class Loop:
                 status = "interrupted" if isinstance(e, KeyboardInterrupt) else "failed"
                 for i in np.nonzero(self.active)[0]:  # running say so
                     self.traces[i].status = status
+                    self.traces[i].reason = None if status == "interrupted" else str(e)
                 raise
             finally:
                 RUNNING = ""
@@ -196,7 +233,7 @@ class Loop:
             tr.wall_s = wall
             if np.isfinite(self.diverged_at[i]):
                 tr.diverged, tr.diverged_at = True, float(self.diverged_at[i])
-                tr.status = "diverged"
+                tr.status, tr.reason = "diverged", self.reason[i]
         self._flush(sink, k0, int(self.n_written.max(initial=0)))
         for tr in self.traces if sink is not None else ():
             sink.end(tr)

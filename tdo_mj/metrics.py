@@ -61,6 +61,7 @@ def metrics(tr: Trace, kind: str, target: list[float] | None) -> dict:
             est[f"{robot.outputs[i]}_d{robot.order}"] = _rms(d_err[:, i])  # as recordings
         peak = np.nanmax(np.abs(tr.u[:n]), 0) if n else np.full(tr.u.shape[1], np.nan)
     sim_s = float(t[-1]) if n else 0.0
-    return {"diverged": tr.diverged, "diverged_at": _time(tr.diverged_at), "tracking": tracking,
+    return {"diverged": tr.diverged, "diverged_at": _time(tr.diverged_at),
+            "reason": tr.reason, "tracking": tracking,
             "estimation_rms": est, "u_peak": [_f(v) for v in peak],
             "realtime_factor": _f(sim_s / tr.wall_s) if tr.wall_s > 0 else None}

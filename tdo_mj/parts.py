@@ -7,9 +7,11 @@ both. Shapes below use q outputs (= p inputs), nx plant states and nz = Σ n_i c
 states (n_i the relative degree of output i).
 
 Arrays a part exposes (``z_hat``, ``u``, …) are owned by it and overwritten by its next
-call: copy them to keep them. A part whose carried state can be read and written
-(``get_state() -> (B, m)`` / ``set_state((B, m))``) can be linearised by
-:mod:`tdo_mj.analysis`; one without those methods still runs everywhere else.
+call: copy them to keep them. Arrays a part is handed (y, u(k−1), x, yd) are the loop's, as
+read-only views: a part that writes one fails (they are what the trace records). A part
+whose carried state can be read and written (``get_state() -> (B, m)`` /
+``set_state((B, m))``) can be linearised by :mod:`tdo_mj.analysis`; one without those
+methods still runs everywhere else.
 """
 
 from dataclasses import dataclass, field
@@ -39,9 +41,13 @@ class Plant(Protocol):
         Holds u and advances those lanes by n_sub physics steps."""
 
     def unstable(self) -> np.ndarray | None:
-        """out: (B,) bool — lanes whose physics broke down inside the last step (MuJoCo
-        resets such a simulation silently; a finite state alone does not prove a sane run)
-        — or None when no lane did (the common case, kept cheap)."""
+        """out: (B,) bool — lanes whose physics did not do what it was asked since the last
+        reset (MuJoCo resets a simulation silently after a bad position, velocity or
+        acceleration and zeroes a bad control; a finite state alone does not prove a sane
+        run) — or None when no lane did (the common case, kept cheap)."""
+
+    def breakdown(self, i: int) -> str:
+        """out: why lane i broke down (called for the lanes :meth:`unstable` gave)."""
 
 
 class Sensor(Protocol):
@@ -57,7 +63,8 @@ class Observer(Protocol):
     ``d_hat`` minus the part the observer attributes to the input (equal to ``d_hat`` when
     it knows no input); ``x_hat`` (B, nx) or None — a plant-state estimate, if it has one
     (IOLC uses it instead of inverting ẑ). ``input_aware`` says whether ``a_hat`` already
-    excludes b̄u (time delay control then uses it directly)."""
+    excludes b̄u (time delay control then uses it directly). ``needs_state``,
+    ``input_aware``, ``x_hat`` and ``a_hat`` may be left out: :data:`OBSERVER_DEFAULTS`."""
 
     degrees: tuple[int, ...]
     needs_state: bool
@@ -72,6 +79,31 @@ class Observer(Protocol):
 
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         """One sample: y(k), the control u(k−1) held over the last interval."""
+
+
+OBSERVER_DEFAULTS: dict[str, Any] = {"needs_state": False, "input_aware": False,
+                                     "x_hat": None, "a_hat": "d_hat"}
+"""What an observer that leaves an attribute out means by it: no true state, no input model,
+no plant-state estimate, ``a_hat`` = ``d_hat`` (a string names the attribute it equals)."""
+
+
+def read_only(a: np.ndarray) -> np.ndarray:
+    """out: a read-only view of ``a`` (it follows a's values): what a part is handed."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+def observer_attr(obs: object, name: str) -> Any:
+    """in: an observer, an attribute of the contract.  out: its value, or the contract's
+    default (:data:`OBSERVER_DEFAULTS`) when it leaves it out; AttributeError otherwise."""
+    try:
+        return getattr(obs, name)
+    except AttributeError:
+        if name not in OBSERVER_DEFAULTS:
+            raise
+        v = OBSERVER_DEFAULTS[name]
+        return getattr(obs, v) if isinstance(v, str) else v
 
 
 class Controller(Protocol):

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from tdo_mj.errors import UserError
-from tdo_mj.parts import Context
+from tdo_mj.parts import Context, observer_attr, read_only
 from tdo_mj.registry import Kind, Param, Where, register
 from tdo_mj.schema import short
 
@@ -78,40 +78,76 @@ def _import(mod: str, path: str, base: Path | None):
 
 def guarded(path: str, fn: Callable, *args, **kwargs):
     """out: fn(*args) — a failure (also ``sys.exit``) inside plug-in code becomes one
-    UserError naming the plug-in."""
+    UserError naming the plug-in, caused by the failure (``tdo-mj --debug`` prints its
+    traceback: the plug-in's own file and line)."""
     try:
         return fn(*args, **kwargs)
     except (KeyboardInterrupt, UserError):
         raise
     except BaseException as e:
-        raise UserError(f"{path}: {type(e).__name__}: {short(str(e), 120)}") from None
+        raise UserError(f"{path}: {type(e).__name__}: {short(str(e), 120)}") from e
+
+
+def put(dst: np.ndarray, value: Any, name: str) -> None:
+    """``dst[...] = value`` for a plug-in's output, or ValueError "<name> must have n
+    entries, got m" (not numpy's broadcast message)."""
+    a = np.asarray(value, dtype=float)
+    if a.size != dst.size:
+        raise ValueError(f"{name} must have {dst.size} entries, got {a.size}")
+    dst[...] = a.reshape(dst.shape)
+
+
+def check_shape(value: Any, shape: tuple, name: str) -> None:
+    """ValueError unless a lane-shaped plug-in's output is an array of ``shape`` (B, n)."""
+    got = value.shape if isinstance(value, np.ndarray) else type(value).__name__
+    if got != shape:
+        raise ValueError(f"{name} must have {shape[-1]} entries per lane: an array of shape "
+                         f"{shape}, got {got}")
 
 
 class _LaneView:
-    """One lane of a lane-shaped observer, seen with 1-D arrays (for single-lane laws)."""
+    """A lane-shaped observer as a plug-in law sees it: lane i with 1-D arrays (i None: all
+    lanes), read-only (its outputs are what the trace records), the contract's defaults
+    for what it leaves out."""
 
-    def __init__(self, obs, i: int):
+    def __init__(self, obs, i: int | None):
         self._o, self._i = obs, i
 
     def __getattr__(self, name: str):
-        v = getattr(self._o, name)
-        return v[self._i] if isinstance(v, np.ndarray) and v.ndim >= 1 else v
+        v = observer_attr(self._o, name)
+        if not isinstance(v, np.ndarray) or v.ndim == 0:
+            return v
+        return read_only(v if self._i is None else v[self._i])
 
 
 class _Guarded:
-    """A lane-shaped plug-in whose calls are guarded (a failure is one UserError)."""
+    """in: a lane-shaped plug-in, its path, its role and the shapes of its outputs
+    ({name: (B, n)}).  out: the plug-in with its calls guarded (a failure is one
+    UserError), its outputs' shapes checked after each call, an observer's left-out
+    attributes at the contract's defaults, a controller handed the observer read-only."""
 
-    def __init__(self, part, path: str):
+    def __init__(self, part, path: str, role: str, shapes: dict[str, tuple]):
         self._part, self._path, self.name = part, path, type(part).__name__
+        self._role, self._shapes = role, shapes
 
     def __getattr__(self, name: str):
-        v = getattr(self._part, name)
-        if callable(v) and name in ("reset", "update", "get_state", "set_state"):
+        observer = self._role == "observer"
+        v = observer_attr(self._part, name) if observer else getattr(self._part, name)
+        if callable(v) and observer and name in ("reset", "update"):
+            return lambda *a, **k: guarded(self._path, self._checked, v, *a, **k)
+        if callable(v) and name in ("reset", "get_state", "set_state"):
             return lambda *a, **k: guarded(self._path, v, *a, **k)
         return v
 
-    def __call__(self, *a, **k):
-        return guarded(self._path, self._part, *a, **k)
+    def _checked(self, fn, *a, **k) -> None:
+        fn(*a, **k)
+        for name, shape in self._shapes.items():
+            check_shape(observer_attr(self._part, name), shape, name)
+
+    def __call__(self, obs, yd, y):
+        u = guarded(self._path, self._part, _LaneView(obs, None), yd, y)
+        guarded(self._path, check_shape, u, self._shapes["u"], "u")
+        return u
 
 
 class PerLaneObserver:
@@ -121,25 +157,25 @@ class PerLaneObserver:
         self.parts, self.path = parts, path
         o = parts[0]
         self.degrees = tuple(getattr(o, "degrees", ()))
-        self.needs_state = bool(getattr(o, "needs_state", False))
-        self.input_aware = bool(getattr(o, "input_aware", False))
+        self.needs_state = bool(guarded(path, observer_attr, o, "needs_state"))
+        self.input_aware = bool(guarded(path, observer_attr, o, "input_aware"))
         B = len(parts)
         self.z_hat, self.d_hat = np.zeros((B, nz)), np.zeros((B, q))
         self.a_hat = np.zeros((B, q))
-        self._xh = hasattr(o, "x_hat") and getattr(o, "x_hat", None) is not None
+        self._xh = guarded(path, observer_attr, o, "x_hat") is not None
         self.x_hat = None
         if all(hasattr(p, "get_state") and hasattr(p, "set_state") for p in parts):
             self.get_state = lambda: np.stack([np.atleast_1d(p.get_state()) for p in parts])
             self.set_state = lambda s: [p.set_state(s[i]) for i, p in enumerate(parts)]
 
     def _gather(self, i: int, p) -> None:
-        self.z_hat[i] = p.z_hat
-        self.d_hat[i] = p.d_hat
-        self.a_hat[i] = getattr(p, "a_hat", p.d_hat)
+        put(self.z_hat[i], p.z_hat, "z_hat")
+        put(self.d_hat[i], p.d_hat, "d_hat")
+        put(self.a_hat[i], observer_attr(p, "a_hat"), "a_hat")
         if self._xh:
             if self.x_hat is None:
-                self.x_hat = np.zeros((len(self.parts), len(p.x_hat)))
-            self.x_hat[i] = p.x_hat
+                self.x_hat = np.zeros((len(self.parts), np.size(p.x_hat)))
+            put(self.x_hat[i], p.x_hat, "x_hat")
 
     def reset(self, y0, x=None) -> None:
         """in: y0 (B, q), x (B, nx) or None.  Resets every lane's instance."""
@@ -189,7 +225,7 @@ class PerLaneController:
     def _put(self, i: int, u) -> None:
         if u is None:
             raise ValueError("the law returned nothing (expected u, one torque per input)")
-        self.u[i] = u
+        put(self.u[i], u, "u")
 
 
 _NEEDS = {"observer": ("reset", "update"), "controller": ("reset", "__call__")}
@@ -242,8 +278,11 @@ def _build(role: str):
         path = f"{role} plugin {params[0]['class']}"
         cls = params[0]["cls"]
         if getattr(cls, "lanes", False):  # one instance for all lanes (they share params)
+            r, B = ctx.robot, ctx.lanes
+            shapes = ({"z_hat": (B, r.nz), "d_hat": (B, r.q)} if role == "observer"
+                      else {"u": (B, r.q)})
             return _Guarded(guarded(path, _construct, cls, ctx, params[0]["params"], path),
-                            path)
+                            path, role, shapes)
         parts = [guarded(path, _construct, cls, ctx.lane(i), p["params"], path)
                  for i, p in enumerate(params)]
         wrap = (PerLaneObserver(parts, ctx.robot.nz, ctx.q, path) if role == "observer"

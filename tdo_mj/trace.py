@@ -33,6 +33,7 @@ class Trace:
     diverged: bool = False
     diverged_at: float | None = None
     status: str = "complete"  # complete | diverged | interrupted | failed
+    reason: str | None = None  # why a diverged or failed run stopped
     wall_s: float = 0.0
     meta: dict = field(default_factory=dict)
     keep: object = field(default=None, repr=False, compare=False)  # what its buffers need

@@ -70,7 +70,7 @@ def replay(obs: object, tr: Trace, robot: Robot, conds: list[Condition]
     B, n = len(conds), tr.n_written
     parts = Parts(robot, Recorded(tr, B), sensor(conds, robot.q), obs, Replay(tr, B),
                   float(tr.meta["L"]), 1, n, np.repeat(tr.x[:1], B, axis=0),
-                  [tr.y_d[:n]] * B, None, np.inf, fill_truth=False)
+                  [tr.y_d[:n]] * B, None, np.inf, fill_truth=False, closed=False)
     out = Loop(parts, [tr.variant] * B).run()
     return (np.stack([o.z_hat[:n] for o in out]), np.stack([o.d_hat[:n] for o in out]))
 

@@ -6,6 +6,8 @@ import numpy as np
 
 from tdo_mj.models import ROBOTS
 
+BROKE_ANALYTIC = "the integrated state turned non-finite inside a period (RK4)"
+
 
 class AnalyticPlant:
     """in: motor torques u (held)  out: state x in the paper's order, as :class:`Plant`.
@@ -57,6 +59,9 @@ class AnalyticPlant:
     def unstable(self) -> bool:
         """out: True once the integrated state is no longer finite."""
         return not bool(np.isfinite(self._x).all())
+
+    def breakdown(self) -> str:
+        return BROKE_ANALYTIC
 
     def state(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:

@@ -29,7 +29,11 @@ class Plant(Protocol):
 
     def step(self, n: int = 1) -> None: ...
 
-    def unstable(self) -> bool: ...
+    def unstable(self) -> bool:
+        """out: whether a step since the last reset did not do what it was asked."""
+
+    def breakdown(self) -> str:
+        """out: why (called once :meth:`unstable` said so)."""
 
     def state(self, out: np.ndarray | None = None) -> np.ndarray: ...
 

@@ -13,12 +13,13 @@ import mujoco.batch
 import numpy as np
 
 from tdo_mj.models.robot import Params, Robot
-from tdo_mj.plants.mujoco_plant import MujocoPlant
+from tdo_mj.plants.analytic import BROKE_ANALYTIC
+from tdo_mj.plants.mujoco_plant import BAD, MujocoPlant, breakdown_reason
 
 
 class One:
-    """in: a single plant (reset/state/set_torque/step/unstable on 1-D arrays).  out: the
-    same plant as one lane."""
+    """in: a single plant (reset/state/set_torque/step/unstable/breakdown on 1-D arrays).
+    out: the same plant as one lane."""
 
     lanes = 1
 
@@ -46,6 +47,9 @@ class One:
             return self._bad
         return None
 
+    def breakdown(self, i: int) -> str:
+        return self.plant.breakdown()
+
 
 class MujocoBatch:
     """in: a MuJoCo plant (its model and name maps) and a lane count.  out: B simulations
@@ -58,16 +62,14 @@ class MujocoBatch:
         self.qadr, self.vadr, self.act = plant._qadr, plant._vadr, plant._act
         self.batch = mujoco.batch.Batch(plant.model, lanes, nthread, persistent=True)
         self.qpos, self.qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
-        self.ctrl, self.time = self.batch.bind("ctrl"), self.batch.bind("time")
-        self._t_expected = np.zeros(lanes)
-        self._dt = float(plant.model.opt.timestep)
+        self.ctrl = self.batch.bind("ctrl")
+        self._bad = self.batch.warning[:, BAD, 1]  # live (B, 4) breakdown counters
 
     def reset(self, x0: np.ndarray) -> None:
         self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         self.qpos[:, self.qadr] = x0[:, 0::2]
         self.qvel[:, self.vadr] = x0[:, 1::2]
         self.batch.forward()
-        self._t_expected[:] = -0.5 * self._dt
 
     def state(self, out: np.ndarray) -> np.ndarray:
         out[:, 0::2] = self.qpos[:, self.qadr]
@@ -78,15 +80,19 @@ class MujocoBatch:
         if lanes is None:
             self.ctrl[:, self.act] = u
             self.batch.step(nstep=n_sub)
-            self._t_expected += n_sub * self._dt
         else:
             self.ctrl[lanes[:, None], self.act[None, :]] = u[lanes]
             self.batch.step(ids=lanes, nstep=n_sub)
-            self._t_expected[lanes] += n_sub * self._dt
 
     def unstable(self) -> np.ndarray | None:
-        bad = self.time < self._t_expected  # MuJoCo reset it after a blow-up
+        """out: the lanes whose MuJoCo reset them or zeroed their controls (the counters of
+        :data:`tdo_mj.plants.mujoco_plant.BREAKDOWNS`, zeroed by :meth:`reset`), or None."""
+        bad = self._bad.any(axis=1)
         return bad if bad.any() else None
+
+    def breakdown(self, i: int) -> str:
+        w = self.batch.warning[i]
+        return breakdown_reason(w[:, 1], w[:, 0])
 
 
 class AnalyticLanes:
@@ -124,3 +130,6 @@ class AnalyticLanes:
     def unstable(self) -> np.ndarray | None:
         bad = ~np.isfinite(self._x).all(axis=1)
         return bad if bad.any() else None
+
+    def breakdown(self, i: int) -> str:
+        return BROKE_ANALYTIC

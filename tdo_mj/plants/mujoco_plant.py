@@ -48,6 +48,35 @@ def custom_numeric(model: mujoco.MjModel, name: str) -> np.ndarray | None:
     return None
 
 
+# MuJoCo's warnings after which a step did not do what it was asked (src/engine/
+# engine_forward.c): a position, velocity or acceleration beyond mjMAXVAL (1e10) or not finite
+# resets the simulation (mj_checkPos/Vel/Acc: qpos0, time 0, zero controls); a control beyond
+# it makes every control of that step zero (mj_fwdActuation). Each raises its counter in
+# ``d->warning`` (after the reset, so the count survives it); the codes are contiguous.
+_W = mujoco.mjtWarning
+BREAKDOWNS = {
+    int(_W.mjWARN_BADQPOS): ("a position", "dof", "it reset the simulation"),
+    int(_W.mjWARN_BADQVEL): ("a velocity", "dof", "it reset the simulation"),
+    int(_W.mjWARN_BADQACC): ("an acceleration", "dof", "it reset the simulation"),
+    int(_W.mjWARN_BADCTRL): ("a control", "actuator", "it applied zero torque instead"),
+}
+BAD = slice(min(BREAKDOWNS), max(BREAKDOWNS) + 1)
+assert BAD.stop - BAD.start == len(BREAKDOWNS)
+
+
+def breakdown_reason(number: np.ndarray, lastinfo: np.ndarray) -> str:
+    """in: one simulation's warning counters and last infos (mjNWARNING,).  out: why its
+    last step did not happen as asked, naming the first of MuJoCo's warnings raised, e.g.
+    "MuJoCo BADCTRL (a control beyond 1e10 or not finite, actuator 0): it applied zero
+    torque instead"."""
+    for code, (what, where, did) in BREAKDOWNS.items():
+        if number[code] > 0:
+            name = _W(code).name.removeprefix("mjWARN_")
+            return (f"MuJoCo {name} ({what} beyond 1e10 or not finite, {where} "
+                    f"{int(lastinfo[code])}): {did}")
+    return "MuJoCo's physics broke down"
+
+
 def model_kind(model: mujoco.MjModel, where: str = "model") -> str:
     """out: which robot the MJCF declares (``<text name="tdo_mj.kind">``)."""
     kind = custom_text(model, "tdo_mj.kind")
@@ -85,7 +114,7 @@ class MujocoPlant:
         self.physics_dt = float(m.opt.timestep)
         self._buf = np.empty(len(joints))
         self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
-        self._expect_from_now()
+        self._bad = self.data.warning.number[BAD]  # a live view of the breakdown counters
 
     @property
     def time(self) -> float:
@@ -100,18 +129,12 @@ class MujocoPlant:
         self.data.qpos[self._qadr] = x0[0::2]
         self.data.qvel[self._vadr] = x0[1::2]
         mujoco.mj_forward(self.model, self.data)
-        self._expect_from_now()
 
     def set_torque(self, u: np.ndarray) -> None:
         self._ctrl[self._act] = u
 
     def step(self, n: int = 1) -> None:
         mujoco.mj_step(self.model, self.data, n)
-        self._t_expected += n * self._dt
-
-    def _expect_from_now(self) -> None:
-        self._dt = float(self.model.opt.timestep)
-        self._t_expected = float(self.data.time) - 0.5 * self._dt
 
     def state(self, out: np.ndarray | None = None) -> np.ndarray:
         out = np.empty(self.n_state) if out is None else out
@@ -159,11 +182,17 @@ class MujocoPlant:
             self.model.dof_damping[dofs] = viscous
 
     def unstable(self) -> bool:
-        """out: True once MuJoCo has met a bad acceleration or velocity: it then resets the
-        data silently (so a finite state alone does not prove a sane run) — time included,
-        which is what this checks: one float compare, cheap enough for every tick. The
-        warnings themselves: :meth:`warnings`."""
-        return self.data.time < self._t_expected
+        """out: True once a step did not do what it was asked since the last reset: MuJoCo
+        reset the data (a bad position, velocity or acceleration — silently, so a finite
+        state alone does not prove a sane run) or zeroed the controls (a bad control):
+        :data:`BREAKDOWNS`. One count of four counters, cheap enough for every tick; why:
+        :meth:`breakdown`, every warning: :meth:`warnings`."""
+        return bool(np.count_nonzero(self._bad))
+
+    def breakdown(self) -> str:
+        """out: why the physics did not do what it was asked (:func:`breakdown_reason`)."""
+        w = self.data.warning
+        return breakdown_reason(w.number, w.lastinfo)
 
     def body_poses(self, X: np.ndarray) -> tuple[list[str], np.ndarray, np.ndarray]:
         """in: states (m, n_state) in the paper's order.  out: (body names, world positions

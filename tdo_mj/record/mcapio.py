@@ -171,7 +171,7 @@ def status_record(tr: Trace) -> dict[str, str]:
     return {"status": tr.status, "n_written": str(tr.n_written),
             "n_planned": str(len(tr.t)), "diverged": str(tr.diverged).lower(),
             "diverged_at": "" if tr.diverged_at is None else repr(tr.diverged_at),
-            "wall_s": repr(tr.wall_s)}
+            "reason": tr.reason or "", "wall_s": repr(tr.wall_s)}
 
 
 def read(path: str | Path) -> Trace:
@@ -251,6 +251,7 @@ def apply_status(tr: Trace, status: dict | None, head: dict) -> None:
         tr.diverged = status.get("diverged") == "true"
         at = status.get("diverged_at")
         tr.diverged_at = float(at) if at else None
+        tr.reason = status.get("reason") or None
         tr.wall_s = float(status.get("wall_s") or 0.0)
     tr.meta = {**head, "L": float(head["L"]), "decimate": int(head.get("decimate", 1)),
                "fingerprint": provenance.parse(head.get("fingerprint"))}

@@ -76,7 +76,7 @@ def run_observer(obs: object, tr: Trace, q_step: float | None, noise: float,
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 1])))
     sensor = Sensor(Q, np.full((1, q), noise), 0, [rng])
     parts = Parts(robot, Recorded(tr), sensor, obs, Replay(tr), float(tr.meta["L"]), 1, n,
-                  tr.x[:1], [tr.y_d[:n]], None, np.inf, fill_truth=False)
+                  tr.x[:1], [tr.y_d[:n]], None, np.inf, fill_truth=False, closed=False)
     out = Loop(parts, [tr.variant]).run()[0]
     return out.z_hat[:n].copy(), out.d_hat[:n].copy()
 

@@ -65,7 +65,8 @@ def row(sw: Sweep, ln: Lane, sc: Scenario, tr: Trace) -> dict:
     m = metrics.metrics(tr, sc.kind, sc.reference.target)
     r = {"member": ln.member, "variant": ln.variant}
     r.update({f"axis:{k}": v for k, v in sw.members[ln.member].values.items()})
-    r.update({"status": tr.status, "diverged": m["diverged"], "diverged_at": m["diverged_at"]})
+    r.update({"status": tr.status, "diverged": m["diverged"], "diverged_at": m["diverged_at"],
+              "reason": m["reason"]})
     for o, t in m["tracking"].items():
         for k, v in t.items():
             r[f"tracking.{o}.{k}"] = v
