@@ -58,15 +58,17 @@ EXAMPLES = {
 }
 
 
+DEBUG_HELP = ("with an error, print the traceback of what caused it (a plug-in's own file "
+              "and line) before its one line; also TDO_MJ_DEBUG=1")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from tdo_mj import __version__
 
     p = _Parser(prog="tdo-mj", description=DESCRIPTION,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"tdo-mj {__version__}")
-    p.add_argument("--debug", action="store_true",
-                   help="with an error, print the traceback of what caused it (a plug-in's "
-                        "own file and line) before its one line; also TDO_MJ_DEBUG=1")
+    p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     c = sub.add_parser("check-model", help="identify a model's parameters and check its dynamics")
     c.add_argument("model", help="MJCF file (e.g. assets/flexarm.xml)")
@@ -80,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.description = helps.get(name)
         sp.epilog = f"example:\n  {EXAMPLES[name]}" if name in EXAMPLES else None
         sp.formatter_class = argparse.RawDescriptionHelpFormatter
+        sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help=DEBUG_HELP)  # also after the command (the global flag's)
     return p
 
 

@@ -249,7 +249,7 @@ RAISER = """
     """
 
 
-@pytest.mark.parametrize("how", ["flag", "env"])
+@pytest.mark.parametrize("how", ["flag", "flag-after", "env"])
 def test_debug_prints_the_plugin_s_own_traceback(how, tmp_path):
     """Defect 26: one line for users; ``--debug`` / ``TDO_MJ_DEBUG=1`` adds the traceback
     with the file and line of the plug-in's code."""
@@ -260,11 +260,12 @@ def test_debug_prints_the_plugin_s_own_traceback(how, tmp_path):
     p = _plugin(tmp_path, RAISER, {"class": "plug:Obs"})
     plain = run_cli("run", str(p), "--out", str(tmp_path / "o"))
     assert_one_line_error(plain, "plug:Obs", "RuntimeError")
-    args = ["--debug"] if how == "flag" else []
+    before, after = (["--debug"] if how == "flag" else []), (["--debug"] if how ==
+                                                             "flag-after" else [])
     env = {**os.environ, **({"TDO_MJ_DEBUG": "1"} if how == "env" else {})}
-    dbg = subprocess.run([sys.executable, "-m", "tdo_mj", *args, "run", str(p), "--out",
-                          str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT,
-                         env=env, timeout=600)
+    dbg = subprocess.run([sys.executable, "-m", "tdo_mj", *before, "run", str(p), "--out",
+                          str(tmp_path / "o"), *after], capture_output=True, text=True,
+                         cwd=ROOT, env=env, timeout=600)
     assert dbg.returncode == 2
     assert "Traceback" in dbg.stderr and f'{tmp_path / "plug.py"}", line 12' in dbg.stderr
     assert dbg.stderr.strip().splitlines()[-1] == plain.stderr.strip()

@@ -15,6 +15,7 @@ import numpy as np
 from tdo_mj.compare import estimators as est
 from tdo_mj.compare import openloop as ol
 from tdo_mj.compare.trajectories import Plant
+from tdo_mj.parts import observer_attr
 
 REPEATS = 5
 BUDGET_S = 0.1  # seconds of updates per repeat, at most
@@ -55,7 +56,7 @@ def update_us(P: Plant, kind: str, entry: dict, lanes: int, updates: int) -> flo
 
     def timed(n: int) -> float:
         obs = est.build([params] * lanes, kind, ctx)
-        xs = X if getattr(obs, "needs_state", False) else [None] * m
+        xs = X if observer_attr(obs, "needs_state") else [None] * m
         obs.reset(Y[0], xs[0])
         t0 = time.perf_counter()
         for k in range(1, n + 1):

@@ -25,7 +25,7 @@ import numpy as np
 from tdo_mj import registry
 from tdo_mj.errors import UserError
 from tdo_mj.models.robot import Params, Robot, stack_params
-from tdo_mj.parts import Context
+from tdo_mj.parts import Context, observer_attr
 from tdo_mj.schema import resolve_length
 
 
@@ -126,7 +126,7 @@ def probe(res: Resolved, ctx: Context) -> Resolved:
         obs = build([params_of(res.entry, ctx_where(ctx))], res.est.kind, ctx)
     except (UserError, ValueError) as e:
         return Resolved(res.est, None, f"refuses the {ctx.robot.name} ({e})", res.base)
-    if getattr(obs, "needs_state", False):
+    if observer_attr(obs, "needs_state"):
         return Resolved(res.est, None, "reads the true state (a reference)", res.base)
     return res
 
