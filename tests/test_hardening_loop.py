@@ -100,12 +100,15 @@ def test_the_reason_is_recorded_in_metrics_and_the_mcap(tmp_path):
     from tdo_mj.record import load
 
     p = _short(tmp_path, "flexjoint-iolc.yaml", 0.05, **FIRST_STEP_RESET)
-    proc = run_cli("run", str(p), "--out", str(tmp_path / "o"), "--no-rrd")
+    proc = run_cli("run", str(p), "--out", str(tmp_path / "o"))
     assert proc.returncode == 0, proc.stderr
     d = tmp_path / "o" / "flexjoint-iolc"
     m = json.loads((d / "metrics.json").read_text())["variants"]["oracle"]
     assert m["status"] == "diverged" and "BADQACC" in m["reason"]
-    assert "BADQACC" in load(d / "oracle.mcap")["oracle"].reason
+    for f in ("oracle.mcap", "flexjoint-iolc.rrd"):
+        tr = load(d / f)["oracle"]
+        assert tr.status == "diverged" and "BADQACC" in tr.reason, (f, tr.reason)
+        assert tr.n_written == 1 and tr.diverged_at == pytest.approx(0.001)
     assert "BADQACC" in proc.stdout  # the table's reason line
 
 
