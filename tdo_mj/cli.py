@@ -61,12 +61,17 @@ EXAMPLES = {
 }
 
 
+DEBUG_HELP = ("with an error, print the traceback of what caused it (a plug-in's own file "
+              "and line) before its one line; also TDO_MJ_DEBUG=1")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from tdo_mj import __version__
 
     p = _Parser(prog="tdo-mj", description=DESCRIPTION,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"tdo-mj {__version__}")
+    p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     c = sub.add_parser("check-model", help="identify a model's parameters and check its dynamics")
     c.add_argument("model", help="MJCF file (e.g. assets/flexarm.xml)")
@@ -80,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.description = helps.get(name)
         sp.epilog = f"example:\n  {EXAMPLES[name]}" if name in EXAMPLES else None
         sp.formatter_class = argparse.RawDescriptionHelpFormatter
+        sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help=DEBUG_HELP)  # also after the command (the global flag's)
     return p
 
 
@@ -97,6 +104,11 @@ def _mujoco_warning(msg: str) -> None:
 
     who = f" ({loop.RUNNING})" if loop.RUNNING else ""
     print(f"MuJoCo warning{who}: {msg}", file=sys.stderr)
+
+
+def _debug(args: argparse.Namespace | None) -> bool:
+    """out: whether ``--debug`` or ``TDO_MJ_DEBUG=1`` asks for tracebacks."""
+    return bool(getattr(args, "debug", False)) or os.environ.get("TDO_MJ_DEBUG", "") == "1"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -122,6 +134,7 @@ def _command(argv: Sequence[str] | None) -> int:
     import mujoco
 
     mujoco.set_mju_user_warning(_mujoco_warning)
+    args = None
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -136,6 +149,10 @@ def _command(argv: Sequence[str] | None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     except UserError as e:
+        if _debug(args) and e.__cause__ is not None:
+            import traceback
+
+            traceback.print_exception(e.__cause__, file=sys.stderr)
         print(f"tdo-mj: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -7,6 +7,8 @@ import numpy as np
 from tdo_mj.models import ROBOTS
 from tdo_mj.plants.variational import period_map
 
+BROKE_ANALYTIC = "the integrated state turned non-finite inside a period (RK4)"
+
 
 class AnalyticPlant:
     """in: motor torques u (held)  out: state x in the paper's order, as :class:`Plant`.
@@ -51,6 +53,9 @@ class AnalyticPlant:
     def unstable(self) -> bool:
         """out: True once the integrated state is no longer finite."""
         return not bool(np.isfinite(self._x).all())
+
+    def breakdown(self) -> str:
+        return BROKE_ANALYTIC
 
     def state(self, out: np.ndarray | None = None) -> np.ndarray:
         if out is None:
