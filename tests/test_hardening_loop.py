@@ -37,10 +37,11 @@ def _stopped_by_mujoco(tr, warning: str, tick: int) -> None:
 # --- defect 1: controls MuJoCo never applied -------------------------------------------------
 
 def test_a_control_mujoco_zeroes_ends_the_variant_with_the_warning(tmp_path):
-    """Defect 1: with the controller's model scaled by 1e8, IOLC asks |u| ≈ 1e15 N m; MuJoCo
+    """Defect 1: IOLC asked |u| ≈ 2e12 N m at t = 0 (the reference model's poles at −3000
+    ×4; the issue's controller model scale of 1e8 is now refused by its range); MuJoCo
     zeroed it (BADCTRL) and the run recorded it as applied for every tick, complete."""
     p = _short(tmp_path, "flexarm-iolc-paper.yaml", 0.2,
-               **{"controller.model_scale": 1e8})
+               **{"reference.model_poles": [-3000.0] * 4})
     traces = _run(p)
     for tr in traces.values():
         assert tr.status != "complete", tr.variant
@@ -61,7 +62,7 @@ def test_red_with_a_huge_lipschitz_constant_is_not_ok(tmp_path):
 
 # --- defect 2: a reset in the first physics step ---------------------------------------------
 
-FIRST_STEP_RESET = {"controller.model_scale": 1e6,  # u(0) = 8e9 N m: below MuJoCo's 1e10,
+FIRST_STEP_RESET = {"reference.model_poles": [-2e4] * 4,  # u(0) = 8e9 N m: below 1e10,
                     "variants": [{"name": "oracle", "observer": {"kind": "oracle"}}]}
 # but the motor's acceleration is beyond it: BADQACC in the very first physics step
 
@@ -85,7 +86,8 @@ def test_batched_lanes_stop_on_mujoco_warnings_each_at_its_own_tick(tmp_path):
                                  **FIRST_STEP_RESET))
     (tmp_path / "c").mkdir()
     refused = scenario.load(_short(tmp_path / "c", "flexjoint-iolc.yaml", 0.05,
-                                   **{**FIRST_STEP_RESET, "controller.model_scale": 1e8}))
+                                   **{**FIRST_STEP_RESET,
+                                      "reference.model_poles": [-3e4] * 4}))  # 4e10 N m
     lanes = [(sc, sc.variants[0]) for sc in (good, reset, refused)]
     a, b, c = runner.run_lanes(lanes)
     single = runner.run_variant(good, good.variants[0])
@@ -299,7 +301,7 @@ def test_a_wrong_z_hat_length_names_the_length_and_the_plugin(lanes, tmp_path):
 # --- the hostile files of this area ----------------------------------------------------------
 
 @pytest.mark.parametrize("name,status,why", [
-    ("physics-iolc-model-scale-1e8.yaml", "diverged", "BADCTRL"),
+    ("physics-iolc-huge-torque.yaml", "diverged", "BADCTRL"),
     ("physics-red-lipschitz-huge.yaml", "diverged", "BADCTRL"),
     ("physics-reset-first-step.yaml", "diverged", "BADQACC"),
     ("physics-plugin-nan-dhat.yaml", "diverged", "d_hat"),

@@ -159,14 +159,30 @@ def test_the_section_is_computed_from_the_numbers(quick):
     text = M.section(quick)
     assert text.startswith("## Why the printed design fails, and what works")
     assert f"]({M.FIG_RATE})" in text and f"]({M.FIG_STIFF})" in text
-    assert "`tdo (printed)`: ρ" in text and "unstable at every rate" in text
+    assert "`tdo (printed)`: ρ" in text and "ρ ≥ 1 at every rate" in text
     assert "no design of the grid stabilises it" in text
 
     m = copy.deepcopy(quick)
     for r in m["rates"]["flexarm-ioltdc-paper"]["tdo (printed)"]:
         r["worst"], r["rate_per_s"] = 0.99, -10.0
     line = next(x for x in M.section(m).splitlines() if "`tdo (printed)`: ρ 0.99" in x)
-    assert line.endswith("stable at every rate.")
+    assert "ρ < 1 at every rate; certified" in line
+
+    m = copy.deepcopy(quick)  # certified verdicts, not ρ < 1, say "stable"
+    for r in m["rates"]["flexarm-ioltdc-paper"]["tdo (printed)"]:
+        r["verdict"] = {"start": "stable", "target": "undecided"}
+    line = next(x for x in M.section(m).splitlines() if "`tdo (printed)`: ρ" in x)
+    assert line.endswith("certified undecided at every rate.")
+    m["rates"]["flexarm-ioltdc-paper"]["tdo (printed)"][0]["verdict"]["start"] = "unstable"
+    line = next(x for x in M.section(m).splitlines() if "`tdo (printed)`: ρ" in x)
+    assert "certified: unstable at 1 kHz, undecided at 2 kHz" in line
+
+    m = copy.deepcopy(quick)  # no rest point anywhere a radius is quoted: said, no crash
+    st = m["stiffness"]["flexarm-ioltdc-paper"]["loops"]["oracle"][0]
+    st.update(radius=None, verdict="no rest point", rate_per_s=None)
+    m["modes"]["flexarm-ioltdc-paper"]["oracle"]["start"]["radius"] = None
+    text = M.section(m)
+    assert "no rest point at k1 × 0.5" in text and "| — |" in text
 
     m = copy.deepcopy(quick)
     m["chain"]["paper"]["stable"] = 3

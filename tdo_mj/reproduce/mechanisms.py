@@ -510,19 +510,42 @@ def _rate_text(mech: dict) -> list[str]:
 
 
 def _rate_verdict(rs: list[dict]) -> str:
+    """out: what the worst radius says over the rates, then the certified verdicts."""
     uns = [r["rate_hz"] for r in rs if r["worst"] is not None and r["worst"] >= 1]
     none = [r["rate_hz"] for r in rs if r["worst"] is None]
     g0, g1 = rs[0]["rate_per_s"], rs[-1]["rate_per_s"]
+    certified = _certified([r["rate_hz"] for r in rs],
+                           [_worst(r["verdict"].values()) for r in rs], _khz, "rate")
     if none:  # no rest point at some rate (docs/theory.md §14.5): no radius to judge by
-        return f"no rest point at {', '.join(_khz(x) for x in none)}."
+        return f"no rest point at {', '.join(_khz(x) for x in none)}; {certified}."
     if not uns:
-        return "stable at every rate."
+        return f"ρ < 1 at every rate; {certified}."
     if len(uns) == len(rs):
-        return (f"unstable at every rate (its growth rate {_trend(g0, g1)}: {g0:+.3g} → "
-                f"{g1:+.3g} /s); a faster rate does not remove the mechanism.")
+        return (f"ρ ≥ 1 at every rate (its growth rate {_trend(g0, g1)}: {g0:+.3g} → "
+                f"{g1:+.3g} /s); a faster rate does not remove the mechanism; {certified}.")
     ok = [r["rate_hz"] for r in rs if r["worst"] < 1]
-    return (f"unstable at {', '.join(_khz(x) for x in uns)}, stable at "
-            f"{', '.join(_khz(x) for x in ok)}.")
+    return (f"ρ ≥ 1 at {', '.join(_khz(x) for x in uns)}, < 1 at "
+            f"{', '.join(_khz(x) for x in ok)}; {certified}.")
+
+
+SEVERITY = ("unstable", "undecided", "no rest point", "stable")  # worst first
+
+
+def _worst(verdicts) -> str:
+    """in: a loop's certified verdicts at several points.  out: the worst of them: one
+    unstable point makes the loop unstable; it is stable only if every point is."""
+    vs = set(verdicts)
+    return next(v for v in SEVERITY if v in vs)
+
+
+def _certified(xs: list, vs: list[str], fmt, what: str) -> str:
+    """in: grid values, their certified verdicts (docs/theory.md §14), how to print a value,
+    its name.  out: "certified stable at every rate" or "certified: undecided at 1, 2 kHz,
+    stable at 5 kHz"."""
+    if len(set(vs)) == 1:
+        return f"certified {vs[0]} at every {what}"
+    by = {v: [fmt(x) for x, w in zip(xs, vs, strict=True) if w == v] for v in SEVERITY}
+    return "certified: " + ", ".join(f"{v} at {', '.join(b)}" for v, b in by.items() if b)
 
 
 def _trend(a: float, b: float, tol: float = 0.05) -> str:
@@ -606,12 +629,16 @@ def _owners(ds: list[dict], s: list[float]) -> str:
 
 
 def _stiff_verdict(rs: list[dict]) -> str:
-    r = [x["radius"] for x in rs]
     s = [x["scale"] for x in rs]
-    uns = [x for x, v in zip(s, r, strict=True) if v >= 1]
-    where = ("unstable at every stiffness" if len(uns) == len(s) else
-             "stable at every stiffness" if not uns else
-             f"unstable at k1 × {', '.join(f'{x:g}' for x in uns)}")
+    r = [x["radius"] for x in rs]
+    known = [v for v in r if v is not None]  # None: no rest point (docs/theory.md §14.5)
+    uns = [x for x, v in zip(s, r, strict=True) if v is not None and v >= 1]
+    where = ("ρ ≥ 1 at every stiffness" if len(uns) == len(s) else
+             "ρ < 1 at every stiffness" if not uns and len(known) == len(s) else
+             "ρ < 1 wherever there is a rest point" if not uns else
+             f"ρ ≥ 1 at k1 × {', '.join(f'{x:g}' for x in uns)}")
+    certified = _certified(s, [x["verdict"] for x in rs], lambda x: f"k1 × {x:g}", "stiffness")
+    trend = f"; ρ {_trend_k(known)}" if len(known) > 1 else ""
     dom = _owners([x["dominant"] for x in rs], s)
     l1 = [x["link1_largest"]["modulus"] for x in rs if x["link1_largest"]]
     link1 = (f"; link 1's largest mode {_trend_k(l1)}" if len(l1) == len(rs) else "")
@@ -622,7 +649,7 @@ def _stiff_verdict(rs: list[dict]) -> str:
         grow = [x for x, m in zip(s, sm, strict=True) if m and m["rate_per_s"] > 0]
         spring = ("; the spring mode grows at k1 × " + ", ".join(f"{x:g}" for x in grow)
                   if grow else "; the spring mode decays at every stiffness")
-    return f"{where}; ρ {_trend_k(r)}; {dom}{link1}{spring}."
+    return f"{where} ({certified}){trend}; {dom}{link1}{spring}."
 
 
 def _modes_table(mech: dict) -> list[str]:
@@ -642,7 +669,7 @@ def _modes_table(mech: dict) -> list[str]:
                     top = ", ".join(f"{n} {p:.2f}" for n, p in m["top_states"])
                     rest = ("" if (d.get("residual") or 0.0) < 1e-6 else
                             f" (no exact rest point: residual {d['residual']:.1e})")
-                    out.append(f"| {fig} | `{lb}` | {pt}{rest} | {d['radius']:.5f} | "
+                    out.append(f"| {fig} | `{lb}` | {pt}{rest} | {_rho_cell(d)} | "
                                f"{e[0]:.5f}{e[1]:+.5f}j | {m['rate_per_s']:+.3g} | "
                                f"{m['freq_rad_s']:.3g} | {m['lives_in']} "
                                f"{sh[m['lives_in']]:.2f} | "
@@ -653,6 +680,12 @@ def _modes_table(mech: dict) -> list[str]:
     out.append("")
     out += _modes_text(mech)
     return out
+
+
+def _rho_cell(d: dict) -> str:
+    """out: "1.06657 (undecided)" — the radius with its certified verdict — or "—" without a
+    rest point (docs/theory.md §14)."""
+    return "—" if d["radius"] is None else f"{d['radius']:.5f} ({d.get('verdict', '?')})"
 
 
 def _modes_text(mech: dict) -> list[str]:
