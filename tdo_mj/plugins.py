@@ -39,11 +39,15 @@ _LOADED: dict[tuple, Any] = {}
 
 def load_object(spec: Any, path: str, base: Path | None, sep: str = ":") -> Any:
     """in: 'module:name', the key path it came from, the scenario's folder.  out: the
-    object. The module is ``base/module.py`` if that file exists, else an installed one;
-    any failure (also an exit) inside it is one UserError naming ``path``."""
+    object. The module is ``base/module.py`` if that file exists, else an installed one; its
+    name is dotted identifiers, so the file is always inside ``base`` (``..x`` or ``/x`` are
+    refused); any failure (also an exit) inside it is one UserError naming ``path``."""
     if not isinstance(spec, str) or spec.count(sep) != 1 or not all(spec.split(sep)):
         raise UserError(f"{path}: expected 'module:name', got {short(spec)}")
     mod, name = spec.split(sep)
+    if not all(part.isidentifier() for part in mod.split(".")):  # no path out of the folder
+        raise UserError(f"{path}: {short(mod)} is not a module name (dotted Python "
+                        f"identifiers: 'my_observer' is my_observer.py beside the scenario)")
     key = (str(base), mod)
     if key not in _LOADED:
         _LOADED[key] = _import(mod, path, base)

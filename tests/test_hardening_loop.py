@@ -315,3 +315,24 @@ def test_hostile_physics_files_report_their_variant_stopped(name, status, why, t
     doc = json.loads(next((tmp_path / "o").glob("*/metrics.json")).read_text())
     for v, m in doc["variants"].items():
         assert m["status"] == status and why in m["reason"], (v, m["status"], m["reason"])
+
+
+# --- defect 9: a plug-in named out of the scenario's folder ---------------------------------
+
+@pytest.mark.parametrize("spec", ["ABSOLUTE", "..outside.mod:Obs", ".outside.mod:Obs",
+                                  "outside/mod:Obs", "/tmp/mod:Obs", "outside..mod:Obs"])
+def test_a_plugin_module_name_cannot_leave_the_scenario_s_folder(spec, tmp_path):
+    """Defect 9: ``"..tmp.x.mod:Cls"`` became the path ``base//tmp/x/mod.py``, an absolute
+    file outside the scenario's folder, and was run. A module name is dotted identifiers."""
+    here, outside = tmp_path / "scen", tmp_path / "outside"
+    here.mkdir()
+    outside.mkdir()
+    marker = tmp_path / "ran"
+    (outside / "mod.py").write_text(f"open({str(marker)!r}, 'w').close()\nclass Obs: pass\n")
+    if spec == "ABSOLUTE":  # the issue's "..tmp.x.mod": its dots became /tmp/x/mod.py
+        spec = "." + str(outside / "mod").replace("/", ".") + ":Obs"
+    p = _short(here, "flexjoint-iolc.yaml", 0.02,
+               variants=[{"name": "p", "observer": {"kind": "plugin", "class": spec}}])
+    proc = run_cli("run", str(p), "--out", str(tmp_path / "o"), cwd=here)
+    assert_one_line_error(proc, "is not a module name")
+    assert not marker.exists()
