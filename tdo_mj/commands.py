@@ -145,12 +145,18 @@ def _recordings(path: str) -> list:
     if not files or not all(f.is_file() for f in files):
         raise UserError(f"{p}: no such recording")
     for f in files:
-        recording_format(f)  # UserError when it is not one
+        if recording_format(f) == "mcap":  # UserError when it is not a recording
+            rrd = sorted(f.parent.glob("*.rrd"))
+            raise UserError(f"{f}: Rerun shows a .mcap's channels but draws none of them; view "
+                            f"the run's .rrd{f' ({rrd[0]})' if rrd else ''} (the .mcap is for "
+                            "Foxglove and tdo-mj diff)")
     return files
 
 
 def _view_web(files: list, host: str, port: int) -> int:
+    import os
     import signal
+    import sys
     import time
 
     from tdo_mj.viewer import WebViewer
@@ -159,6 +165,7 @@ def _view_web(files: list, host: str, port: int) -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, stop)  # a kill stops the servers too
+    signal.signal(signal.SIGHUP, stop)  # and so does closing the terminal
     with WebViewer(files, host, port) as w:
         a, b = w.ports
         where = ("from any machine that reaches this one" if host in ("0.0.0.0", "::") else
@@ -170,7 +177,10 @@ def _view_web(files: list, host: str, port: int) -> int:
             while w.proc.poll() is None:
                 time.sleep(0.5)
         except KeyboardInterrupt:
-            print("stopped")
+            try:
+                print("stopped", flush=True)
+            except OSError:  # the terminal is gone (SIGHUP)
+                sys.stdout = open(os.devnull, "w")
             return 0
     raise UserError(f"rerun --serve-web stopped (exit {w.proc.returncode})")
 

@@ -105,8 +105,8 @@ def test_web_viewer_shows_the_stored_views_with_ranges_from_true_and_desired(tmp
 
 def test_view_web_serves_the_file_prints_the_url_and_stops_cleanly(tmp_path):
     """`tdo-mj view --web` (no browser needed): the printed URL's page answers, the file URL
-    in it gives the recording's bytes with the CORS header the page needs, and SIGINT stops
-    both servers (no viewer process left listening)."""
+    in it gives the recording's bytes with the CORS header the page needs (its origin), and
+    SIGINT stops both servers (no viewer process left listening)."""
     import signal
     import socket
     import subprocess
@@ -122,8 +122,10 @@ def test_view_web_serves_the_file_prints_the_url_and_stops_cleanly(tmp_path):
         url = proc.stdout.readline().strip()
         page = urllib.parse.urlsplit(url)
         file_url = urllib.parse.parse_qs(page.query)["url"][0]
-        with urllib.request.urlopen(file_url, timeout=30) as r:
-            assert r.headers["Access-Control-Allow-Origin"] == "*"
+        origin = f"{page.scheme}://{page.netloc}"  # the viewer's page may read it, only it
+        req = urllib.request.Request(file_url, headers={"Origin": origin})
+        with urllib.request.urlopen(req, timeout=30) as r:
+            assert r.headers["Access-Control-Allow-Origin"] == origin
             assert r.read() == rrd.read_bytes()
         with urllib.request.urlopen(f"{page.scheme}://{page.netloc}/", timeout=30) as r:
             assert r.status == 200 and b"<html" in r.read().lower()
