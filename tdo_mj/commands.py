@@ -171,9 +171,9 @@ def _view_web(files: list, host: str, port: int) -> int:
         where = ("from any machine that reaches this one" if host in ("0.0.0.0", "::") else
                  f"from another machine: ssh -L {a}:localhost:{a} -L {b}:localhost:{b} "
                  "and the same URL, or --host 0.0.0.0")
-        print(f"Rerun's web viewer, serving {len(files)} recording(s):\n  {w.url}\n"
-              f"open it in a browser ({where}); Ctrl-C stops", flush=True)
-        try:
+        try:  # a signal landing in the print (after its text went out) stops cleanly too
+            print(f"Rerun's web viewer, serving {len(files)} recording(s):\n  {w.url}\n"
+                  f"open it in a browser ({where}); Ctrl-C stops", flush=True)
             while w.proc.poll() is None:
                 time.sleep(0.5)
         except KeyboardInterrupt:
