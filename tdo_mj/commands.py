@@ -135,7 +135,8 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _recordings(path: str) -> list:
-    """out: the recordings a view path names (a file, or a run folder's .rrd, else .mcap)."""
+    """out: the recordings a view path names (a file, or a run folder's .rrd); UserError for
+    a .mcap (Rerun draws none of its channels: README, Recordings)."""
     from pathlib import Path
 
     from tdo_mj.record.compare import recording_format
@@ -209,7 +210,7 @@ def _view_screenshot(files: list, png: str, port: int) -> int:
 
 def add_view(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="open a recording in the Rerun viewer (--web: in a browser)")
-    p.add_argument("path", help=".rrd, .mcap, or a run folder (logs/<name>)")
+    p.add_argument("path", help=".rrd or a run folder (logs/<name>); a .mcap is for Foxglove")
     p.add_argument("--print", action="store_true", help="print the viewer command only")
     p.add_argument("--web", action="store_true",
                    help="serve it to Rerun's web viewer and print the URL (no display needed)")
