@@ -11,7 +11,8 @@ symlinked later is not followed), refuses every other path without touching the 
 accepts only its own ``Host`` names (no DNS rebinding) and lets only the viewer's page read
 across origins (``Access-Control-Allow-Origin`` is that page's origin, never ``*``). It keeps
 at most :data:`MAX_CONNECTIONS` connections (the oldest idle one makes way for a new one) and
-closes one idle for :data:`IDLE_TIMEOUT_S`. ``rerun`` runs under a watchdog that stops it
+closes one that sends no request for :data:`IDLE_TIMEOUT_S` or takes nothing of a file for
+:data:`SEND_TIMEOUT_S`. ``rerun`` runs under a watchdog that stops it
 when this process ends in any way, SIGKILL included (it reads a pipe only we hold open).
 """
 
@@ -34,7 +35,8 @@ from tdo_mj.errors import UserError
 
 READY_TIMEOUT_S = 30.0  # how long rerun may take to open its port
 MAX_CONNECTIONS = 32  # open connections the file server keeps at once
-IDLE_TIMEOUT_S = 20.0  # a connection that sends or takes nothing this long is closed
+IDLE_TIMEOUT_S = 20.0  # a connection that sends no request this long is closed
+SEND_TIMEOUT_S = 120.0  # and one that takes nothing of a file this long (a busy browser)
 CHUNK = 1 << 20  # bytes read and sent at a time
 WILDCARDS = ("0.0.0.0", "::")
 
@@ -93,6 +95,7 @@ class FileServer(http.server.ThreadingHTTPServer):
     completed); ``close()`` stops it and hangs up every connection."""
 
     daemon_threads = True
+    request_queue_size = 128  # connections the kernel queues before we accept them
 
     def __init__(self, files: list[Path], host: str, viewer_port: int):
         self.address_family, ip = address(host)
@@ -238,6 +241,7 @@ class _Files(http.server.BaseHTTPRequestHandler):
         self.end_headers()
         if body:
             s.busy(self.connection, True)
+            self.connection.settimeout(SEND_TIMEOUT_S)
             self._copy(fd, size)
             s.count_sent()
 
