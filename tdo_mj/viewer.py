@@ -336,12 +336,12 @@ class WebViewer:
 
     def __init__(self, files: list[Path], host: str = "127.0.0.1", port: int = 0):
         self.files = [Path(f) for f in files]
-        _, ip = address(host)
+        fam, ip = address(host)
         if not 0 <= port <= 65535:
             raise UserError(f"--port: expected 0 … 65535, got {port}")
         try:
             if port:  # taken by another process: say so now, not after rerun failed
-                socket.create_server((ip, port), family=address(host)[0]).close()
+                socket.create_server((ip, port), family=fam).close()
             self.port = port or free_port(ip)
             self.http = FileServer(self.files, ip, self.port)
         except OSError as e:
