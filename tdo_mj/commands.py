@@ -135,7 +135,8 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _recordings(path: str) -> list:
-    """out: the recordings a view path names (a file, or a run folder's .rrd, else .mcap)."""
+    """out: the recordings a view path names (a file, or a run folder's .rrd); UserError for
+    a .mcap (Rerun draws none of its channels: README, Recordings)."""
     from pathlib import Path
 
     from tdo_mj.record.compare import recording_format
@@ -145,12 +146,18 @@ def _recordings(path: str) -> list:
     if not files or not all(f.is_file() for f in files):
         raise UserError(f"{p}: no such recording")
     for f in files:
-        recording_format(f)  # UserError when it is not one
+        if recording_format(f) == "mcap":  # UserError when it is not a recording
+            rrd = sorted(f.parent.glob("*.rrd"))
+            raise UserError(f"{f}: Rerun shows a .mcap's channels but draws none of them; view "
+                            f"the run's .rrd{f' ({rrd[0]})' if rrd else ''} (the .mcap is for "
+                            "Foxglove and tdo-mj diff)")
     return files
 
 
 def _view_web(files: list, host: str, port: int) -> int:
+    import os
     import signal
+    import sys
     import time
 
     from tdo_mj.viewer import WebViewer
@@ -159,18 +166,22 @@ def _view_web(files: list, host: str, port: int) -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, stop)  # a kill stops the servers too
+    signal.signal(signal.SIGHUP, stop)  # and so does closing the terminal
     with WebViewer(files, host, port) as w:
         a, b = w.ports
         where = ("from any machine that reaches this one" if host in ("0.0.0.0", "::") else
                  f"from another machine: ssh -L {a}:localhost:{a} -L {b}:localhost:{b} "
                  "and the same URL, or --host 0.0.0.0")
-        print(f"Rerun's web viewer, serving {len(files)} recording(s):\n  {w.url}\n"
-              f"open it in a browser ({where}); Ctrl-C stops", flush=True)
-        try:
+        try:  # a signal landing in the print (after its text went out) stops cleanly too
+            print(f"Rerun's web viewer, serving {len(files)} recording(s):\n  {w.url}\n"
+                  f"open it in a browser ({where}); Ctrl-C stops", flush=True)
             while w.proc.poll() is None:
                 time.sleep(0.5)
         except KeyboardInterrupt:
-            print("stopped")
+            try:
+                print("stopped", flush=True)
+            except OSError:  # the terminal is gone (SIGHUP)
+                sys.stdout = open(os.devnull, "w")
             return 0
     raise UserError(f"rerun --serve-web stopped (exit {w.proc.returncode})")
 
@@ -199,7 +210,7 @@ def _view_screenshot(files: list, png: str, port: int) -> int:
 
 def add_view(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="open a recording in the Rerun viewer (--web: in a browser)")
-    p.add_argument("path", help=".rrd, .mcap, or a run folder (logs/<name>)")
+    p.add_argument("path", help=".rrd or a run folder (logs/<name>); a .mcap is for Foxglove")
     p.add_argument("--print", action="store_true", help="print the viewer command only")
     p.add_argument("--web", action="store_true",
                    help="serve it to Rerun's web viewer and print the URL (no display needed)")
