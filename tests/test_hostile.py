@@ -9,7 +9,9 @@ the file tries one); a file that cannot carry that line (a binary encoding) is l
 ``# command: <subcommand> [options]`` says what runs it (default ``run``, ``sweep`` for
 ``sweep-*.yaml``); the file's path goes right after the subcommand (an option of several
 values, ``--rates 1e308``, would take a path after it), ``--out`` after the options where the
-subcommand writes."""
+subcommand writes. A refused file may say what its one line must contain in a line
+``# error: <text>`` after those (the place it names: ``# error: duration:``), so a file
+refused for another reason than the one it tries fails."""
 
 import re
 import resource
@@ -27,6 +29,7 @@ FILES = sorted(p for p in HOSTILE.glob("*.yaml") if p.name not in HELPERS)
 MEMORY = 6 * 2**30  # address space a hostile input may take (MuJoCo, numpy and Rerun fit)
 FIRST = re.compile(r"^# hostile \(exit (\d+)\): \S")
 COMMAND = re.compile(r"^# command: (.+)$")
+ERROR = re.compile(r"^# error: (.+)$")
 OUT_FOLDER = {"run", "sweep", "golden", "compare", "report"}  # take --out DIR
 OUT_FILE = {"tune"}  # take --out FILE.yaml
 
@@ -61,6 +64,15 @@ def expectation(path: Path) -> tuple[int, list[str]]:
     c = COMMAND.match(second) if m else None
     default = ["sweep" if path.name.startswith("sweep-") else "run"]
     return code, shlex.split(c.group(1)) if c else default
+
+
+def stated_error(path: Path) -> str | None:
+    """in: a hostile file.  out: the text its ``# error:`` line says the refusal contains."""
+    text = path.read_bytes().removeprefix(b"\xef\xbb\xbf").decode("utf-8", "replace")
+    for line in text.splitlines()[1:3]:
+        if m := ERROR.match(line):
+            return m.group(1)
+    return None
 
 
 def command(path: Path, out: Path) -> list[str]:
@@ -98,6 +110,13 @@ def test_a_second_line_names_the_command(tmp_path):
                                             str(tmp_path / "out" / "tuned.yaml")]
 
 
+def test_most_refused_files_state_the_place_their_error_names():
+    refused = [p for p in FILES if p.name not in _sidecar() and expectation(p)[0] == 2]
+    assert sum(stated_error(p) is not None for p in refused) >= 0.9 * len(refused)
+    f = HOSTILE / "duration-nan.yaml"
+    assert stated_error(f) == "duration:" and stated_error(HOSTILE / "valid.yaml") is None
+
+
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.stem)
 def test_hostile_input_exits_as_it_states_and_leaves_nothing(path, tmp_path):
     code, _ = expectation(path)
@@ -110,6 +129,7 @@ def test_hostile_input_exits_as_it_states_and_leaves_nothing(path, tmp_path):
     left = sorted(p.name for p in out.rglob("*")) if out.exists() else []
     if code == 2:
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert (stated_error(path) or "") in proc.stderr, (stated_error(path), proc.stderr)
         assert len(proc.stderr) < 500, proc.stderr[:500]  # a quote of a value, not the value
         assert not any(p.is_file() for p in out.rglob("*")) if out.exists() else True, left
     assert not [n for n in left if ".partial-" in n or n.startswith(".tdo_mj-probe")], left

@@ -1,4 +1,5 @@
 # hostile (exit 2): an alias bomb as the description
+# error: a: unknown key
 a: &a [x, x, x, x, x, x, x, x, x]
 b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]
 c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]

@@ -1,4 +1,5 @@
-# hostile (exit 2): a billion-laughs alias bomb quoted back as the name
+# hostile (exit 2): a billion-laughs alias bomb as the name, refused in one short line without expanding it (the first refusal is the missing plant)
+# error: plant: required
 a: &a [x, x, x, x, x, x, x, x, x]
 b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]
 c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]

@@ -1,4 +1,5 @@
 # hostile (exit 2): zero resolver counts
+# error: sensor.resolver.counts_per_rev:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,1 +1,2 @@
 # hostile (exit 2): an empty file
+# error: expected a scenario

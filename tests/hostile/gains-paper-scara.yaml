@@ -1,4 +1,5 @@
 # hostile (exit 2): the arm's printed gains on the SCARA
+# error: variants[0].observer.gains:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

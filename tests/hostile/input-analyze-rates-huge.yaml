@@ -1,5 +1,6 @@
 # hostile (exit 2): analyze at a control rate of 1e308 Hz
 # command: analyze --rates 1e308
+# error: --rates:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,5 @@
 # hostile (exit 2): a Kalman filter's measurement std of 1e300 (R = r² overflows)
+# error: variants[0].observer.r:
 name: kalman-r
 plant:
   model: ../../assets/scara.xml

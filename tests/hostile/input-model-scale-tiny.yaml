@@ -1,4 +1,5 @@
 # hostile (exit 2): a controller model scale of 1e-308
+# error: controller.model_scale:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

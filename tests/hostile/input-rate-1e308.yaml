@@ -1,4 +1,5 @@
 # hostile (exit 2): a control rate of 1e308 Hz (said as out of range, not as nesting)
+# error: control.rate:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,5 @@
 # hostile (exit 2): a TDO error pole of -1e200
+# error: variants[1].observer.gains.poles[0][0]:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,5 +1,6 @@
 # hostile (exit 2): tune over a model scale of 1e-308
 # command: tune --model-scales 1e-308
+# error: --model-scales:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

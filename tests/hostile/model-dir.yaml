@@ -1,4 +1,5 @@
 # hostile (exit 2): a model that is a folder
+# error: plant.model:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,5 @@
 # hostile (exit 2): a name ending in a newline
+# error: name:
 name: 'abc
 
   '

@@ -1,4 +1,5 @@
 # hostile (exit 2): a name that is a path
+# error: name:
 name: ../escape
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,5 @@
 # hostile (exit 2): a plug-in named without module:Class
+# error: variants[0].observer.class:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

@@ -1,4 +1,5 @@
 # hostile (exit 2): a plug-in that raises at its first update
+# error: observer plugin raises_on_update:Obs:
 name: scara-tdc-paper
 description: TDC with velocity and acceleration from the TDO (paper form and input-aware)
   vs backward differences, under resolver quantisation.

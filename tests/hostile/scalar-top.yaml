@@ -1,2 +1,3 @@
 # hostile (exit 2): a number, not a mapping
+# error: expected a scenario
 42

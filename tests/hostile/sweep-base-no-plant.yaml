@@ -1,4 +1,5 @@
 # hostile (exit 2): a base without plant
+# error: base:
 name: s
 base: sweep-base-no-plant-base.yaml
 axes:

@@ -1,4 +1,5 @@
 # hostile (exit 2): a base that is a list
+# error: base:
 name: s
 base: list-top.yaml
 axes:

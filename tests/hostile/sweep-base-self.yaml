@@ -1,4 +1,5 @@
 # hostile (exit 2): a sweep whose base is itself
+# error: base:
 name: s
 base: sweep-base-self.yaml
 axes:

@@ -1,4 +1,5 @@
 # hostile (exit 2): a 10^6-member grid
+# error: axes:
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 axes:

@@ -1,4 +1,5 @@
 # hostile (exit 2): an unknown metric
+# error: metric:
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 metric: tracking_rsm

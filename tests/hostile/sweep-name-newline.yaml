@@ -1,4 +1,5 @@
 # hostile (exit 2): a sweep name ending in a newline
+# error: name:
 name: 's
 
   '

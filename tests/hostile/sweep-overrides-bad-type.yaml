@@ -1,4 +1,5 @@
 # hostile (exit 2): an override of the wrong type
+# error: base with its overrides:
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 overrides:

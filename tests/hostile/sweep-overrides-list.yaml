@@ -1,4 +1,5 @@
 # hostile (exit 2): overrides that are a list
+# error: overrides:
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 overrides:

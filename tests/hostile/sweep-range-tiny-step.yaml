@@ -1,4 +1,5 @@
 # hostile (exit 2): a range with step 1e-9
+# error: sweep.axes[0].range (controller.model_scale):
 name: s
 base: ../../scenarios/scara-tdc-paper.yaml
 axes:

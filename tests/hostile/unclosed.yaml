@@ -1,2 +1,3 @@
 # hostile (exit 2): an unclosed flow list
+# error: not valid YAML
 name: [a, b
