@@ -21,6 +21,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from tdo_mj.errors import UserError
+from tdo_mj.leftovers import alive, remove, remove_dead
 from tdo_mj.schema import short
 
 LEFTOVER = r"\..*\.(partial|old)-(?P<pid>\d+)"  # what a killed writer leaves (or one
@@ -37,8 +38,6 @@ def sweep(folder: Path) -> list[Path]:
     """in: a folder.  out: the temporaries of writers that are gone (folders and files), now
     removed — except a previous result set aside for a swap that never happened (killed
     between its two renames), which is put back."""
-    from tdo_mj.leftovers import alive, remove_dead
-
     rx = re.compile(r"\.(?P<name>.+)\.old-(?P<pid>\d+)")
     for d in folder.iterdir() if folder.is_dir() else ():
         m = rx.fullmatch(d.name)
@@ -46,13 +45,6 @@ def sweep(folder: Path) -> list[Path]:
                 and not alive(int(m["pid"])):
             os.rename(d, folder / m["name"])
     return remove_dead(folder, LEFTOVER)
-
-
-def _remove(p: Path) -> None:
-    if p.is_dir() and not p.is_symlink():
-        shutil.rmtree(p, ignore_errors=True)
-    else:
-        p.unlink(missing_ok=True)
 
 
 def _failed(path: Path, e: OSError, what: str, verb: str = "cannot write") -> UserError:
@@ -118,10 +110,10 @@ def file(path: str | Path, what: str = "--out") -> Iterator[Path]:
             os.close(fd)
         os.replace(tmp, path)
     except OSError as e:
-        _remove(tmp)
+        remove(tmp)
         raise _failed(path, e, what) from None
     except BaseException:
-        _remove(tmp)
+        remove(tmp)
         raise
 
 
@@ -153,7 +145,7 @@ class Folder:
         self.replaced = 0
         try:
             sweep(self.final.parent)
-            _remove(self.tmp)
+            remove(self.tmp)
             self.tmp.mkdir(parents=True)
         except OSError as e:
             raise _failed(self.final, e, what) from None
@@ -177,7 +169,7 @@ class Folder:
 
     def abort(self) -> None:
         """Remove the temporary: the previous folder stays as it was."""
-        _remove(self.tmp)
+        remove(self.tmp)
 
     def __enter__(self) -> Path:
         self._term = _term_as_interrupt()

@@ -19,6 +19,14 @@ def alive(pid: int) -> bool:
     return True
 
 
+def remove(p: Path) -> None:
+    """Remove a folder (its tree) or a file or link (the link itself), if it is there."""
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        p.unlink(missing_ok=True)
+
+
 def remove_dead(folder: Path, pattern: str) -> list[Path]:
     """in: a folder, a regular expression whose group ``pid`` is the owner's process id.
     out: the entries (folders or files) it matches whose owner (not this process) is gone,
@@ -28,9 +36,6 @@ def remove_dead(folder: Path, pattern: str) -> list[Path]:
     for d in folder.iterdir() if folder.is_dir() else ():
         m = rx.fullmatch(d.name)
         if m and int(m.group("pid")) != os.getpid() and not alive(int(m.group("pid"))):
-            if d.is_dir() and not d.is_symlink():
-                shutil.rmtree(d, ignore_errors=True)
-            else:
-                d.unlink(missing_ok=True)
+            remove(d)
             gone.append(d)
     return gone

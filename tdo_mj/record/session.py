@@ -38,14 +38,6 @@ def header(sc: Scenario) -> dict[str, str]:
             "platform": fp["os"], "fingerprint": provenance.as_json(fp)}
 
 
-def sweep_leftovers(out: Path) -> list[Path]:
-    """in: an output folder.  out: the hidden ``.<name>.partial-<pid>`` / ``.old-<pid>``
-    folders of runs whose process is gone (killed outright), now removed."""
-    from tdo_mj import atomic
-
-    return atomic.sweep(out)
-
-
 class Recorder:
     """in: a scenario and an output folder.  out: ``DIR/<name>/{<name>.rrd, <variant>.mcap,
     metrics.json}``. Is the runner's sink (``begin``/``write``/``end`` per variant) and keeps
