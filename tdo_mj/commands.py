@@ -52,7 +52,8 @@ def _run(args: argparse.Namespace) -> int:
     num(args.pose_rate, "--pose-rate", lo=0, hi=1e6)  # Hz, 0: none; at most control.rate's
     sc, _, doc = service.run_scenario(args.scenario, args.out, rrd=not args.no_rrd,
                                       mcap=not args.no_mcap, pose_rate=args.pose_rate,
-                                      large=args.large)
+                                      large=args.large, hardware=args.hardware,
+                                      start=args.start)
     print_table(sc, doc)
     d = f"{args.out}/{sc.name}"
     if doc.get("replaced"):
@@ -75,7 +76,19 @@ def add_run(sub: argparse._SubParsersAction) -> None:
                    help="rate of the 3D robot poses in the recordings (default 50; 0: none)")
     p.add_argument("--large", action="store_true",
                    help="run a scenario of more than 1e8 physics steps (refused without it)")
+    add_hardware_options(p)
     p.set_defaults(func=_run)
+
+
+def add_hardware_options(p: argparse.ArgumentParser) -> None:
+    """``--hardware`` and ``--start``: run a file on its robot as built, from another start."""
+    p.add_argument("--hardware", metavar="NAME", default=None,
+                   help="run on the robot's hardware profile NAME (motor: torque limits, "
+                        "resolver and noise in place of the file's; docs/theory.md §16); "
+                        "output named <name>-NAME")
+    p.add_argument("--start", metavar="STATE", default=None,
+                   help="start from the robot's named state (rest, paper …) in place of the "
+                        "file's initial_state; output named <name>-from-STATE")
 
 
 def _diff(args: argparse.Namespace) -> int:
@@ -557,32 +570,56 @@ REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden, add
 
 
 def print_table(sc: "Scenario", doc: dict) -> None:
-    """in: a scenario and its metrics document.  Prints one row per variant."""
+    """in: a scenario and its metrics document.  Prints one row per variant: whether it
+    works (docs/theory.md §16) or what it does instead, tracking, estimation, torque."""
     outs = sc.robot.outputs
     r = sc.robot  # the first derivative of each output: its velocity estimate
     zn = [r.z_names[o + 1] for o, n in zip(np.cumsum((0, *r.degrees[:-1])), r.degrees,
                                            strict=True) if n > 1]
-    hdr = f"{'variant':<14}{'status':<16}" + "".join(
-        f"{o + ' rms':>12}{'ovs %':>9}{'settle s':>9}" for o in outs) + "".join(
-        f"{'e(' + z + ')':>11}" for z in zn) + f"{'u peak':>20}"
+    hdr = f"{'variant':<14}{'verdict':<30}" + "".join(
+        f"{o + ' rms':>11}{'ovs %':>9}" for o in outs) + "".join(
+        f"{'e(' + z + ')':>10}" for z in zn) + f"{'u settled':>20}{'sat %':>7}{'chat. %':>9}"
+    hw = f", hardware {sc.hardware}" if sc.hardware else ""
+    lim = sc.control.torque_limit
     print(f"\n{sc.name}: {sc.controller.kind}, {sc.plant.backend} backend, {sc.duration:g} s, "
-          f"seed {sc.seed}")
+          f"seed {sc.seed}{hw}; torque limit "
+          f"{'/'.join(f'{x:g}' for x in lim) + ' N m' if lim else 'none'}")
     print(hdr)
     for name, m in doc["variants"].items():
-        st = f"diverged@{m['diverged_at']:.3f}s" if m["diverged"] else m.get("status", "ok")
-        st = "ok" if st == "complete" else st
-        row = f"{name:<14}{st:<16}"
+        row = f"{name:<14}{verdict_word(m):<30}"
         for o in outs:
             t = m["tracking"][o]
-            row += f"{_g(t['rms']):>12}{_g(t.get('overshoot_pct')):>9}" \
-                   f"{_g(t.get('settling_time_s')):>9}"
+            row += f"{_g(t['rms']):>11}{_g(t.get('overshoot_pct')):>9}"
         for z in zn:
-            row += f"{_g(m['estimation_rms'][z]):>11}"
-        row += f"{'/'.join(_g(u) for u in m['u_peak']):>20}"
+            row += f"{_g(m['estimation_rms'][z]):>10}"
+        tq = m["torque"]
+        row += f"{'/'.join(_g(u).strip() for u in tq['settled'] or [None]):>20}"
+        row += f"{100 * max(tq['saturated_settled'], default=0):>7.3g}"
+        ch = [c for c in m["works"]["chatter_share"] if c is not None]
+        row += f"{_g(100 * max(ch) if ch and not m['diverged'] else None):>9}"
         print(row)
     for name, m in doc["variants"].items():  # why each stopped variant stopped
         if m.get("reason"):
             print(f"  {name}: {m['status']}: {m['reason']}")
+    print(f"  verdict: {WORKS_LEGEND}")
+
+
+WORKS_LEGEND = ("works = completes, worst output's RMS error ≤ 16 % of the step (or 1.25 × "
+                "the true states') and ≤ 2 % over the last quarter, no tick at the limit and "
+                "chatter ≤ 5 % of it there (docs/theory.md §16); sat % and chatter over the "
+                "last quarter, chatter as a share of the limit (or the MJCF's nominal torque)")
+
+
+def verdict_word(m: dict) -> str:
+    """out: a variant's verdict in one cell: ``works``, ``diverged@0.090s``, or its problems
+    (``no track+saturates``)."""
+    w = m["works"]
+    if w["works"]:
+        return "works"
+    if m["diverged"]:
+        return f"diverged@{m['diverged_at']:.3f}s"
+    short_ = {"does not track": "no track", "over the motor": "over motor"}
+    return "+".join(short_.get(p, p) for p in w["problems"])
 
 
 def _g(v) -> str:

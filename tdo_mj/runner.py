@@ -186,7 +186,9 @@ def _step_response(y0: tuple, target: tuple, poles: tuple, L: float, N: int) -> 
 def trace_meta(sc: Scenario, v: Variant, physics_dt: float) -> dict:
     """out: what a trace records about how it was run (read by recordings and metrics)."""
     return {"L": sc.L, "n_sub": sc.n_sub(physics_dt), "physics_dt": physics_dt,
-            "kind": sc.kind, "observer": v.observer.kind, "gains": v.observer.gains_label}
+            "kind": sc.kind, "observer": v.observer.kind, "gains": v.observer.gains_label,
+            "torque_limit": sc.control.torque_limit, "u_nominal": sc.u_nominal,
+            "hardware": sc.hardware}
 
 
 def run_lanes(lanes: list[tuple[Scenario, Variant]], sink: object | None = None,

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
+import numpy as np
 import yaml
 
 from tdo_mj import registry, schema
@@ -175,6 +176,18 @@ def _initial_state(v: Any, path: str, where: registry.Where) -> str | list[float
     return _nums(v, path, length=robot.n_state)
 
 
+def _hardware(v: Any, path: str, where: registry.Where) -> str | None:
+    """out: the name of one of the robot's hardware profiles (docs/theory.md §16), or None."""
+    names = [h.name for h in where.robot.hardware]
+    if v is None or v in names:
+        return v
+    raise UserError(f"{path}: expected {' or '.join(names) or 'nothing'} (the "
+                    f"{where.robot.name}'s hardware profiles), got {short(v)}")
+
+
+HARDWARE_KEYS = (("control", "torque_limit"), ("sensor", "resolver"), ("sensor", "noise_std"))
+
+
 def _controller(v: Any, path: str, where: registry.Where) -> ControllerSection:
     """in: the controller entry.  out: its kind, model scale and the kind's parameters."""
     if not isinstance(v, dict):
@@ -237,6 +250,12 @@ class Scenario:
     controller: ControllerSection = P("the control law: `kind`, `model_scale` and the kind's "
                                       "parameters (below)", "custom", type_doc="mapping",
                                       parse=_controller)
+    hardware: str | None = P(
+        "the robot as built (docs/theory.md §16): a profile's name (`motor`) sets "
+        "`control.torque_limit`, `sensor.resolver` and `sensor.noise_std` (give none of them "
+        "with it); `tdo-mj run --hardware motor` puts it in place of a file's own",
+        "custom", None, type_doc="name", parse=_hardware, default_doc="none (the scenario's "
+        "own: the paper's idealisation)")
     divergence: DivergenceSection = P("when a variant counts as diverged", "section", {},
                                       section=DivergenceSection, default_doc="")
     variants: list[Variant] = P("each `{name, observer: {kind, …}}`", "custom",
@@ -247,6 +266,7 @@ class Scenario:
     path: Path | None = None
     kind: str = ""  # the robot, from the model (a key of models.ROBOTS)
     model_dt: float = 0.0  # the MJCF's own physics step, read when the model was compiled
+    u_nominal: list[float] | None = None  # the MJCF's declared motor torques (tdo_mj.u_max)
 
     @property
     def robot(self) -> Robot:
@@ -378,14 +398,20 @@ MAX_DEPTH = 64  # a scenario or sweep is about 6 levels deep; deeper is not one
 MAX_FILE_BYTES = 16 * 2**20  # a scenario or sweep file larger than this is not one
 
 
-def load(path: str | Path, base: Path | None = None) -> Scenario:
+def load(path: str | Path, base: Path | None = None, hardware: str | None = None,
+         start: str | None = None) -> Scenario:
     """in: a scenario YAML path, optionally the folder its relative paths and plug-in
-    modules are looked up in (default: the file's own).  out: the validated Scenario (model
-    compiled, plug-ins imported). Raises UserError for anything wrong, naming the key."""
+    modules are looked up in (default: the file's own), a hardware profile to run it on in
+    place of its own torque limits and sensor and a named start (:func:`edited`).  out: the
+    validated
+    Scenario (model compiled, plug-ins imported). Raises UserError for anything wrong,
+    naming the key."""
     p = Path(path)
     text, data = read_yaml(p)
     if not isinstance(data, dict):
         raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(data)}")
+    if hardware is not None or start is not None:
+        data = edited(data, hardware, start)
     return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
 
 
@@ -407,6 +433,7 @@ def parse(data: Any, base: Path | None = None, source: str = "",
     sc.plant.model = model_path
     sc.kind, sc.source, sc.path = robot.name, source, path
     sc.model_dt = float(model.opt.timestep)
+    sc.u_nominal = _u_nominal(model, robot.q)
     _plant(sc.plant)
     _check_timing(sc)
     sc.reference.check()
@@ -415,7 +442,58 @@ def parse(data: Any, base: Path | None = None, source: str = "",
         sen.resolver.gear = [1.0] * robot.q
     if sen.noise_std is None:
         sen.noise_std = [0.0] * robot.q
+    if sc.hardware is not None:
+        _apply_hardware(sc, data)
     return sc
+
+
+def _u_nominal(model, q: int) -> list[float] | None:
+    """out: the MJCF's ``tdo_mj.u_max`` (q positive numbers), or None."""
+    from tdo_mj.plants.mujoco_plant import custom_numeric
+
+    u = custom_numeric(model, "tdo_mj.u_max")
+    ok = u is not None and len(u) == q and bool(np.all(np.isfinite(u) & (u > 0)))
+    return [float(x) for x in u] if ok else None
+
+
+def _apply_hardware(sc: Scenario, data: dict) -> None:
+    """Puts the named profile's torque limits, resolver and noise in place (docs/theory.md
+    §16); UserError when the scenario also gives one of them (which would win is not
+    obvious) or the profile takes its limits from an MJCF that declares none."""
+    for sec, key in HARDWARE_KEYS:
+        if isinstance(data.get(sec), dict) and key in data[sec]:
+            raise UserError(f"{sec}.{key}: hardware: {sc.hardware} sets it; give one of them")
+    hw = next(h for h in sc.robot.hardware if h.name == sc.hardware)
+    limit = hw.torque_limit or sc.u_nominal
+    if limit is None:
+        raise UserError(f"hardware: {sc.plant.model.name} declares no tdo_mj.u_max with "
+                        f"{sc.robot.q} numbers for the profile's torque limits")
+    sc.control.torque_limit = [float(x) for x in limit]
+    sc.sensor.resolver = ResolverSection(hw.counts_per_rev, list(hw.gear), hw.side)
+    sc.sensor.noise_std = hw.noise_std()
+
+
+def edited(data: dict, hardware: str | None = None, start: str | None = None) -> dict:
+    """in: a scenario document, a hardware profile's name, a named initial state (None:
+    the document's own).  out: a copy run on that profile (``hardware`` set, the keys a
+    profile sets dropped) from that start, named ``<name>-<hardware>``, ``…-from-<start>``
+    so its output does not replace the file's own — what ``--hardware`` / ``--start`` run."""
+    import copy
+
+    d = copy.deepcopy(data)
+    name = d.get("name") if isinstance(d.get("name"), str) else None
+    if hardware is not None:
+        for sec, key in HARDWARE_KEYS:
+            if isinstance(d.get(sec), dict):
+                d[sec].pop(key, None)
+        d["hardware"] = hardware
+        name = name and f"{name}-{hardware}"
+    if start is not None:
+        d["initial_state"] = start
+        name = name and f"{name}-from-{start}"
+    if name:
+        d["name"] = name[:100]
+    return d
 
 
 def _model(v: Any, base: Path | None):

@@ -24,18 +24,22 @@ def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
     the machine's :func:`tdo_mj.provenance.fingerprint` (the versions of tdo_mj, MuJoCo,
     numpy, scipy and Python, the CPU, the BLAS kernel)."""
     target = sc.reference.target
+    ms = {name: {"status": tr.status, **metrics.metrics(tr, sc.kind, target)}
+          for name, tr in traces.items()}
+    oracle = next((v.name for v in sc.variants if v.observer.kind == "oracle"), None)
     return {"scenario": sc.name, "seed": sc.seed, "file": str(path), "complete": complete,
-            "versions": dict(provenance.fingerprint()),
-            "variants": {name: {"status": tr.status, **metrics.metrics(tr, sc.kind, target)}
-                         for name, tr in traces.items()}}
+            "hardware": sc.hardware, "versions": dict(provenance.fingerprint()),
+            "variants": metrics.with_baseline(ms, oracle)}
 
 
 def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
                  rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
-                 decimate: int = 1, base: str | Path | None = None, large: bool = False
+                 decimate: int = 1, base: str | Path | None = None, large: bool = False,
+                 hardware: str | None = None, start: str | None = None
                  ) -> tuple[scenario.Scenario, dict, dict]:
     """in: scenario path, output folder (None: write nothing), which recordings, the folder
-    its relative paths and plug-ins are looked up in (default: the file's own).
+    its relative paths and plug-ins are looked up in (default: the file's own), a hardware
+    profile and a named start to run it on and from (:func:`tdo_mj.scenario.edited`).
     out: (scenario, traces, metrics document). Validates everything before running or
     writing. SIGINT/SIGTERM stop the run between two ticks (:mod:`tdo_mj.interrupt`): the
     folder still gets every tick run so far (marked interrupted) before KeyboardInterrupt
@@ -43,7 +47,7 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
     previous run's folder is left as it was. A run beyond :func:`tdo_mj.runner.budget`'s
     limits is refused; one that is merely large needs ``large=True``. Validation runs
     before the graceful-stop mode (a Ctrl-C there stops at once)."""
-    sc = scenario.load(path, base)
+    sc = scenario.load(path, base, hardware, start)
     runner.check_budget(sc, large)
     if out is not None:
         writable(out)

@@ -224,7 +224,11 @@ def _observability(p: FlexArmParams, seed: int) -> dict:
 
 def _robot():
     from tdo_mj.models import gobcf
-    from tdo_mj.models.robot import Robot
+    from tdo_mj.models.robot import NOISE_LSB, Hardware, Robot
+
+    hardware = (Hardware("motor", "500 N m per motor (the MJCF's u_max, 1.7x the gravity torque "
+                                  "h6), 4096-count link-side resolvers, noise 1/sqrt(12) count",
+                         4096, (1.0, 1.0), "joint", NOISE_LSB),)  # assets/README.md, docs/theory.md §16
 
     def y4(x, u, p):  # true y⁽⁴⁾ = a(x) + b(x) u (docs/theory.md §3)
         a, b = gobcf.a_b(x, p)
@@ -244,7 +248,7 @@ def _robot():
                                 "rest": static_rest_state(0.0, p)},
         observability=_observability, decoupled_rotors=True, canonical_a_b=gobcf.v_a_b,
         paper_gains={"K": [TDO_K1.tolist(), TDO_K2.tolist()], "alpha": [TDO_ALPHA] * 2,
-                     "L": TDO_L})
+                     "L": TDO_L}, hardware=hardware)
 
 
 ROBOT = _robot()

@@ -246,7 +246,11 @@ def observability(p: FlexJointParams, seed: int = 0, n_samples: int = 100) -> di
 
 
 def _robot():
-    from tdo_mj.models.robot import Robot
+    from tdo_mj.models.robot import NOISE_LSB, Hardware, Robot
+
+    hardware = (Hardware("motor", "1.5 N m (the MJCF's u_max, 2x the gravity torque m g l), a "
+                                  "4096-count link-side resolver, noise 1/sqrt(12) count",
+                         4096, (1.0,), "joint", NOISE_LSB),)  # assets/README.md
 
     return Robot(
         name="flexjoint", title="single-link flexible-joint arm (Spong 1987 benchmark)",
@@ -261,7 +265,7 @@ def _robot():
         controllers=("iolc", "ioltdc"), structure=_structure, random_states=_random_states,
         check_states=lambda p: {"hanging": static_rest_state(0.0, p),
                                 "horizontal": static_rest_state(REST_ANGLE, p)},
-        observability=observability, decoupled_rotors=True)
+        observability=observability, decoupled_rotors=True, hardware=hardware)
 
 
 ROBOT = _robot()

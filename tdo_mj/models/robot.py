@@ -21,7 +21,37 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from tdo_mj.sensors import quantum
+
 Params = Any  # a frozen dataclass of floats (FlexArmParams, ScaraCoefficients, …)
+
+
+NOISE_LSB = 12 ** -0.5  # the shipped profiles' noise: σ of one count's rounding, Δ/√12
+
+
+@dataclass(frozen=True)
+class Hardware:
+    """A robot's actuators and sensor as built (docs/theory.md §16): what a scenario's
+    ``hardware: NAME`` puts in place of its ``control.torque_limit``, ``sensor.resolver``
+    and ``sensor.noise_std``. in: the facts, with their provenance in ``assets/README.md``.
+    out: :meth:`noise_std` per output. ``torque_limit`` None takes the MJCF's declared
+    ``tdo_mj.u_max``."""
+
+    name: str
+    doc: str  # one line: what it is and where its numbers come from
+    counts_per_rev: int  # the resolver
+    gear: tuple[float, ...]  # between the resolver and the joint
+    side: str  # "motor" | "joint"
+    noise_lsb: float  # additive Gaussian noise, σ in joint quanta (least significant bits)
+    torque_limit: tuple[float, ...] | None = None  # per input, N m; None: the MJCF's
+
+    def quantum(self) -> np.ndarray:
+        """out: the joint-side angle step per count, per output (rad)."""
+        return quantum(self.counts_per_rev, np.asarray(self.gear, float), self.side)
+
+    def noise_std(self) -> list[float]:
+        """out: σ per output, rad."""
+        return [float(x) for x in self.noise_lsb * self.quantum()]
 
 
 @dataclass(frozen=True)
@@ -57,6 +87,7 @@ class Robot:
     decoupled_rotors: bool = False  # check: rotor–link entries of M must vanish
     canonical_a_b: Callable[[np.ndarray, Params], tuple] | None = None  # (v, a, b) at once
     paper_gains: dict | None = None  # printed TDO gains {K: per output, alpha, L}, if any
+    hardware: tuple[Hardware, ...] = ()  # the robot as built, selectable by name
 
     @property
     def q(self) -> int:

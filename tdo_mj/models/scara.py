@@ -160,7 +160,12 @@ def _structure(x: np.ndarray, c: ScaraCoefficients) -> tuple[np.ndarray, np.ndar
 
 
 def _robot():
-    from tdo_mj.models.robot import Robot
+    from tdo_mj.models.robot import NOISE_LSB, Hardware, Robot
+
+    hardware = (Hardware("motor", "3 / 2 N m motor torque (the MJCF's u_max: peak torque of 200-400 W "
+                                  "AC servos), 4096-count motor-side resolvers through the 100 / 80 "
+                                  "harmonic drives, noise 1/sqrt(12) count",
+                         4096, (100.0, 80.0), "motor", NOISE_LSB),)  # assets/README.md
 
     def ident(x, c):
         return np.asarray(x)
@@ -181,7 +186,8 @@ def _robot():
         initial_states={"rest": lambda c: np.zeros(4)}, controllers=("tdc",),
         structure=_structure,
         random_states=lambda n, rng: rng.uniform(-1, 1, (n, 4)) * np.array([np.pi, 5, np.pi, 5]),
-        check_states=lambda c: {"rest": np.zeros(4), "moving": np.array([0.2, 1.0, -0.4, -1.5])})
+        check_states=lambda c: {"rest": np.zeros(4), "moving": np.array([0.2, 1.0, -0.4, -1.5])},
+        hardware=hardware)
 
 
 ROBOT = _robot()
