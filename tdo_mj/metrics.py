@@ -123,12 +123,16 @@ def torque(u: np.ndarray, limit: list | None, nominal: list | None) -> dict:
     lim = None if limit is None else np.asarray(limit, float)
     at = (np.zeros_like(u, bool) if lim is None or not n
           else np.abs(u) >= lim * (1 - 1e-12))
-    share = (lambda a: [float(x) for x in a.mean(0)] if len(a) else [0.0] * u.shape[1])
     out.update(limit=None if lim is None else [float(x) for x in lim],
-               saturated=share(at), saturated_settled=share(at[w]),
+               saturated=_share(at), saturated_settled=_share(at[w]),
                scale=None if lim is None and nominal is None else
                [float(x) for x in (lim if lim is not None else nominal)])
     return out
+
+
+def _share(at: np.ndarray) -> list[float]:
+    """in: (n, p) flags.  out: per column the share of rows set (0 for no rows)."""
+    return [float(x) for x in at.mean(0)] if len(at) else [0.0] * at.shape[1]
 
 
 def judge(m: dict, status: str, errors: tuple, step: float | None,
@@ -137,7 +141,8 @@ def judge(m: dict, status: str, errors: tuple, step: float | None,
     the run, over the settled window), the reference's size, the true-state run's worst RMS
     of the same file (None: none).  out: {"works", "problems": the words that say why not
     (diverged / failed / interrupted / does not track / saturates / chatters / over the motor:
-    unclamped, settled torque above the nominal), the figures each was judged by} (docs/theory.md §16)."""
+    unclamped, settled torque above the nominal), the figures each was judged by}
+    (docs/theory.md §16)."""
     whole, settled = errors
     tq = m["torque"]
     bound = None if step is None else max(TRACK_RMS * step,
@@ -151,8 +156,9 @@ def judge(m: dict, status: str, errors: tuple, step: float | None,
                           strict=True)]
     chatters = done and bool(tq["scale"]) and any(x is None or x > CHATTER for x in ch)
     problems = ([] if done else [status]) + (["does not track"] if done and not tracks else [])
-    over = (done and tq["limit"] is None and tq["scale"] is not None and
-            any(u is None or u > s for u, s in zip(tq["settled"] or [], tq["scale"], strict=False)))
+    over = (done and tq["limit"] is None and tq["scale"] is not None
+            and any(u is None or u > s
+                    for u, s in zip(tq["settled"] or [], tq["scale"], strict=False)))
     problems += (["saturates"] if saturates else []) + (["chatters"] if chatters else [])
     problems += ["over the motor"] if over else []
     return {"works": not problems, "problems": problems, "status": status,

@@ -228,7 +228,7 @@ def _robot():
 
     hardware = (Hardware("motor", "500 N m per motor (the MJCF's u_max, 1.7x the gravity torque "
                                   "h6), 4096-count link-side resolvers, noise 1/sqrt(12) count",
-                         4096, (1.0, 1.0), "joint", NOISE_LSB),)  # assets/README.md, docs/theory.md §16
+                         4096, (1.0, 1.0), "joint", NOISE_LSB),)  # assets/README.md
 
     def y4(x, u, p):  # true y⁽⁴⁾ = a(x) + b(x) u (docs/theory.md §3)
         a, b = gobcf.a_b(x, p)

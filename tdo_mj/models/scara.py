@@ -162,9 +162,10 @@ def _structure(x: np.ndarray, c: ScaraCoefficients) -> tuple[np.ndarray, np.ndar
 def _robot():
     from tdo_mj.models.robot import NOISE_LSB, Hardware, Robot
 
-    hardware = (Hardware("motor", "3 / 2 N m motor torque (the MJCF's u_max: peak torque of 200-400 W "
-                                  "AC servos), 4096-count motor-side resolvers through the 100 / 80 "
-                                  "harmonic drives, noise 1/sqrt(12) count",
+    hardware = (Hardware("motor", "3 / 2 N m motor torque (the MJCF's u_max: peak torque of "
+                                  "200-400 W AC servos), 4096-count motor-side resolvers "
+                                  "through the 100 / 80 harmonic drives, noise 1/sqrt(12) "
+                                  "count",
                          4096, (100.0, 80.0), "motor", NOISE_LSB),)  # assets/README.md
 
     def ident(x, c):
