@@ -135,7 +135,8 @@ def blueprint(kind: str, variants: list[str], ranges: dict | None = None,
 
     def ts(origin: str, name: str, key: str | None = None, legend: bool = False):
         r = ranges.get(key or origin)
-        extra = [f"+ desired/{origin.split('/', 1)[1]}"] if origin.startswith("outputs/") else []
+        extra = ([f"+ desired/{origin.split('/', 1)[1]}"] if origin.startswith("outputs/") else
+                 [f"+ limits/{origin.split('/', 1)[1]}"] if origin.startswith("control/") else [])
         return rrb.TimeSeriesView(
             origin=origin, name=name, contents=["$origin/**", *extra],
             axis_y=None if r is None else rrb.ScalarAxis(range=r, zoom_lock=False),
@@ -220,6 +221,10 @@ class RrdScenarioWriter:
             for o in columns(self.kind)["y_true"]:
                 log(f"desired/{o}", rr.SeriesLines(names=["desired"], colors=[[90, 90, 90]]),
                     static=True)
+        self._limit = tr.meta.get("torque_limit") if v == self._desired_by else None
+        for a in columns(self.kind)["u"] if self._limit else ():  # the motor's, drawn once
+            log(f"limits/{a}", rr.SeriesLines(names=["limit", "-limit"],
+                                              colors=[[200, 40, 40]] * 2), static=True)
         root = f"robot/{v}"
         if self._eye is None and len(tr.x):
             self._eye = eye_for(self.poses(tr.x[:1])[1][0], self.shapes)
@@ -245,6 +250,8 @@ class RrdScenarioWriter:
             for i, o in enumerate(columns(self.kind)["y_true"]):
                 send(f"desired/{o}", indexes=idx,
                      columns=rr.Scalars.columns(scalars=flat["y_d"][:, i * n1]))
+        if v == self._desired_by and self._limit:
+            self._send_limits(ks[[0, -1]])
         with np.errstate(all="ignore"):
             err = mcapio.error_rows(tr, ks)
         for j, path in enumerate(_error_paths(self.kind, v)):
@@ -259,6 +266,18 @@ class RrdScenarioWriter:
             for b, name in enumerate(names):
                 send(f"robot/{v}/{name}", indexes=pidx, columns=rr.Transform3D.columns(
                     translation=pos[:, b], quaternion=quat[:, b][:, [1, 2, 3, 0]]))
+
+    def _send_limits(self, ks: np.ndarray) -> None:
+        """Draws ±limit of each input at ticks ``ks`` (a block's first and last: the lines
+        span the run); the control views' ranges include them."""
+        idx = [rr.TimeColumn(TIMELINE, duration=mcapio.tick_times_ns(ks, self.L)
+                             .astype("timedelta64[ns]"))]
+        for a, lim in zip(columns(self.kind)["u"], self._limit, strict=True):
+            vals = np.tile([lim, -lim], len(ks))
+            self.rec.send_columns(f"limits/{a}", indexes=idx, columns=rr.Scalars.columns(
+                scalars=vals).partition([2] * len(ks)))
+            per = self._extents.setdefault(f"control/{a}", {})
+            per["desired"] = _widen(per.get("desired"), np.array([-lim, lim]))
 
     def _note(self, path: str, vals: np.ndarray) -> None:
         """Widens the extent of ``path``'s view by the block's range-setting columns
