@@ -84,7 +84,7 @@ def add_hardware_options(p: argparse.ArgumentParser) -> None:
     """``--hardware`` and ``--start``: run a file on its robot as built, from another start."""
     p.add_argument("--hardware", metavar="NAME", default=None,
                    help="run on the robot's hardware profile NAME (motor: torque limits, "
-                        "resolver and noise in place of the file's; docs/theory.md §16); "
+                        "resolver and noise in place of the file's; docs/theory.md §17); "
                         "output named <name>-NAME")
     p.add_argument("--start", metavar="STATE", default=None,
                    help="start from the robot's named state (rest, paper …) in place of the "
@@ -571,7 +571,7 @@ REGISTRY: list = [add_design_gains, add_run, add_diff, add_view, add_golden, add
 
 def print_table(sc: "Scenario", doc: dict) -> None:
     """in: a scenario and its metrics document.  Prints one row per variant: whether it
-    works (docs/theory.md §16) or what it does instead, tracking, estimation, torque."""
+    works (docs/theory.md §17) or what it does instead, tracking, estimation, torque."""
     outs = sc.robot.outputs
     r = sc.robot  # the first derivative of each output: its velocity estimate
     zn = [r.z_names[o + 1] for o, n in zip(np.cumsum((0, *r.degrees[:-1])), r.degrees,
@@ -606,7 +606,7 @@ def print_table(sc: "Scenario", doc: dict) -> None:
 
 WORKS_LEGEND = ("works = completes, worst output's RMS error ≤ 16 % of the step (or 1.25 × "
                 "the true states') and ≤ 2 % over the last quarter, no tick at the limit and "
-                "chatter ≤ 5 % of it there (docs/theory.md §16); sat % and chatter over the "
+                "chatter ≤ 5 % of it there (docs/theory.md §17); sat % and chatter over the "
                 "last quarter, chatter as a share of the limit (or the MJCF's nominal torque)")
 
 

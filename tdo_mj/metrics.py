@@ -1,7 +1,7 @@
 """Metrics of a trace: tracking (RMS against the desired response, overshoot, settling and
 rise time of each output's step), estimation RMS per canonical state, the torque (peak,
 RMS, settled, chatter, share of ticks at the limit) — and whether the loop works
-(:func:`judge`, docs/theory.md §16): it completes, tracks, does not saturate or chatter."""
+(:func:`judge`, docs/theory.md §17): it completes, tracks, does not saturate or chatter."""
 
 import numpy as np
 
@@ -142,7 +142,7 @@ def judge(m: dict, status: str, errors: tuple, step: float | None,
     of the same file (None: none).  out: {"works", "problems": the words that say why not
     (diverged / failed / interrupted / does not track / saturates / chatters / over the motor:
     unclamped, settled torque above the nominal), the figures each was judged by}
-    (docs/theory.md §16)."""
+    (docs/theory.md §17)."""
     whole, settled = errors
     tq = m["torque"]
     bound = None if step is None else max(TRACK_RMS * step,

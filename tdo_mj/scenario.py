@@ -177,7 +177,7 @@ def _initial_state(v: Any, path: str, where: registry.Where) -> str | list[float
 
 
 def _hardware(v: Any, path: str, where: registry.Where) -> str | None:
-    """out: the name of one of the robot's hardware profiles (docs/theory.md §16), or None."""
+    """out: the name of one of the robot's hardware profiles (docs/theory.md §17), or None."""
     names = [h.name for h in where.robot.hardware]
     if v is None or v in names:
         return v
@@ -251,7 +251,7 @@ class Scenario:
                                       "parameters (below)", "custom", type_doc="mapping",
                                       parse=_controller)
     hardware: str | None = P(
-        "the robot as built (docs/theory.md §16): a profile's name (`motor`) sets "
+        "the robot as built (docs/theory.md §17): a profile's name (`motor`) sets "
         "`control.torque_limit`, `sensor.resolver` and `sensor.noise_std` (give none of them "
         "with it); `tdo-mj run --hardware motor` puts it in place of a file's own",
         "custom", None, type_doc="name", parse=_hardware, default_doc="none (the scenario's "

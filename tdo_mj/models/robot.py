@@ -31,7 +31,7 @@ NOISE_LSB = 12 ** -0.5  # the shipped profiles' noise: σ of one count's roundin
 
 @dataclass(frozen=True)
 class Hardware:
-    """A robot's actuators and sensor as built (docs/theory.md §16): what a scenario's
+    """A robot's actuators and sensor as built (docs/theory.md §17): what a scenario's
     ``hardware: NAME`` puts in place of its ``control.torque_limit``, ``sensor.resolver``
     and ``sensor.noise_std``. in: the facts, with their provenance in ``assets/README.md``.
     out: :meth:`noise_std` per output. ``torque_limit`` None takes the MJCF's declared
