@@ -182,6 +182,7 @@ class Linearisation:
     jacobian: np.ndarray | None = field(default=None, repr=False)  # ∂F/∂s at the rest point
     certificate: Certificate | None = None  # of the radius (tdo_mj.certify)
     jacobian_error: np.ndarray | None = field(default=None, repr=False)  # entrywise estimate
+    state: np.ndarray | None = field(default=None, repr=False)  # the rest state s* found
 
     @property
     def rest(self) -> bool:
@@ -522,7 +523,7 @@ class LoopMap:
         ev = np.linalg.eigvals(J)
         ev = ev[np.argsort(-np.abs(ev), kind="stable")]
         return Linearisation(self.v.name, point, y, ev, r0, dominant_modes(self, J, MODES),
-                             J, cert, E)
+                             J, cert, E, s)
 
 
 TWIN_TOL = 1e-12  # the twin's Φ(x, u) must equal the plant's to this (relative; §14.6)

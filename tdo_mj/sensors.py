@@ -97,3 +97,15 @@ class ExactSensor:
 
     def measure(self, y_true: np.ndarray, k: int) -> np.ndarray:
         return y_true
+
+
+class OffsetSensor(ExactSensor):
+    """in: y_true (B, q).  out: y_true + ``offset`` (B or 1, q) — the exact sensor with an
+    additive measurement perturbation v, for the loop's input Jacobian ∂s(k+1)/∂v
+    (:mod:`tdo_mj.noise`, docs/theory.md §16)."""
+
+    def __init__(self, q: int):
+        self.offset = np.zeros((1, q))
+
+    def measure(self, y_true: np.ndarray, k: int) -> np.ndarray:
+        return y_true + self.offset
