@@ -263,14 +263,17 @@ def add_golden(sub: argparse._SubParsersAction) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from tdo_mj import service
+    from tdo_mj import noise, service
 
     if args.rates:
         return _analyze_rates(args)
     sc, res, cannot = service.analyze_each(args.scenario)
+    floors = noise.floors(sc, res)  # docs/theory.md §16
     if args.json:
         tgt = [r for r in res if r.point == "target"]
-        print(json.dumps({"scenario": sc.name, "results": [r.as_json() for r in res],
+        print(json.dumps({"scenario": sc.name,
+                          "results": [{**r.as_json(), "noise_floor": f.as_json()}
+                                      for r, f in zip(res, floors, strict=True)],
                           "prediction": {**{r.variant: r.verdict for r in tgt},
                                          **dict.fromkeys(cannot, CANNOT)},
                           "counts": {w: sum(r.verdict == w for r in tgt) for w in
@@ -283,13 +286,14 @@ def _analyze(args: argparse.Namespace) -> int:
           f" delay)")
     print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius ρ ± first-order':<26}"
           f"{'verdict':<15}{'lives in':<18}largest eigenvalues")
-    for r in res:
+    for r, fl in zip(res, floors, strict=True):
         ev = ", ".join(_eig(e) for e in _conj_once(r.eigenvalues)[:3]) if r.rest else "—"
         y = "[" + ", ".join(f"{v:.4g}" for v in r.y) + "]"
         flag = "" if r.rest else f"  (residual {r.residual:.1e})"
         home = f"{r.lives_in[0]} {r.lives_in[1]:.2f}" if r.lives_in and r.rest else "—"
         print(f"{r.variant:<12}{r.point:<8}{y:<22}{_rho(r):<26}{r.verdict:<15}{home:<18}"
               f"{ev}{flag}")
+        print(f"{'':<12}{fl.line()}")
     for v, why in cannot.items():
         print(f"{v:<12}{'—':<8}{'—':<22}{'—':<26}{CANNOT}: {why}")
     print("\nρ ± δ: δ = max_i(|λ_i| + κ_i ε) − ρ, first order in the Jacobian's estimated error "
@@ -298,6 +302,12 @@ def _analyze(args: argparse.Namespace) -> int:
     print("lives in: the block of the loop state (plant, observer, controller, u(k-1)) with "
           "the largest share of the dominant mode's participation factors (docs/theory.md "
           "§11.3)")
+    print("noise floor: the stationary RMS of the torque and of the tracking error about "
+          "the rest point that the sensor's quantisation (Δ²/12) and noise (σ²) cause in the "
+          "linearised loop, white, by the discrete Lyapunov equation; only for a certified "
+          "stable loop. Quantisation is white only where the signal crosses many quanta "
+          "(the loop moving, or σ ≳ Δ): at rest without noise the loop can sit inside one "
+          "quantum and the floor is 0 (docs/theory.md §16)")
     print(f"\nprediction (at the target, where the loop settles): "
           f"{_prediction([r for r in res if r.point == 'target'])}"
           + (f"; {CANNOT}: {', '.join(cannot)}" if cannot else ""))

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import solve_discrete_lyapunov
+from scipy.linalg import matrix_balance, solve_discrete_lyapunov
 
 from tdo_mj.analysis import Linearisation, LoopMap, ridders_jacobian
 from tdo_mj.scenario import Scenario
@@ -43,6 +43,8 @@ class NoiseFloor:
     y_rms: np.ndarray | None = None  # total, rad
     by_source: dict = field(default_factory=dict)  # source → (u_rms, y_rms)
     why: str = ""  # why there is no floor
+    residual: float = 0.0  # the Lyapunov equation's relative residual, worst source
+    y_bias: np.ndarray | None = None  # the mean shift of y from the truncation's −Δ/2, rad
 
     @property
     def available(self) -> bool:
@@ -51,21 +53,22 @@ class NoiseFloor:
 
     def as_json(self) -> dict:
         """out: {verdict, quantum, sigma, u_rms, y_rms (null without a floor), by_source
-        {source: {u_rms, y_rms}}, why}."""
+        {source: {u_rms, y_rms}}, why, residual, y_bias}."""
         def lst(a):
             return None if a is None else [float(x) for x in a]
 
         return {"verdict": self.verdict, "quantum": lst(self.quantum),
                 "sigma": lst(self.sigma), "u_rms": lst(self.u_rms), "y_rms": lst(self.y_rms),
                 "by_source": {k: {"u_rms": lst(u), "y_rms": lst(y)}
-                              for k, (u, y) in self.by_source.items()}, "why": self.why}
+                              for k, (u, y) in self.by_source.items()}, "why": self.why,
+                "residual": self.residual, "y_bias": lst(self.y_bias)}
 
     def line(self) -> str:
         """out: the ``tdo-mj analyze`` line: ``noise floor: u RMS …; y error RMS … rad
-        (Δ … rad, σ …)`` or ``no stationary floor (…)``."""
-        src = f"Δ {_nums(self.quantum, '.2g')} rad, σ {_nums(self.sigma, '.2g')}"
+        (Δ … rad, σ …)``, or ``noise floor:`` and why there is none."""
         if not self.available:
-            return f"noise floor: none — {self.why} ({src})"
+            return f"noise floor: {self.why}"
+        src = f"Δ {_nums(self.quantum, '.2g')} rad, σ {_nums(self.sigma, '.2g')}"
         return (f"noise floor: u RMS {_nums(self.u_rms, '.3g')} N m; y error RMS "
                 f"{_nums(self.y_rms, '.2e')} rad ({src})")
 
@@ -112,9 +115,25 @@ def output_matrix(lm: LoopMap) -> np.ndarray:
 
 def stationary_covariance(J: np.ndarray, G: np.ndarray, W: np.ndarray) -> np.ndarray:
     """in: the one-tick map J (ρ(J) < 1), the input matrix G, the input covariance W.
-    out: P solving P = J P Jᵀ + G W Gᵀ (scipy's discrete Lyapunov solver), symmetrised."""
-    P = solve_discrete_lyapunov(J, G @ W @ G.T)
+    out: P solving P = J P Jᵀ + G W Gᵀ — solved (scipy's discrete Lyapunov solver) in the
+    coordinates where J is balanced (``scipy.linalg.matrix_balance``, a diagonal T:
+    B = T⁻¹ J T; the loop state's units span ten decades) and mapped back, P = T P_B Tᵀ;
+    symmetrised. 0 when G W Gᵀ is."""
+    Q = G @ W @ G.T
+    if not Q.any():
+        return np.zeros_like(Q)
+    _, (sc, _) = matrix_balance(J, permute=False, separate=True)
+    Ti = 1.0 / sc
+    PB = solve_discrete_lyapunov(Ti[:, None] * J * sc[None], Ti[:, None] * Q * Ti[None])
+    P = sc[:, None] * PB * sc[None]
     return 0.5 * (P + P.T)
+
+
+def lyapunov_residual(J: np.ndarray, G: np.ndarray, W: np.ndarray, P: np.ndarray) -> float:
+    """out: ‖J P Jᵀ + G W Gᵀ − P‖ / ‖P‖ (max norms; 0 for P = 0)."""
+    r = J @ P @ J.T + G @ W @ G.T - P
+    n = np.abs(P).max()
+    return float(np.abs(r).max() / n) if n else 0.0
 
 
 def rms(P: np.ndarray, lm: LoopMap) -> tuple[np.ndarray, np.ndarray]:
@@ -138,7 +157,7 @@ def floor(sc: Scenario, lin: Linearisation, lm: Callable[[], LoopMap]) -> NoiseF
         out.why = f"no stationary floor (verdict {lin.verdict})"
         return out
     if not (dq.any() or sig.any()):
-        out.why = "the sensor is exact"
+        out.why = "none, the sensor is exact (no resolver, σ 0)"
         return out
     lm = lm()
     yd = np.zeros((lm.robot.q, lm.robot.order + 1))
@@ -148,11 +167,22 @@ def floor(sc: Scenario, lin: Linearisation, lm: Callable[[], LoopMap]) -> NoiseF
     tot_u, tot_y = np.zeros(lm.robot.q), np.zeros(lm.robot.q)
     for name in SOURCES:
         if var[name].any():
-            u, y = rms(stationary_covariance(lin.jacobian, G, np.diag(var[name])), lm)
+            W = np.diag(var[name])
+            P = stationary_covariance(lin.jacobian, G, W)
+            out.residual = max(out.residual, lyapunov_residual(lin.jacobian, G, W, P))
+            u, y = rms(P, lm)
             out.by_source[name] = (u, y)
             tot_u, tot_y = tot_u + u ** 2, tot_y + y ** 2
     out.u_rms, out.y_rms = np.sqrt(tot_u), np.sqrt(tot_y)
+    out.y_bias = static_shift(lin.jacobian, G, lm, -dq / 2)
     return out
+
+
+def static_shift(J: np.ndarray, G: np.ndarray, lm: LoopMap, v: np.ndarray) -> np.ndarray:
+    """in: the one-tick map, the input matrix, the LoopMap, a constant measurement offset v.
+    out: the shift of the output's rest value it causes, C (I − J)⁻¹ G v — for v = −Δ/2,
+    the mean of the floor's truncation error (docs/theory.md §7.5, §16)."""
+    return output_matrix(lm) @ np.linalg.solve(np.eye(len(J)) - J, G @ v)
 
 
 def floors(sc: Scenario, lins: list[Linearisation]) -> list[NoiseFloor]:
