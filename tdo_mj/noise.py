@@ -23,7 +23,7 @@ from scipy.linalg import matrix_balance, solve_discrete_lyapunov
 
 from tdo_mj.analysis import Linearisation, LoopMap, ridders_jacobian
 from tdo_mj.scenario import Scenario
-from tdo_mj.sensors import OffsetSensor, quantum
+from tdo_mj.sensors import OffsetSensor, measurement_std, quantum
 
 SOURCES = ("quantisation", "noise")
 
@@ -163,7 +163,8 @@ def floor(sc: Scenario, lin: Linearisation, lm: Callable[[], LoopMap]) -> NoiseF
     yd = np.zeros((lm.robot.q, lm.robot.order + 1))
     yd[:, 0] = lin.y
     G, _ = input_jacobian(lm, lin.state, yd)
-    var = {"quantisation": dq ** 2 / 12, "noise": sig ** 2}
+    var = {"quantisation": measurement_std(dq, 0.0) ** 2,  # Δ²/12
+           "noise": measurement_std(None, sig) ** 2}  # σ²
     tot_u, tot_y = np.zeros(lm.robot.q), np.zeros(lm.robot.q)
     for name in SOURCES:
         if var[name].any():

@@ -18,6 +18,23 @@ SKIP = 0.5  # s of each run discarded (the start's transient)
 LANES = 4  # seeds, one lane each, pooled
 
 
+def test_stationary_covariance_is_the_sum_of_the_series():
+    """P = Σ_j J^j Q (J^j)ᵀ for a stable J whose rows span ten decades of units (as the
+    loop state's do), G of two inputs: the balanced solve against the summed series."""
+    rng = np.random.default_rng(3)
+    D = np.diag(10.0 ** np.linspace(-5, 5, 7))
+    A = rng.standard_normal((7, 7))
+    J = D @ (0.9 * A / np.abs(np.linalg.eigvals(A)).max()) @ np.linalg.inv(D)
+    G, W = D @ rng.standard_normal((7, 2)), np.diag([2.0, 0.5])
+    P, Jk, want = noise.stationary_covariance(J, G, W), np.eye(7), np.zeros((7, 7))
+    for _ in range(600):
+        want += Jk @ G @ W @ G.T @ Jk.T
+        Jk = J @ Jk
+    assert np.allclose(P, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
+    assert noise.lyapunov_residual(J, G, W, P) < 1e-12
+    assert not noise.stationary_covariance(J, 0 * G, W).any()
+
+
 def _doc(path, variant: str, duration: float, edit: dict | None = None) -> dict:
     d = copy.deepcopy(scenario.read_yaml(path)[1])
     d["variants"] = [v for v in d["variants"] if v["name"] == variant]
