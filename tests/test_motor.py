@@ -1,0 +1,134 @@
+"""The robot as built (docs/theory.md §17): hardware profiles, torque in every result and the
+verdict whether a loop works — each check one that the wrong code would fail."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tdo_mj import metrics, scenario, service
+from tdo_mj.errors import UserError
+from tdo_mj.models import ROBOTS
+from tests.conftest import ROOT, assert_one_line_error, run_cli, short_scenario
+
+SCEN = ROOT / "scenarios"
+
+
+def _doc(name: str) -> dict:
+    return yaml.load((SCEN / name).read_text(), Loader=scenario.YamlLoader)
+
+
+def test_profile_sets_the_motor_and_the_sensor():
+    d = scenario.edited(_doc("flexarm-ioltdc-paper.yaml"), hardware="motor")
+    sc = scenario.parse(d, base=SCEN)
+    assert sc.hardware == "motor" and sc.name == "flexarm-ioltdc-paper-motor"
+    assert sc.control.torque_limit == [500.0, 500.0]  # the MJCF's tdo_mj.u_max
+    r = sc.sensor.resolver
+    assert (r.counts_per_rev, r.side, r.gear) == (4096, "joint", [1.0, 1.0])
+    np.testing.assert_allclose(sc.sensor.noise_std, 2 * np.pi / 4096 / np.sqrt(12), rtol=1e-15)
+    sc = scenario.parse(scenario.edited(_doc("scara-tdc-paper.yaml"), "motor", "rest"),
+                        base=SCEN)
+    assert sc.control.torque_limit == [3.0, 2.0] and sc.sensor.resolver.side == "motor"
+    assert sc.name == "scara-tdc-paper-motor-from-rest"
+    np.testing.assert_allclose(sc.sensor.noise_std,
+                               2 * np.pi / (4096 * np.array([100, 80])) / np.sqrt(12))
+
+
+def test_every_robot_has_a_motor_profile_within_its_mjcf():
+    for r in ROBOTS.values():
+        hw = {h.name: h for h in r.hardware}
+        assert "motor" in hw, r.name
+        assert len(hw["motor"].gear) == r.q and hw["motor"].noise_std()[0] > 0
+
+
+@pytest.mark.parametrize("key,value", [("sensor.resolver", {"counts_per_rev": 100}),
+                                       ("sensor.noise_std", [0.0, 0.0]),
+                                       ("control.torque_limit", [1.0, 1.0])])
+def test_profile_and_its_own_key_is_refused(key, value):
+    d = scenario.edited(_doc("flexarm-iolc-paper.yaml"), "motor")
+    sec, k = key.split(".")
+    d.setdefault(sec, {})[k] = value
+    with pytest.raises(UserError, match=rf"^{key}: hardware: motor sets it"):
+        scenario.parse(d, base=SCEN)
+
+
+def test_unknown_profile_is_one_line(tmp_path):
+    f = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.01)
+    proc = run_cli("run", str(f), "--hardware", "servo", "--out", str(tmp_path / "o"))
+    assert_one_line_error(proc, "hardware:", "motor", "servo")
+    assert not (tmp_path / "o").exists()
+
+
+def _trace_like(u: np.ndarray, e: np.ndarray, step: float = 0.5, limit=None):
+    tq = metrics.torque(u, limit, [1.0] * u.shape[1])
+    m = {"torque": tq}
+    return m, metrics._worst_errors(e), step
+
+
+def test_torque_figures_against_their_definitions():
+    rng = np.random.default_rng(1)
+    n = 40000
+    u = np.column_stack([np.full(n, 2.0), 0.3 * rng.standard_normal(n)])
+    u[: n // 2, 0] = 5.0  # at the limit over the first half only
+    tq = metrics.torque(np.clip(u, -5.0, 5.0), [5.0, 5.0], None)
+    assert tq["saturated"][0] == 0.5 and tq["saturated_settled"] == [0.0, 0.0]
+    assert tq["peak"][0] == 5.0 and tq["settled"][0] == 2.0
+    assert tq["chatter"][0] == 0.0
+    # a white torque noise of σ has chatter σ (10 000 settled ticks: ±1 % at 3 sigma)
+    assert abs(tq["chatter"][1] / 0.3 - 1) < 0.01
+    assert tq["scale"] == [5.0, 5.0]
+
+
+def test_verdict_words_follow_the_criteria():
+    n = 4000
+    e = np.zeros((n, 2))
+    e[:, 0] = 0.079  # worst RMS 0.079 < 0.16 × 0.5, but settled 0.079 > 2 % of 0.5
+    m, err, step = _trace_like(np.ones((n, 2)) * 0.1, e)
+    w = metrics.judge(m, "complete", err, step)
+    assert w["problems"] == ["does not track"]
+    e[3 * n // 4:, 0] = 0.009  # settled within 2 %: tracks
+    m, err, step = _trace_like(np.ones((n, 2)) * 0.1, e)
+    assert metrics.judge(m, "complete", err, step)["works"]
+    e[: 3 * n // 4, 0] = 0.2  # whole-run RMS 0.17 > 0.08: only a true-state run so bad saves it
+    m, err, step = _trace_like(np.ones((n, 2)) * 0.1, e)
+    assert metrics.judge(m, "complete", err, step)["problems"] == ["does not track"]
+    assert metrics.judge(m, "complete", err, step, true_rms=0.15)["works"]
+    u = np.ones((n, 2)) * 0.1
+    u[-1, 1] = 2.0  # one tick at the limit in the settled window
+    m, err, step = _trace_like(np.clip(u, -2, 2), e, limit=[2.0, 2.0])
+    assert "saturates" in metrics.judge(m, "complete", err, step, true_rms=0.15)["problems"]
+    u = np.ones((n, 2)) * 3.0  # no clamp: 3 N m settled over a 1 N m motor
+    m, err, step = _trace_like(u, e)
+    assert metrics.judge(m, "complete", err, step, 0.15)["problems"] == ["over the motor"]
+    u = 0.5 + 0.1 * np.random.default_rng(0).standard_normal((n, 2))  # chatter 10 % of 1
+    m, err, step = _trace_like(u, e)
+    assert metrics.judge(m, "complete", err, step, 0.15)["problems"] == ["chatters"]
+    assert metrics.judge(m, "diverged", err, step)["problems"] == ["diverged"]
+
+
+def test_scara_on_its_motor(tmp_path):
+    """The SCARA's Fig. 6 case on the motor profile (1 s): true states and the input-aware
+    TDO work; the paper-form TDO saturates. The Rerun file draws each input's ±limit."""
+    f = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 2.0)
+    sc, _, doc = service.run_scenario(f, tmp_path / "o", progress=False, mcap=False,
+                                      hardware="motor")
+    v = doc["variants"]
+    assert v["oracle"]["works"]["works"] and v["tdo-ia"]["works"]["works"], json.dumps(v)
+    assert "saturates" in v["tdo"]["works"]["problems"]
+    assert v["tdo"]["torque"]["limit"] == [3.0, 2.0]
+    assert max(v["tdo"]["torque"]["peak"]) <= 3.0
+    on_disk = json.loads(Path(tmp_path / "o" / sc.name / "metrics.json").read_text())
+    assert on_disk["hardware"] == "motor"
+    assert on_disk["variants"]["tdo"]["works"]["problems"] == v["tdo"]["works"]["problems"]
+    import rerun.chunk as rc
+
+    reader = rc.RrdReader(tmp_path / "o" / sc.name / f"{sc.name}.rrd")
+    lims = {}
+    for ch in reader.stream(store=reader.recordings()[0]).to_chunks():
+        if ch.entity_path.startswith("/limits/") and not ch.is_static:
+            col = ch.to_record_batch().column("Scalars:scalars")
+            lims.setdefault(ch.entity_path, set()).update(
+                col.flatten().to_numpy(zero_copy_only=False).tolist())
+    assert lims == {"/limits/motor1": {3.0, -3.0}, "/limits/motor2": {2.0, -2.0}}
