@@ -638,17 +638,18 @@ def _g(v) -> str:
 
 def print_compare(doc: dict) -> None:
     """in: compare.json's document.  Prints per robot each estimator's tuned value, its
-    open-loop score at the shipped sensor and the closed-loop cases it completed."""
+    open-loop score at the shipped sensor and the closed-loop cases in which its loop works
+    (docs/theory.md §17)."""
     from tdo_mj.compare import document
 
     for r, rows in document.summary(doc).items():
         print(f"\n{r} ({doc['robots'][r]['scenario']}): open-loop score = mean log(RMS error "
               f"/ RMS truth), lower is better")
         print(f"{'estimator':<20}{'tuned value':>14}{'open-loop score':>17}"
-              f"{'closed loop ok':>16}")
+              f"{'loop works':>16}")
         for x in rows:
             print(f"{x['label']:<20}{_g(x['value']):>14}{_g(x['score']):>17}"
-                  f"{str(x['complete']) + '/' + str(x['cases']):>16}")
+                  f"{document.of_cases(x['works'], x['cases']):>16}")
         for lb, e in doc["robots"][r]["estimators"].items():
             if e["entry"] is None:
                 print(f"{lb:<20}  skipped: {e['skipped']}")

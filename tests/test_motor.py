@@ -132,3 +132,19 @@ def test_scara_on_its_motor(tmp_path):
             lims.setdefault(ch.entity_path, set()).update(
                 col.flatten().to_numpy(zero_copy_only=False).tolist())
     assert lims == {"/limits/motor1": {3.0, -3.0}, "/limits/motor2": {2.0, -2.0}}
+
+
+def test_compare_counts_loops_that_work_not_runs_that_complete():
+    """A run that completes without tracking is not counted (it was, as "closed loop 1/1")."""
+    from tdo_mj.compare import document
+
+    ests = {"numdiff": {"entry": {"kind": "numdiff"}}}
+    doc = {"robots": {"scara": {"estimators": ests}},
+           "open_loop": {"scara": {"numdiff": {"step": {"score": [-1.0]}}}},
+           "tuning": {"scara": {}},
+           "closed_loop": {c: {"robot": "scara", "variants": {"numdiff": {
+               "status": "complete", "works": w, "problems": [] if w else ["does not track"]}}}
+               for c, w in (("a", False), ("b", True))}}
+    assert document.summary(doc)["scara"][0]["works"] == 1
+    del doc["closed_loop"]["b"]["variants"]["numdiff"]["works"]  # written before verdicts
+    assert document.summary(doc)["scara"][0]["works"] is None

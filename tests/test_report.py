@@ -176,7 +176,8 @@ def test_where_the_tdo_stands_is_computed_from_the_comparison():
                                         "numdiff": {"step": {"score": [-1.0]}}}},
                 "tuning": {"scara": {"tdo.tuned": {"value": 2.5}}},
                 "closed_loop": {"scara-tdc-paper": {"robot": "scara", "variants": {
-                    "tdo.tuned": {"status": "diverged"}, "numdiff": {"status": "complete"}}}}}
+                    "tdo.tuned": {"status": "diverged", "works": False},
+                    "numdiff": {"status": "complete", "works": True}}}}}
 
     a, b = standing_section(doc(-2.0)), standing_section(doc(0.5))
     assert "best open loop: `tdo.tuned` (-2.00)" in a and "`tdo.tuned` 1 of 2" in a

@@ -4,7 +4,8 @@ estimator feeding its controller, the true-state run (``oracle``) beside them.
 Each case is its shipped scenario with the variants replaced; variants that may share a
 batch (:func:`tdo_mj.runner.group_key`: the same kind, e.g. the shipped and the tuned TDO)
 run as lanes of one batch. The metrics are those of ``tdo-mj run``'s metrics.json
-(:func:`tdo_mj.metrics.metrics`): status, tracking RMS, overshoot, peak torque.
+(:func:`tdo_mj.metrics.metrics`): status, whether it works (docs/theory.md §17: judged
+against the case's true states), tracking RMS, overshoot, peak and settled torque.
 """
 
 from tdo_mj import metrics, runner
@@ -36,24 +37,28 @@ def run_case(stem: str, entries: dict[str, dict], duration_scale: float,
     groups: dict = {}
     for v in sc.variants:
         groups.setdefault(runner.group_key(sc, v), []).append(v)
-    rows = {}
+    ms = {}
     for vs in groups.values():
-        for v, row in _run_group(sc, vs).items():
-            rows[v] = row
+        for v, m in _run_group(sc, vs).items():
+            ms[v] = m
             if on_lane is not None:
                 on_lane()
+    ran = metrics.with_baseline({k: m for k, m in ms.items() if "error" not in m}, "oracle")
     c = sc.controller
     return {"scenario": stem, "duration": sc.duration, "robot": sc.kind,
             "controller": {"kind": c.kind, "model_scale": c.model_scale},
-            "variants": {v.name: rows[v.name] for v in sc.variants}}
+            "variants": {v.name: row(sc, ran[v.name]) if v.name in ran else ms[v.name]
+                         for v in sc.variants}}
 
 
 def _run_group(sc, vs: list) -> dict:
-    """out: {variant: row} of lanes sharing a batch; a batch that fails is run lane by
-    lane, a lane that fails is a row saying so."""
+    """out: {variant: its metrics (:func:`tdo_mj.metrics.metrics` with its status)} of lanes
+    sharing a batch; a batch that fails is run lane by lane, a lane that fails is a row
+    saying so."""
     try:
         traces = runner.run_lanes([(sc, v) for v in vs])
-        return {v.name: row(sc, tr) for v, tr in zip(vs, traces, strict=True)}
+        return {v.name: {"status": tr.status, **metrics.metrics(tr, sc.kind, sc.reference.target)}
+                for v, tr in zip(vs, traces, strict=True)}
     except Exception as e:  # one kind's failure is its row, not the comparison's end
         if len(vs) == 1:
             return {vs[0].name: {"status": "failed", "error": f"{type(e).__name__}: "
@@ -64,12 +69,14 @@ def _run_group(sc, vs: list) -> dict:
         return out
 
 
-def row(sc, tr) -> dict:
-    """out: a variant's closed-loop row from its trace (metrics.json's numbers)."""
-    m = metrics.metrics(tr, sc.kind, sc.reference.target)
+def row(sc, m: dict) -> dict:
+    """in: a variant's metrics, judged against the case's true states.  out: its
+    closed-loop row (metrics.json's numbers): status, whether it works and why not
+    (docs/theory.md §17), tracking, peak and settled torque."""
     outs = sc.robot.outputs
-    return {"status": tr.status, "diverged_at": m["diverged_at"],
+    return {"status": m["status"], "diverged_at": m["diverged_at"],
+            "works": m["works"]["works"], "problems": m["works"]["problems"],
             "tracking_rms": [m["tracking"][o]["rms"] for o in outs],
             "overshoot_pct": [m["tracking"][o].get("overshoot_pct") for o in outs],
             "settling_time_s": [m["tracking"][o].get("settling_time_s") for o in outs],
-            "u_peak": m["u_peak"]}
+            "u_peak": m["u_peak"], "u_settled": m["torque"]["settled"]}

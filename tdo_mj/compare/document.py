@@ -75,7 +75,8 @@ def _table(head: list[str], rows: list[list[str]]) -> list[str]:
 def summary(doc: dict) -> dict[str, list[dict]]:
     """out: per robot, per estimator that ran: its tuned value (None: not tuned), its
     open-loop score at the shipped sensor (mean over the evaluation trajectories), and how
-    many of the robot's closed-loop cases it completed (of how many)."""
+    many of the robot's closed-loop cases it works in (docs/theory.md §17: completes,
+    tracks, neither saturates nor chatters; of how many)."""
     out = {}
     for r, R in doc["robots"].items():
         cases = [c for c in doc["closed_loop"].values() if c["robot"] == r]
@@ -86,16 +87,25 @@ def summary(doc: dict) -> dict[str, list[dict]]:
             s = [v["score"][0] for v in doc["open_loop"].get(r, {}).get(lb, {}).values()]
             rows.append({"label": lb, "value": doc["tuning"].get(r, {}).get(lb, {}).get("value"),
                          "score": None if not s or None in s else float(np.mean(s)),
-                         "complete": sum(c["variants"].get(lb, {}).get("status") == "complete"
-                                         for c in cases), "cases": len(cases)})
+                         "works": _works(cases, lb), "cases": len(cases)})
         out[r] = rows
     return out
+
+
+def _works(cases: list[dict], lb: str) -> int | None:
+    """out: in how many cases estimator ``lb``'s loop works; None for a compare.json written
+    before verdicts (its rows say only whether a run completed)."""
+    rows = [c["variants"].get(lb, {}) for c in cases]
+    if any("works" not in r and "error" not in r for r in rows if r):
+        return None
+    return sum(bool(r.get("works")) for r in rows)
 
 
 def _summary(doc: dict) -> list[str]:
     L = ["## Summary", "",
          "Open-loop score at the shipped sensor (mean over the evaluation trajectories; lower "
-         "is better) and closed-loop cases completed.", ""]
+         "is better) and closed-loop cases in which the loop works (completes, tracks, "
+         "neither saturates nor chatters: docs/theory.md §17).", ""]
     S = summary(doc)
     labels = list(dict.fromkeys(x["label"] for rows in S.values() for x in rows))
     head = ["estimator"] + [f"{r} {c}" for r in S for c in ("tuned", "score", "closed loop")]
@@ -106,7 +116,7 @@ def _summary(doc: dict) -> list[str]:
             x = next((x for x in S[r] if x["label"] == lb), None)
             cells += (["—"] * 3 if x is None else
                       [_g(x["value"], ".4g"), _g(x["score"], ".2f"),
-                       f"{x['complete']}/{x['cases']}" if x["cases"] else "—"])
+                       of_cases(x["works"], x["cases"])])
         rows.append(cells)
     return L + _table(head, rows) + [""]
 
@@ -226,19 +236,34 @@ def _closed_loop(doc: dict) -> list[str]:
         outs = doc["robots"].get(c["robot"], {}).get("outputs", [])
         L += [f"### {stem}: {c['controller']['kind']}, model scale "
               f"{c['controller']['model_scale']:g}, {c['duration']:g} s", ""]
-        head = ["estimator", "status"] + [f"{o} rms" for o in outs] + \
-            [f"{o} overshoot %" for o in outs] + ["peak \\|u\\|"]
+        head = ["estimator", "verdict"] + [f"{o} rms" for o in outs] + \
+            [f"{o} overshoot %" for o in outs] + ["peak \\|u\\|", "settled \\|u\\|"]
         rows = []
         for lb, v in c["variants"].items():
-            st = v["status"] if v["status"] != "diverged" else f"diverged @ {v['diverged_at']:g} s"
             if "error" in v:
-                rows.append([lb, f"failed: {v['error']}"] + ["—"] * (2 * len(outs) + 1))
+                rows.append([lb, f"failed: {v['error']}"] + ["—"] * (2 * len(outs) + 2))
                 continue
-            rows.append([lb, st] + [_g(x) for x in v["tracking_rms"]]
+            rows.append([lb, _verdict(v)] + [_g(x) for x in v["tracking_rms"]]
                         + [_g(x) for x in v["overshoot_pct"]]
-                        + ["/".join(_g(x) for x in v["u_peak"])])
+                        + ["/".join(_g(x) for x in v["u_peak"]),
+                           "/".join(_g(x) for x in v.get("u_settled") or [None])])
         L += [*_table(head, rows), ""]
     return L
+
+
+def of_cases(k: int | None, n: int) -> str:
+    """out: ``k/n`` (— when there are no cases or no verdicts)."""
+    return "—" if not n or k is None else f"{k}/{n}"
+
+
+def _verdict(v: dict) -> str:
+    """out: a closed-loop row's verdict cell: works, diverged @ t, or its problems (a row of
+    a compare.json written before verdicts: its status)."""
+    if v["status"] == "diverged":
+        return f"diverged @ {v['diverged_at']:g} s"
+    if "works" not in v:
+        return v["status"]
+    return "works" if v["works"] else ", ".join(v["problems"])
 
 
 def _cost(doc: dict) -> list[str]:

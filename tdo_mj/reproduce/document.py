@@ -147,8 +147,8 @@ def _compare(out: Path, scale: float, say) -> dict:
 
 def standing_section(doc: dict) -> str:
     """in: compare.json's document.  out: the report's "Where the TDO stands": per robot,
-    the estimators ranked by their open-loop score and the closed-loop cases each
-    completed — every word computed from ``doc``."""
+    the estimators ranked by their open-loop score and the closed-loop cases in which
+    each works — every word computed from ``doc``."""
     from tdo_mj.compare import document as cd
 
     S = cd.summary(doc)
@@ -169,11 +169,11 @@ def standing_section(doc: dict) -> str:
         L.append(f"**{r}** — best open loop: `{ranked[0]['label']}` "
                  f"({ranked[0]['score']:.2f}); the TDO ranks {', '.join(tdo) or '—'} of "
                  f"{len(ranked)}.\n")
-        L.append("| estimator | tuned value | score | closed-loop cases completed |")
+        L.append("| estimator | tuned value | score | closed-loop cases that work (§17) |")
         L.append("|---|---|---|---|")
         for x in ranked:
             v = "—" if x["value"] is None else f"{x['value']:.4g}"
-            c = f"{x['complete']}/{x['cases']}" if x["cases"] else "—"
+            c = cd.of_cases(x["works"], x["cases"])
             L.append(f"| `{x['label']}` | {v} | {x['score']:.2f} | {c} |")
         L.append("")
     return "\n".join(L) + "\n"
