@@ -656,27 +656,36 @@ def print_compare(doc: dict) -> None:
 
 
 def print_summary(res: dict) -> None:
-    """in: :func:`tdo_mj.service.run_sweep`'s result.  Prints the run count and the metric
-    by axis level."""
+    """in: :func:`tdo_mj.service.run_sweep`'s result.  Prints the run count, how many runs
+    work (docs/theory.md §17; saying so when none does) and the metric, in its unit, by
+    axis level, beside the true-state variant's."""
     from tdo_mj.sweep import output as sweep_output
+    from tdo_mj.sweep.execute import unit
+    from tdo_mj.sweep.run import true_states
 
     sw, rows = res["sweep"], res["rows"]
     div = sum(bool(r["diverged"]) for r in rows)
+    works = sum(bool(r.get("works")) for r in rows)
     print(f"{sw.name}: {len(sw.members)} members × {len(rows) // max(len(sw.members), 1)} "
-          f"variant(s) = {len(rows)} runs, {div} diverged"
+          f"variant(s) = {len(rows)} runs, {div} diverged, {works} work"
           + (f" ({res['resumed']} resumed)" if res["resumed"] else ""))
-    m = sw.metric
+    if not works:
+        print("no run works: none completes, tracks (worst output's RMS ≤ 16 % of the step, "
+              "2 % over the last quarter) and stays off the limit without chatter "
+              "(docs/theory.md §17)")
+    m, base = sw.metric, true_states(sw)
     for a in sw.axes:
-        print(f"\n{m} by {a.path} (median over the runs that completed, as in the heat "
-              f"maps; diverged/total):")
+        print(f"\n{m}{f' ({unit(m)})' if unit(m) else ''} by {a.path} (median over the runs "
+              f"that completed, as in the heat maps; diverged/total; runs that work):")
         summ = sweep_output.summary(rows, [a.path])[a.path]
         for var, levels in summ.items():
             cells = []
             for lv, s in levels.items():
                 v = s.get(m)
                 cells.append(f"{lv}: {'—' if v is None else format(v['median'], '.3g')} "
-                             f"({s['diverged']}/{s['n']} diverged)")
-            print(f"  {var:<10} " + "   ".join(cells))
+                             f"({s['diverged']}/{s['n']} diverged, {s['works']} work)")
+            tag = " (true states)" if var == base else ""
+            print(f"  {var + tag:<10} " + "   ".join(cells))
     for note in res.get("notes", ()):
         print(f"\n{note}")
     print(f"\nwrote {res['folder']}/: " + ", ".join(str(Path(f).name) for f in res["files"]))

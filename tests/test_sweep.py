@@ -219,4 +219,4 @@ def test_the_summary_gives_the_diverged_fraction_beside_every_aggregate(tmp_path
     assert ok["diverged_fraction"] == 0.0 and set(ok["tracking_rms"]) >= {"median", "mean"}
     proc = run_cli("sweep", f, "--out", str(tmp_path / "p"))
     assert "median over the runs that completed" in proc.stdout
-    assert "(2/2 diverged)" in proc.stdout
+    assert "(2/2 diverged, 0 work)" in proc.stdout and "no run works" in proc.stdout

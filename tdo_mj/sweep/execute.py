@@ -74,8 +74,24 @@ def row(sw: Sweep, ln: Lane, sc: Scenario, tr: Trace) -> dict:
         r[f"estimation_rms.{k}"] = v
     for i, v in enumerate(m["u_peak"]):
         r[f"u_peak.{i + 1}"] = v
+    for k in TORQUE_COLUMNS:
+        for i, v in enumerate(m["torque"][k] or []):
+            r[f"torque.{k}.{i + 1}"] = v
     r["tracking_rms"] = _mean([m["tracking"][o]["rms"] for o in m["tracking"]])
+    r["works"], r["problems"] = m["works"]["works"], m["works"]["problems"]
     return r
+
+
+TORQUE_COLUMNS = ("settled", "rms", "chatter", "saturated_settled")  # of metrics.torque
+
+
+def unit(metric: str) -> str:
+    """out: a row column's unit (for tables and heat maps): rad, N m, s, or a share."""
+    head = metric.split(".", 1)[0]
+    if metric.startswith("torque.saturated"):
+        return "share of ticks"
+    return {"tracking_rms": "rad", "tracking": "rad", "u_peak": "N m", "torque": "N m",
+            "diverged_at": "s"}.get(head, "") if not metric.endswith("overshoot_pct") else "%"
 
 
 def metric_names(sc: Scenario) -> list[str]:
@@ -88,6 +104,7 @@ def metric_names(sc: Scenario) -> list[str]:
     out += [f"tracking.{o}.{k}" for o in r.outputs for k in keys]
     out += [f"estimation_rms.{z}" for z in r.z_names]
     out += [f"estimation_rms.{o}_d{r.order}" for o in r.outputs]
+    out += [f"torque.{k}.{i + 1}" for k in TORQUE_COLUMNS for i in range(r.q)]
     return out + [f"u_peak.{i + 1}" for i in range(r.q)]
 
 

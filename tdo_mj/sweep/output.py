@@ -17,7 +17,7 @@ import numpy as np
 from tdo_mj import atomic, provenance
 from tdo_mj.errors import UserError
 from tdo_mj.leftovers import alive
-from tdo_mj.sweep.execute import Lane
+from tdo_mj.sweep.execute import Lane, unit
 
 
 class Rows:
@@ -130,7 +130,8 @@ def summary(rows: list[dict], axes: list[str]) -> dict:
     """out: {axis: {variant: {level: {n, diverged, diverged_fraction, metric: {median, mean,
     min, max} over the runs that completed}}}}; random axes are binned into quintiles. The
     median is the statistic the text summary and the heat maps show."""
-    metrics_ = [k for k in rows[0] if k.startswith(("tracking", "estimation_rms", "u_peak"))]
+    metrics_ = [k for k in rows[0]
+                if k.startswith(("tracking", "estimation_rms", "u_peak", "torque."))]
     out: dict = {}
     for ax in axes:
         col = f"axis:{ax}"
@@ -158,7 +159,9 @@ def summary(rows: list[dict], axes: list[str]) -> dict:
 
 def _stats(rs: list[dict], metrics_: list[str]) -> dict:
     div = sum(bool(r["diverged"]) for r in rs)
-    s = {"n": len(rs), "diverged": div, "diverged_fraction": div / max(len(rs), 1)}
+    works = sum(bool(r.get("works")) for r in rs)
+    s = {"n": len(rs), "diverged": div, "diverged_fraction": div / max(len(rs), 1),
+         "works": works, "works_fraction": works / max(len(rs), 1)}
     for m in metrics_:
         v = np.array([r[m] for r in rs if not r["diverged"] and r.get(m) is not None], float)
         v = v[np.isfinite(v)]
@@ -167,9 +170,12 @@ def _stats(rs: list[dict], metrics_: list[str]) -> dict:
     return s
 
 
-def heatmap(rows: list[dict], x: str, y: str, metric: str, variant: str, path: Path) -> Path:
-    """A metric (median over the other axes, log colour) over two axes; diverged members
-    count as missing and their share is printed in each cell."""
+def heatmap(rows: list[dict], x: str, y: str, metric: str, variant: str, path: Path,
+            baseline: str | None = None) -> Path:
+    """A metric (median over the other axes, log colour, in its unit) over two axes;
+    diverged members count as missing and their share is printed in each cell, a cell
+    whose every run works (docs/theory.md §17) is marked ✓. The title gives the true-state
+    variant ``baseline``'s median of the same metric and says when no run works."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -188,6 +194,8 @@ def heatmap(rows: list[dict], x: str, y: str, metric: str, variant: str, path: P
             D[i, j] = sum(bool(r["diverged"]) for r in cell) / max(len(cell), 1)
             if ok:
                 V[i, j] = float(np.median(ok))
+    W = np.array([[all(r.get("works") for r in rs if json.dumps(r[f"axis:{x}"]) == xv and
+                       json.dumps(r[f"axis:{y}"]) == yv) for xv in xs] for yv in ys])
     fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3, 0.8 * len(ys) + 2))
     with np.errstate(divide="ignore", invalid="ignore"):
         im = ax.imshow(np.log10(V), origin="lower", aspect="auto", cmap="viridis")
@@ -196,17 +204,34 @@ def heatmap(rows: list[dict], x: str, y: str, metric: str, variant: str, path: P
             t = "diverged" if np.isnan(V[i, j]) else f"{V[i, j]:.3g}"
             if D[i, j] and not np.isnan(V[i, j]):
                 t += f"\n({D[i, j]:.0%} div.)"
+            t += " ✓" if W[i, j] else ""
             ax.text(j, i, t, ha="center", va="center", fontsize=7, color="w")
     ax.set_xticks(range(len(xs)), [_short(v) for v in xs])
     ax.set_yticks(range(len(ys)), [_short(v) for v in ys])
     ax.set_xlabel(x)
     ax.set_ylabel(y)
-    fig.colorbar(im, ax=ax, label=f"log10 {metric}")
-    ax.set_title(f"{metric} ({variant}; median over the other axes)", fontsize=9)
+    u = unit(metric)
+    fig.colorbar(im, ax=ax, label=f"log10 {metric}" + (f" / {u}" if u else ""))
+    ax.set_title(_title(rows, metric, variant, baseline), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110, metadata=provenance.figure_metadata())
     plt.close(fig)
     return path
+
+
+def _title(rows: list[dict], metric: str, variant: str, baseline: str | None) -> str:
+    """out: a heat map's title: the metric and its unit, the true-state median, how many
+    of the variant's runs work (✓: every run of the cell works)."""
+    u = unit(metric)
+    rs = [r for r in rows if r["variant"] == variant]
+    works = sum(bool(r.get("works")) for r in rs)
+    t = f"{metric}{f' ({u})' if u else ''}, {variant}: median over the other axes"
+    base = [r[metric] for r in rows if r["variant"] == baseline and r.get(metric) is not None
+            and not r["diverged"]]
+    if baseline and baseline != variant and base:
+        t += f"; true states {float(np.median(base)):.3g}"
+    return t + ("\nno run works (docs/theory.md §17)" if not works else
+                f"\n{works} of {len(rs)} runs work (✓: all of a cell's)")
 
 
 def _sort_key(s: str):

@@ -89,8 +89,15 @@ def _heatmaps(sw, rows, folder: Path, variants) -> list[Path]:
         metric = h.get("metric", sw.metric)
         for v in ([h["variant"]] if "variant" in h else variants):
             name = f"heatmap_{metric}_{h['x']}_{h['y']}_{v}.png".replace("/", "_")
-            out.append(output.heatmap(rows, h["x"], h["y"], metric, v, folder / name))
+            out.append(output.heatmap(rows, h["x"], h["y"], metric, v, folder / name,
+                                      true_states(sw)))
     return out
+
+
+def true_states(sw: spec.Sweep) -> str | None:
+    """out: the name of the sweep's true-state variant (observer kind ``oracle``), or None."""
+    return next((v.name for v in sw.members[0].sc.variants if v.observer.kind == "oracle"),
+                None)
 
 
 def pick(sw: spec.Sweep, rows: list[dict], which: str | int, variant: str) -> int | None:
