@@ -431,6 +431,8 @@ def _tune(args: argparse.Namespace) -> int:
     from tdo_mj import service
     from tdo_mj import tune as T
 
+    if args.goals:
+        return _tune_goals(args)
     names = args.variant or [None]
     kw = dict(budget=args.budget, model_scales=tuple(args.model_scales), verify=args.verify,
               out=args.out, progress=not args.json, poses=tuple(args.poses),
@@ -456,6 +458,42 @@ def _tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tune_goals(args: argparse.Namespace) -> int:
+    """``tune --goals``: the goal-based design (docs/theory.md §17.4); exit 1 when no design
+    meets every goal."""
+    import shlex
+    import sys
+    import time
+
+    from tdo_mj import goals
+    from tdo_mj.schema import num
+
+    if args.variant and len(args.variant) > 1:
+        raise UserError("--variant: --goals designs one variant (its tracking poles with it)")
+    num(args.generations, "--generations", lo=1, hi=1000, integer=True)
+    num(args.population, "--population", lo=1, hi=1000, integer=True)
+    num(args.margin, "--margin", lo=0, hi=0.5)
+    if args.out:
+        from tdo_mj.tune import check_out
+
+        check_out(args.out, args.scenario)
+    t0 = time.perf_counter()
+    st = goals.setup(args.scenario, (args.variant or [None])[0], args.hardware, args.start,
+                     tuple(args.model_scales))
+    res = goals.design(st, args.seed, args.margin, args.population, args.generations,
+                       on_generation=lambda n: print(f"  {n} designs simulated",
+                                                     file=sys.stderr, flush=True))
+    goals.print_front(res, st)
+    if args.figure:
+        goals.figure(res, args.figure)
+        print(f"wrote {args.figure}")
+    if args.out and res["chosen"] is not None:
+        goals.write(res, st, args.scenario, args.out, "tdo-mj " + shlex.join(sys.argv[1:]))
+        print(f"wrote {args.out}")
+    print(f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    return 0 if res["chosen"] is not None else 1
+
+
 def add_tune(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("tune", help="search an observer's parameter and the tracking poles "
                                     "for the smallest worst spectral radius; write the tuned "
@@ -479,6 +517,21 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
                    help="keep the controller's tracking poles as given (tune the observer only)")
     p.add_argument("--verify", type=int, default=3, metavar="K",
                    help="simulate the K best candidates (default 3)")
+    g = p.add_argument_group(
+        "design with goals (--goals; docs/theory.md §17.4)",
+        "search tracking poles and observer jointly (log coordinates, any clustering) by "
+        "differential evolution for a loop that works on the hardware: hard goals works, "
+        "torque + 3 × noise floor within the limit, certified radius below 1 − margin; the "
+        "front of tracking error vs chatter vs radius; exit 1 when no design meets every goal")
+    g.add_argument("--goals", action="store_true", help="design with goals")
+    g.add_argument("--seed", type=int, default=0, help="the search's random seed (default 0)")
+    g.add_argument("--generations", type=int, default=12, help="default 12")
+    g.add_argument("--population", type=int, default=12,
+                   help="members per generation, per search coordinate (default 12)")
+    g.add_argument("--margin", type=float, default=0.0,
+                   help="the certified radius must stay below 1 − margin (default 0)")
+    g.add_argument("--figure", metavar="FILE.png", help="write the front's figure")
+    add_hardware_options(g)
     p.set_defaults(func=_tune)
 
 

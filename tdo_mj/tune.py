@@ -578,7 +578,7 @@ def write(results: "dict | list[dict]", source: str | Path, out: str | Path,
     doc["controller"] = {**doc["controller"], "poles": _plain(
         (chosen(results[0]) or results[0]["baseline"]).ctl["poles"])}
     out = Path(out)
-    doc["plant"] = {**doc["plant"], "model": _model_path(doc["plant"]["model"], src, out)}
+    doc["plant"] = {**doc["plant"], "model": model_path_for(doc["plant"]["model"], src, out)}
     doc["name"] = name or tuned_name(doc["name"], out)
     cmd = label or command(src, results, out, options or {})
     from tdo_mj import atomic, provenance  # provenance: the machine the radii were computed on
@@ -635,7 +635,7 @@ def command(src: Path, results: list[dict], out: Path, options: dict) -> str:
     return shlex.join([*argv, "--out", str(out)])
 
 
-def _model_path(model: str, src: Path, out: Path) -> str:
+def model_path_for(model: str, src: Path, out: Path) -> str:
     """out: the MJCF path as the written file must give it: relative to its folder when
     the two share that folder's parent (``../assets/x.xml`` beside ``scenarios/``), else
     absolute."""
