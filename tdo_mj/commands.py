@@ -480,9 +480,13 @@ def _tune_goals(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     st = goals.setup(args.scenario, (args.variant or [None])[0], args.hardware, args.start,
                      tuple(args.model_scales))
+    if args.search_duration is not None:
+        num(args.search_duration, "--search-duration", lo=0, lo_open=True, hi=1e6)
+    def said(n: int) -> None:
+        print(f"  {n} designs simulated", file=sys.stderr, flush=True)
+
     res = goals.design(st, args.seed, args.margin, args.population, args.generations,
-                       on_generation=lambda n: print(f"  {n} designs simulated",
-                                                     file=sys.stderr, flush=True))
+                       search_duration=args.search_duration, on_generation=said)
     goals.print_front(res, st)
     if args.figure:
         goals.figure(res, args.figure)
@@ -490,7 +494,10 @@ def _tune_goals(args: argparse.Namespace) -> int:
     if args.out and res["chosen"] is not None:
         goals.write(res, st, args.scenario, args.out, "tdo-mj " + shlex.join(sys.argv[1:]))
         print(f"wrote {args.out}")
-    print(f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    t = res["times"]
+    print(f"{time.perf_counter() - t0:.0f} s (search {t['search_s']:.0f} s on "
+          f"{res['search_duration']:g} s runs, verification {t['verify_s']:.0f} s)",
+          file=sys.stderr)
     return 0 if res["chosen"] is not None else 1
 
 
@@ -531,6 +538,10 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--margin", type=float, default=0.0,
                    help="the certified radius must stay below 1 − margin (default 0)")
     g.add_argument("--figure", metavar="FILE.png", help="write the front's figure")
+    g.add_argument("--search-duration", type=float, default=None, metavar="S",
+                   help="simulate S seconds per design while searching (default: the "
+                        "scenario's duration); the front is run again for the full duration "
+                        "and judged on that")
     add_hardware_options(g)
     p.set_defaults(func=_tune)
 

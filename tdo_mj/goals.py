@@ -270,20 +270,32 @@ def verdict(e: Evaluation, margin: float) -> tuple[bool, list[str]]:
 
 def design(st: T.Setup, seed: int = 0, margin: float = 0.0, population: int = POPULATION,
            generations: int = GENERATIONS, nthread: int = 0, certify_top: int = FRONT,
-           on_generation=None) -> dict:
+           search_duration: float | None = None, on_generation=None) -> dict:
     """in: a setup (its scenario on the hardware and start the design is for), the seed,
-    the margin, the search's size.  out: {"dims", "evaluations", "front" (certified,
-    each with "verified" and the goals it fails), "chosen" (the verified front member with
-    the smallest tracking error, or None)}."""
+    the margin, the search's size, the simulated seconds of the search's runs (None: the
+    scenario's).  out: {"dims", "evaluations", "front" [(Evaluation at the scenario's full
+    duration, certified; verified; the goals it fails)], "chosen" (the verified front
+    member with the smallest tracking error, or None), "times" {search_s, verify_s}}. The
+    front is found on the search's runs, then each member is run again for the scenario's
+    duration and judged on that run."""
+    import time
+
     ds = dims(st)
-    evs = search(st, ds, seed, population, generations, nthread, on_generation)
-    fr = front(evs)
-    for e in fr[:certify_top]:
-        e.cert = certify(st, e, margin)
-    rows = [(e, *verdict(e, margin)) for e in fr[:certify_top]]
+    t0 = time.perf_counter()
+    short = st if search_duration is None or search_duration >= st.sc.duration else \
+        dataclasses.replace(st, sc=dataclasses.replace(st.sc, duration=search_duration))
+    evs = search(short, ds, seed, population, generations, nthread, on_generation)
+    t1 = time.perf_counter()
+    fr = front(evs)[:certify_top]
+    if short is not st and fr:
+        fr = simulate(st, ds, np.array([e.theta for e in fr]), nthread)
+    for e in fr:
+        e.cert = certify(st, e, margin) if e.m is not None else {}
+    rows = sorted(((e, *verdict(e, margin)) for e in fr), key=lambda r: (not r[1], r[0].rms))
     chosen = next((e for e, ok, _ in rows if ok), None)
     return {"dims": ds, "evaluations": evs, "front": rows, "chosen": chosen,
-            "margin": margin, "seed": seed}
+            "margin": margin, "seed": seed, "search_duration": short.sc.duration,
+            "times": {"search_s": t1 - t0, "verify_s": time.perf_counter() - t1}}
 
 
 def setup(path, variant: str | None, hardware: str | None, start: str | None,
