@@ -148,3 +148,30 @@ def test_compare_counts_loops_that_work_not_runs_that_complete():
     assert document.summary(doc)["scara"][0]["works"] == 1
     del doc["closed_loop"]["b"]["variants"]["numdiff"]["works"]  # written before verdicts
     assert document.summary(doc)["scara"][0]["works"] is None
+
+
+def test_readme_says_what_motor_json_measured():
+    """The README's "on the motor" block is the rendering of docs/reproduction/motor.json."""
+    from tdo_mj.reproduce import motor
+
+    doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
+    text = (ROOT / "README.md").read_text()
+    assert motor.rendered_readme(text, doc) == text, "run: python -m tdo_mj.reproduce.motor"
+    assert (ROOT / "docs" / "reproduction" / "MOTOR.md").read_text() == motor.markdown(doc)
+
+
+def test_motor_json_holds_when_a_case_is_run_again():
+    """One case of motor.json rerun here: the same verdicts, the figures within 1e-6
+    (measured with OPENBLAS_CORETYPE=Sandybridge against the Haswell file: the worst RMS
+    moved by at most 1.3e-12 relative on this case, 3.8e-10 on the arm's IOLC from rest)."""
+    from tdo_mj.reproduce import motor
+
+    doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
+    want = next(c for c in doc["cases"]
+                if c["file"] == "scara-tdc-paper.yaml" and c["start"] == "rest")
+    got = motor.run_case(SCEN / "scara-tdc-paper.yaml", "rest")
+    for a, b in zip(got["variants"], want["variants"], strict=True):
+        assert (a["variant"], a["works"], a["problems"]) == \
+            (b["variant"], b["works"], b["problems"])
+        if a["works"]:
+            assert a["worst_rms"] == pytest.approx(b["worst_rms"], rel=1e-6)
