@@ -12,8 +12,6 @@ control: {rate: 1000}
 reference: {kind: step, target: [2.0708], model_poles: [-20, -20, -20, -20]}
 sensor: {resolver: {counts_per_rev: 4096, side: joint}, seed: 0}
 # IOLC on the controller's model (exact here); tracking poles equal to the reference model's.
-# (IOLTDC with true states is marginal on this robot at 1 kHz: `tdo-mj analyze` gives a
-# spectral radius of 1.0003 at the target.)
 controller: {kind: iolc, poles: [-20, -20, -20, -20]}
 divergence: {max_abs_state: 1.0e4}
 variants:
@@ -22,8 +20,8 @@ variants:
   - {name: tdo, observer: {kind: tdo, gains: {poles: [[-300, -100, -60, -40, -20]]}}}
   - {name: tdo-ia, observer: {kind: tdo-ia, gains: {poles: [[-300, -100, -60, -40, -20]]}}}
   - {name: numdiff, observer: {kind: numdiff}}
-  # the estimator family of docs/theory.md §12, one each, at a parameter found stable by
-  # `tdo-mj analyze` on this loop (tdo-mj compare tunes them open loop instead)
+  # the estimator family of docs/theory.md §12, one each, at a hand-picked parameter
+  # (`tdo-mj analyze` gives their verdicts; tdo-mj compare tunes them open loop instead)
   - {name: red, observer: {kind: red, lipschitz: 1.0e14}}
   - {name: eso, observer: {kind: eso, omega: 1000}}
   - {name: eso-ia, observer: {kind: eso-ia, omega: 1500}}

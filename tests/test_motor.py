@@ -175,3 +175,68 @@ def test_motor_json_holds_when_a_case_is_run_again():
             (b["variant"], b["works"], b["problems"])
         if a["works"]:
             assert a["worst_rms"] == pytest.approx(b["worst_rms"], rel=1e-6)
+
+
+# --- the README's statements about runs, tested against the golden runs' metrics ----------
+
+CASES = {"arm IOLC (Fig. 2)": "flexarm-iolc-paper",
+         "arm IOLC, 30 % model error (Fig. 3)": "flexarm-iolc-error30",
+         "arm IOLTDC (Fig. 4)": "flexarm-ioltdc-paper",
+         "arm IOLTDC, 30 % model error (Fig. 5)": "flexarm-ioltdc-error30",
+         "SCARA TDC, 60° steps (Fig. 6)": "scara-tdc-paper"}
+COLUMNS = ("oracle", "tdo", "tdo-ia", "numdiff")
+
+
+def _golden(case: str) -> dict:
+    return json.loads((ROOT / "tests" / "golden" / case / "metrics.json").read_text())["variants"]
+
+
+def _same(stated: str, value: float) -> bool:
+    """out: whether ``value`` rounds to the number as stated (its decimals)."""
+    dec = len(stated.split(".")[1]) if "." in stated else 0
+    return round(value, dec) == float(stated)
+
+
+def test_readme_run_table_is_what_the_golden_runs_measured():
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 5 and (cells[0] in CASES or cells[0].startswith("single flexible joint")):
+            rows[CASES.get(cells[0], "flexjoint-iolc")] = cells[1:5]
+    assert len(rows) == 6
+    for case, cells in rows.items():
+        g = _golden(case)
+        for v, cell in zip(COLUMNS, cells, strict=True):
+            m = re.match(r"diverges \(([\d.]+) s\)", cell)
+            if m:
+                assert g[v]["diverged_at"] is not None and _same(m.group(1), g[v][
+                    "diverged_at"]), (case, v, cell, g[v]["diverged_at"])
+            else:
+                assert g[v]["diverged_at"] is None, (case, v, cell)
+            m = re.search(r"link 1 RMS ([\d.]+) rad", cell)
+            if m:
+                assert _same(m.group(1), g[v]["tracking"]["link1"]["rms"]), (case, v, cell)
+
+
+def test_readme_flexjoint_figures_are_the_golden_runs():
+    import re
+
+    text = " ".join((ROOT / "README.md").read_text().split())
+    para = text.split("Link tracking RMS: ")[1].split(". These hold")[0]
+    names = {"true states": "oracle", "extended Kalman filter": "ekf",
+             "input-aware extended state observer": "eso-ia", "Kalman filter": "kalman",
+             "robust exact differentiator": "red", "algebraic differentiator": "algebraic",
+             "extended state observer": "eso", "high-gain observer": "hgo",
+             "numerical differentiation": "numdiff", "the TDO with designed gains": "tdo"}
+    g = _golden("flexjoint-iolc")
+    seen = set()
+    for part in para.split("; "):
+        name = next(n for n in sorted(names, key=len, reverse=True) if part.startswith(n))
+        stated = re.findall(r"(\d+\.\d+)", re.sub(r"\(.*?\)", "", part))[0]
+        v = names[name]
+        assert _same(stated, g[v]["tracking"]["link"]["rms"]), (part, g[v]["tracking"])
+        seen.add(v)
+    assert len(seen) == 10
