@@ -20,9 +20,9 @@ FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",
            "arm_flexarm-ioltdc-paper.png", "arm_flexarm-ioltdc-error30.png", "scara.png",
            "theorem1_bound.png", "noise_sensitivity.png", "stability_region.png",
            "sweep_estimation_rms.z14_observer.alpha_sensor.noise_std_tdo-ia.png"]
-VERDICT = re.compile(r"^\| (\d)\. [^|]*\| \*\*(reproduced|partly|not reproduced)\*\* — with the "
-                     r"printed gains: [^|]*\| \*\*(reproduced|partly|not reproduced|not judged)"
-                     r"\*\* — with tuned gains[^|]*\|$", re.M)
+VERDICT = re.compile(r"^\| (\d)\. [^|]*\| \*\*(reproduced|partly|not reproduced)\*\* \| "
+                     r"\*\*(reproduced|partly|not reproduced|not judged)\*\* \| "
+                     r"(?:printed|tuned), from [^|]*\|$", re.M)
 SCARA_TDO_IA = [[-300, -30, -40], [-300, -30, -40]]  # scenarios/scara-tdc-paper.yaml's tdo-ia
 
 
@@ -61,6 +61,10 @@ def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     text = (out / "REPORT.md").read_text()
     found = {c: (p, t) for c, p, t in VERDICT.findall(text)}
     assert sorted(found) == ["1", "2", "3", "4", "5"], found
+    for v in res["verdicts"]:  # each short cell's details below the table
+        assert f"- **Claim {v.claim}.** **{v.verdict}** — {v.why}. **" in text
+    assert (out / "motor.json").is_file() and "## `scara-tdc-paper.yaml` from rest" in (
+        out / "MOTOR.md").read_text()
     assert [found[str(v.claim)] for v in res["verdicts"]] == [
         (v.verdict, t.verdict) for v, t in zip(res["verdicts"], res["tuned_verdicts"],
                                                 strict=True)]

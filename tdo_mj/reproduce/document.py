@@ -96,10 +96,14 @@ def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | N
     cmp_doc = _compare(out, duration_scale, say)
     mech = M.measure(M.config(quick=duration_scale < 1, tuned_dir=tuned), say)
     figs += M.write(mech, out)  # mechanisms.json and its two figures
+    from tdo_mj.reproduce import motor
+
+    motor_doc = motor.measure(duration_scale=duration_scale, say=say)
+    motor.write(motor_doc, out)
     vs = verdicts.judge(runs)
     tvs = verdicts.judge(tuned_runs, unavailable)
     text = _document(runs, vs, sens, bounds, errs, region, duration_scale, out,
-                     tuned=(tuned_runs, tvs))
+                     tuned=(tuned_runs, tvs), motor_doc=motor_doc)
     text += M.section(mech)
     text += _robustness_section(robust)
     text += standing_section(cmp_doc)
@@ -325,7 +329,7 @@ def _checks_table(w, v) -> None:
 
 
 def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
-              tuned: tuple = ((), ())) -> str:
+              tuned: tuple = ((), ()), motor_doc: dict | None = None) -> str:
     tuned_runs, tvs = tuned
     L = []
     w = L.append
@@ -337,7 +341,7 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
       f"Every recording, metrics.json and compare.json records the whole fingerprint.\n")
     w("![headline](arm_flexarm-ioltdc-paper.png)\n")
     every = list(runs) + list(tuned_runs)
-    _verdicts_section(w, runs, vs, tvs, region, tuned_runs)
+    _verdicts_section(w, runs, vs, tvs, region, tuned_runs, motor_doc)
     _runs_section(w, every)
     _metrics_section(w, every)
     _linear_section(w, runs, region)
@@ -347,18 +351,38 @@ def _document(runs, vs, sens, bounds, errs, region, scale, out: Path,
     return "\n".join(L) + "\n"
 
 
-def _verdicts_section(w, runs, vs, tvs, region, tuned_runs) -> None:
+def _on_motor(doc: dict | None, stem: str) -> str:
+    """out: one short cell: which loops of the case's files work on the motor, per start."""
+    if doc is None:
+        return "not run"
+    bits = []
+    for c in doc["cases"]:
+        if c["file"] in (f"{stem}.yaml", f"{stem}-tuned.yaml"):
+            ok = [r["variant"] for r in c["variants"] if r["works"]]
+            tag = "tuned" if c["file"].endswith("-tuned.yaml") else "printed"
+            bits.append(f"{tag}, from {c['start']}: {', '.join(ok) or 'none'}")
+    return "; ".join(bits) or "not run"
+
+
+def _verdicts_section(w, runs, vs, tvs, region, tuned_runs, motor_doc=None) -> None:
     """Append to the report (``w`` appends a line) the verdict table, printed and tuned
     gains, what differs, how the verdicts are computed and each claim's checks."""
     w("## Verdicts\n")
     w("With the printed gains: the shipped `scenarios/<stem>.yaml`; with tuned gains: "
       "`<stem>-tuned.yaml` (`tdo-mj tune`, docs/theory.md §13), run in the same "
       "configurations and judged by the same criteria.\n")
-    w("| claim | verdict with the printed gains | verdict with tuned gains |")
-    w("|---|---|---|")
+    w("On the motor: every variant of the case's files (printed and tuned) run on the "
+      "robot's `motor` profile (docs/theory.md §17: torque limits, resolver, noise), from "
+      "the paper's start and from rest; the loops that work, from [MOTOR.md](MOTOR.md).\n")
+    w("| claim | printed gains | tuned gains | on the motor |")
+    w("|---|---|---|---|")
+    fig_case = {c.claim: c.stem for c in R.CASES}
     for v, t in zip(vs, tvs, strict=True):
-        w(f"| {v.claim}. {CLAIMS[v.claim]} | **{v.verdict}** — {v.why} | "
-          f"**{t.verdict}** — {t.why} |")
+        w(f"| {v.claim}. {CLAIMS[v.claim]} | **{v.verdict}** | **{t.verdict}** | "
+          f"{_on_motor(motor_doc, fig_case[v.claim])} |")
+    w("")
+    for v, t in zip(vs, tvs, strict=True):
+        w(f"- **Claim {v.claim}.** **{v.verdict}** — {v.why}. **{t.verdict}** — {t.why}.")
     w("")
     w(_likely_reasons(runs, region, tuned_runs))
     w("### How the verdicts are computed\n")

@@ -13,7 +13,7 @@ import re
 import sys
 from pathlib import Path
 
-from tdo_mj import atomic, provenance, service
+from tdo_mj import atomic, provenance, runner, scenario, service
 from tdo_mj.paths import ROOT, SCENARIOS
 
 OUT = ROOT / "docs" / "reproduction"
@@ -32,27 +32,41 @@ def row(name: str, m: dict) -> dict:
             "chatter_share": w["chatter_share"], "diverged_at": m["diverged_at"]}
 
 
-def run_case(path: Path, start: str | None) -> dict:
-    """out: one scenario file run on the motor from ``start`` (None: its own): {file,
-    start, name, variants [row]}."""
-    sc, _, doc = service.run_scenario(path, None, progress=False, hardware="motor",
-                                      start=start)
+def run_case(path: Path, start: str | None, duration_scale: float = 1.0) -> dict:
+    """out: one scenario file run on the motor from ``start`` (None: its own), for
+    ``duration_scale`` × its duration: {file, start, name, variants [row]}."""
+    _, d = scenario.read_yaml(path)
+    d = scenario.edited(d, "motor", start)
+    d["duration"] = float(d["duration"]) * duration_scale
+    sc = scenario.parse(d, base=path.parent, path=path)
+    doc = service.metrics_doc(sc, path, runner.run(sc))
     own = sc.initial_state if isinstance(sc.initial_state, str) else "given"
     return {"file": path.name, "start": start or own, "name": sc.name,
             "variants": [row(n, m) for n, m in doc["variants"].items()]}
 
 
-def measure(files: list[Path] | None = None) -> dict:
-    """out: motor.json's document: every file from each start (a file whose own start is
-    rest once)."""
+def measure(files: list[Path] | None = None, duration_scale: float = 1.0,
+            say=lambda s: None) -> dict:
+    """out: motor.json's document: every file (default: every shipped scenario) from its
+    own start and from rest (a file whose own start is rest once)."""
     cases = []
     for f in files or sorted(SCENARIOS.glob("*.yaml")):
+        say(f"on the motor: {f.name}")
         for s in STARTS:
-            c = run_case(f, s)
-            if s is None or c["start"] != "rest" or not any(
-                    x["file"] == f.name and x["start"] == "rest" for x in cases):
+            c = run_case(f, s, duration_scale)
+            if s is None or not any(x["file"] == f.name and x["start"] == "rest"
+                                    for x in cases):
                 cases.append(c)
-    return {"versions": dict(provenance.fingerprint()), "cases": cases}
+    return {"versions": dict(provenance.fingerprint()), "duration_scale": duration_scale,
+            "cases": cases}
+
+
+def write(doc: dict, out: Path) -> list[Path]:
+    """Writes motor.json and MOTOR.md into ``out``.  out: their paths."""
+    a, b = out / "motor.json", out / "MOTOR.md"
+    atomic.write_text(a, json.dumps(doc, indent=1) + "\n")
+    atomic.write_text(b, markdown(doc))
+    return [a, b]
 
 
 def word(r: dict) -> str:
@@ -84,7 +98,8 @@ def markdown(doc: dict) -> str:
          "start and from rest. Verdict criteria: docs/theory.md §17.3 (worst output's RMS "
          "tracking error over the run, over the settled last quarter; settled torque, "
          "saturated share and chatter over that quarter).", "",
-         f"Made with {provenance.made_with(doc['versions'])}.", ""]
+         f"Made with {provenance.made_with(doc['versions'])}; durations × "
+         f"{doc.get('duration_scale', 1.0):g} of the files'.", ""]
     for c in doc["cases"]:
         L += [f"## `{c['file']}` from {c['start']}", "",
               "| variant | verdict | worst RMS, rad | settled RMS, rad | settled \\|u\\|, N m "
@@ -117,9 +132,7 @@ def rendered_readme(text: str, doc: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if "--readme" not in argv:
-        doc = measure()
-        atomic.write_text(OUT / "motor.json", json.dumps(doc, indent=1) + "\n")
-        atomic.write_text(OUT / "MOTOR.md", markdown(doc))
+        write(measure(say=print), OUT)
     doc = json.loads((OUT / "motor.json").read_text())
     README.write_text(rendered_readme(README.read_text(), doc))
     return 0
