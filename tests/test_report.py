@@ -22,7 +22,7 @@ FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",
            "sweep_estimation_rms.z14_observer.alpha_sensor.noise_std_tdo-ia.png"]
 VERDICT = re.compile(r"^\| (\d)\. [^|]*\| \*\*(reproduced|partly|not reproduced)\*\* \| "
                      r"\*\*(reproduced|partly|not reproduced|not judged)\*\* \| "
-                     r"(?:printed|tuned), from [^|]*\|$", re.M)
+                     r"(?:printed|tuned|designed on the motor), from [^|]*\|$", re.M)
 SCARA_TDO_IA = [[-300, -30, -40], [-300, -30, -40]]  # scenarios/scara-tdc-paper.yaml's tdo-ia
 
 

@@ -357,9 +357,11 @@ def _on_motor(doc: dict | None, stem: str) -> str:
         return "not run"
     bits = []
     for c in doc["cases"]:
-        if c["file"] in (f"{stem}.yaml", f"{stem}-tuned.yaml"):
+        tags = {f"{stem}.yaml": "printed", f"{stem}-tuned.yaml": "tuned",
+                f"{stem}-motor.yaml": "designed on the motor"}
+        if c["file"] in tags:
             ok = [r["variant"] for r in c["variants"] if r["works"]]
-            tag = "tuned" if c["file"].endswith("-tuned.yaml") else "printed"
+            tag = tags[c["file"]]
             bits.append(f"{tag}, from {c['start']}: {', '.join(ok) or 'none'}")
     return "; ".join(bits) or "not run"
 
