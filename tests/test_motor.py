@@ -240,3 +240,17 @@ def test_readme_flexjoint_figures_are_the_golden_runs():
         assert _same(stated, g[v]["tracking"]["link"]["rms"]), (part, g[v]["tracking"])
         seen.add(v)
     assert len(seen) == 10
+
+
+def test_readme_compare_sentence_is_what_compare_json_counts():
+    """"of the four arm cases the EKF works in two, the next three … none": from compare.json."""
+    from tdo_mj.compare import document
+
+    doc = json.loads((ROOT / "docs" / "reproduction" / "compare" / "compare.json").read_text())
+    S = {x["label"]: x for x in document.summary(doc)["flexarm"]}
+    text = " ".join((ROOT / "README.md").read_text().split())
+    assert "of the four arm cases the EKF works (docs/theory.md §17) in two" in text
+    assert (S["ekf.tuned"]["works"], S["ekf.tuned"]["cases"]) == (2, 4)
+    ranked = sorted((x for x in S.values() if x["score"] is not None), key=lambda x: x["score"])
+    assert [x["label"] for x in ranked[1:4]] == ["kalman.tuned", "algebraic.tuned", "eso.tuned"]
+    assert all(x["works"] == 0 for x in ranked[1:4])
