@@ -86,6 +86,34 @@ def test_batched_replay_is_run_observer_lane_by_lane(scara):
     assert not np.allclose(Z[0], Z[2])  # each lane saw its own sensor
 
 
+def test_model_error_and_the_instant_of_d_hat(scara):
+    """Every estimator is also judged with the model of the paper's error cases: a
+    model-free one (tdo) gives its plant-model numbers to the bit, an input-aware one
+    (tdo-ia) moves. d̂ is scored against y⁽ⁿ⁾(t − L) and against y⁽ⁿ⁾ at t: for the oracle
+    (whose d̂ is y⁽ⁿ⁾(t − L) itself) the first is 0 and the second the RMS gap between the
+    two instants, computed here from the trace directly."""
+    sc, r, tr = scara.base, scara.base.robot, scara.traces["eva-step"]
+    assert protocol.MODEL_ERROR == trajectories.parse(
+        *trajectories.load_doc("flexarm-iolc-error30")).controller.model_scale
+    pts, seeds, skip = [accuracy.Point()], (1,), 0.02
+    out = {}
+    for kind in ("tdo", "tdo-ia", "oracle"):
+        entry = next(v.observer.entry for v in sc.variants if v.observer.kind == kind)
+        out[kind] = accuracy.evaluate(scara, kind, entry, pts, seeds, skip, [], 0.7)["eva-step"]
+    tdo, ia, oracle = out["tdo"], out["tdo-ia"], out["oracle"]
+    assert tdo["model_error"]["score"] == tdo["score"][0] and tdo["model_error"]["scale"] == 0.7
+    assert ia["model_error"]["score"] != pytest.approx(ia["score"][0], rel=1e-3)
+    assert oracle["rms"][0][-1] == 0.0
+    n, k0 = tr.n_written, openloop.first_row(tr, skip)
+    at_t = r.highest_derivative(tr.x[k0 + 1:n], tr.u[k0:n - 1], scara.true_params)
+    gap = np.sqrt(np.mean((tr.d_true[k0 + 1:n] - at_t) ** 2))
+    assert gap > 0 and oracle["rms_dn_at_t"][0] == pytest.approx(gap, rel=1e-12)
+    doc = {"open_loop": {"scara": {lb: {"eva-step": v} for lb, v in out.items()}}}
+    rows = {x["label"]: x for x in document.given(doc)["scara"]}
+    assert not rows["tdo"]["uses_model"] and rows["tdo-ia"]["uses_model"]
+    assert document._closer(rows["oracle"]["dn_lag"], rows["oracle"]["dn_t"]) == "t − L"
+
+
 def test_score_is_the_mean_log_of_normalised_errors():
     R = np.array([[1.0, 10.0], [2.0, 0.0]])  # output 2's y'' is 0: left out
     E = np.array([[[0.1, 1.0], [0.2, 5.0]], [[0.1, np.nan], [0.2, 1.0]]])
@@ -210,6 +238,7 @@ def test_compare_runs_end_to_end(tmp_path):
     assert doc["config"]["resolutions"] == [2 ** 12, 2 ** 20]
     md = (out / "COMPARE.md").read_text()
     assert "## The protocol" in md and "## Closed loop" in md and "| tdo.tuned |" in md
+    assert "## What each estimator was given" in md
     assert "tdo.tuned" in proc.stdout and f"wrote {out}/" in proc.stdout
     for f in doc["figures"]:
         assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -55,8 +55,10 @@ def test_noise_is_seeded():
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_same_scenario_and_seed_bit_identical(path, tmp_path):
-    q = scenario.load(path).robot.q
-    p = _short(path, tmp_path, 0.2, **{"sensor.noise_std": [1e-4] * q})
+    sc = scenario.load(path)  # noise on: a hardware profile has its own, else 1e-4 rad
+    edit = {} if sc.hardware else {"sensor.noise_std": [1e-4] * sc.robot.q}
+    assert sc.hardware is None or max(sc.sensor.noise_std) > 0
+    p = _short(path, tmp_path, 0.2, **edit)
     a = runner.run(scenario.load(p))
     b = runner.run(scenario.load(p))
     for name in a:

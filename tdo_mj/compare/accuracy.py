@@ -43,24 +43,33 @@ class Point:
 
 
 def lane_errors(P: Plant, kind: str, params: list[dict | None], tr: Trace,
-                conds: list[ol.Condition], skip: float) -> tuple[np.ndarray, list[str]]:
+                conds: list[ol.Condition], skip: float, model=None, at_t: bool = False
+                ) -> tuple[np.ndarray, list[str]]:
     """in: one parameter dict per candidate (None: no observer), a trajectory, the sensor
-    conditions.  out: (E (candidates, conditions, q, n) the RMS errors — +inf for a
+    conditions, the controller's model the estimator is given (None: the plant's,
+    ``P.model``), whether to add d̂'s error against y⁽ⁿ⁾ at t.  out: (E (candidates,
+    conditions, q, n, or n + 1 with ``at_t``: that error last) the RMS errors — +inf for a
     candidate that could not be built or run —, notes on those failures). Candidates
     sharing the kind's batch key run as one batch of candidates × conditions lanes; a
     batch that fails is retried one candidate at a time."""
     r = P.base.robot
-    E = np.full((len(params), len(conds), r.q, r.order), np.inf)
+    w = r.order + at_t
+    E = np.full((len(params), len(conds), r.q, w), np.inf)
+    T = ol.truth_at_t(r, P.true_params, tr) if at_t else None
     notes: list[str] = []
     ok = [i for i, p in enumerate(params) if p is not None]
 
     def run(idx: list[int]) -> None:
         lanes = conds * len(idx)  # candidate-major
-        ctx = est.context(r, P.base.L, P.true_params, P.model, len(lanes),
-                          np.array([c.std for c in lanes]), P.where.base)
+        ctx = est.context(r, P.base.L, P.true_params, P.model if model is None else model,
+                          len(lanes), np.array([c.std for c in lanes]), P.where.base)
         obs = est.build([params[i] for i in idx for _ in conds], kind, ctx)
         Z, D = ol.replay(obs, tr, r, lanes)
-        E[idx] = ol.errors(r, tr, Z, D, skip).reshape(len(idx), len(conds), r.q, r.order)
+        e = ol.errors(r, tr, Z, D, skip)
+        if at_t:
+            e = np.concatenate([e, ol.dn_errors_at_t(T, D, ol.first_row(tr, skip))[..., None]],
+                               axis=-1)
+        E[idx] = e.reshape(len(idx), len(conds), r.q, w)
 
     for group in est.batch_groups(kind, [params[i] for i in ok]):
         idx = [ok[g] for g in group]
@@ -128,24 +137,48 @@ def calibration_scores(P: Plant, kind: str, params: list[dict | None],
 
 
 def evaluate(P: Plant, kind: str, entry: dict, points: list[Point], seeds: tuple[int, ...],
-             skip: float, notes: list[str]) -> dict:
-    """in: an estimator's entry, the sensor grid, the evaluation seeds.  out: per evaluation
-    trajectory {"score": [point], "rms": [point][j] (outputs pooled), "rms_output":
-    [point][output][j]} — the score averaged over the seeds, the RMS errors pooled over
-    them (j = 1 … n: y⁽¹⁾ … y⁽ⁿ⁾)."""
+             skip: float, notes: list[str], model_error: float | None = None) -> dict:
+    """in: an estimator's entry, the sensor grid, the evaluation seeds, the model scale of
+    the paper's error cases (None: not judged with it).  out: per evaluation trajectory
+    {"score": [point], "rms": [point][j] (outputs pooled), "rms_output": [point][output][j],
+    "rms_dn_at_t": [point] (d̂ against y⁽ⁿ⁾ at t instead of t − L, outputs pooled), and
+    "model_error": {"scale", "score", "rms": [j]} — the shipped sensor with the controller's
+    model scaled by ``model_error`` (a model-free estimator gives its plant-model numbers)}:
+    the score averaged over the seeds, the RMS errors pooled over them (j = 1 … n)."""
     r = P.base.robot
     params = [params_or_none(entry, P.where)]
     conds = [pt.condition(P, s) for pt in points for s in seeds]  # point-major
     out = {}
     for name in P.of("evaluation"):
         tr = P.traces[name]
-        E, n = lane_errors(P, kind, params, tr, conds, skip)
+        R = ol.truth_rms(r, tr, skip)
+        E, n = lane_errors(P, kind, params, tr, conds, skip, at_t=True)
         notes += n
-        E = E[0]
-        s = ol.score(E, ol.truth_rms(r, tr, skip)).reshape(len(points), len(seeds))
-        with np.errstate(all="ignore"):
-            per_out = np.sqrt(np.mean(E.reshape(len(points), len(seeds), r.q, r.order) ** 2,
-                                      axis=1))
-        out[name] = {"score": s.mean(axis=1).tolist(), "rms": ol.pooled(per_out).tolist(),
-                     "rms_output": per_out.tolist()}
+        E = E[0].reshape(len(points), len(seeds), r.q, r.order + 1)
+        out[name] = {**_pooled(E[..., :-1], R), "rms_dn_at_t": _rms(E[..., -1]).tolist()}
+        if model_error is not None:
+            shipped = [Point().condition(P, s) for s in seeds]
+            E, n = lane_errors(P, kind, params, tr, shipped, skip,
+                               model=r.scale(P.true_params, model_error))
+            notes += n
+            m = _pooled(E[0][None], R)
+            out[name]["model_error"] = {"scale": model_error, "score": m["score"][0],
+                                        "rms": m["rms"][0]}
     return out
+
+
+def _rms(E: np.ndarray) -> np.ndarray:
+    """in: (points, seeds, q).  out: (points,) pooled over seeds and outputs."""
+    with np.errstate(all="ignore"):
+        return np.sqrt(np.mean(E ** 2, axis=(1, 2)))
+
+
+def _pooled(E: np.ndarray, R: np.ndarray) -> dict:
+    """in: E (points, seeds, q, n), the truth RMS.  out: {"score": [point] (mean over the
+    seeds), "rms": [point][j] (outputs and seeds pooled), "rms_output": [point][i][j]}."""
+    P_, S = E.shape[:2]
+    s = ol.score(E.reshape(-1, *E.shape[2:]), R).reshape(P_, S)
+    with np.errstate(all="ignore"):
+        per_out = np.sqrt(np.mean(E ** 2, axis=1))
+    return {"score": s.mean(axis=1).tolist(), "rms": ol.pooled(per_out).tolist(),
+            "rms_output": per_out.tolist()}

@@ -121,13 +121,80 @@ def _summary(doc: dict) -> list[str]:
     return L + _table(head, rows) + [""]
 
 
+def given(doc: dict) -> dict[str, list[dict]]:
+    """out: per robot, per estimator that ran, what it was given and what it gained (the
+    evaluation trajectories, the shipped sensor): its score with the plant's exact model
+    and with the model of the paper's error cases (``uses_model``: they differ), and d̂'s
+    RMS error against y⁽ⁿ⁾(t − L) (the contract's instant, docs/theory.md §1) and against
+    y⁽ⁿ⁾ at t. Empty for a compare.json written before these were measured."""
+    out = {}
+    for r, E in doc["open_loop"].items():
+        rows = []
+        for lb, e in E.items():
+            runs = list(e.values())
+            if not runs or any("model_error" not in v for v in runs):
+                continue
+            mean = _mean_or_none
+            rows.append({"label": lb, "scale": runs[0]["model_error"]["scale"],
+                         "score": mean([v["score"][0] for v in runs]),
+                         "score_model": mean([v["model_error"]["score"] for v in runs]),
+                         "uses_model": any(v["model_error"]["score"] != v["score"][0]
+                                           for v in runs),
+                         "dn_lag": _pool([v["rms"][0][-1] for v in runs]),
+                         "dn_t": _pool([v["rms_dn_at_t"][0] for v in runs])})
+        if rows:
+            out[r] = rows
+    return out
+
+
+def _mean_or_none(v: list) -> float | None:
+    return None if None in v else float(np.mean(v))
+
+
+def _pool(v: list) -> float | None:
+    return None if None in v else float(np.sqrt(np.mean(np.square(v))))
+
+
+def _given(doc: dict) -> list[str]:
+    G = given(doc)
+    if not G:
+        return []
+    scale = next(iter(G.values()))[0]["scale"]
+    L = ["## What each estimator was given", "",
+         "The open loop gives every estimator the plant's exact model (a model-based one "
+         "builds on it). Beside it, the same runs with the controller's model scaled by "
+         f"{scale:g}, as the paper's error cases have it: an estimator whose score moves "
+         "uses the model, and the difference is what the exact model gave it. And d̂ scored "
+         "against y⁽ⁿ⁾(t − L), the contract's instant, and against y⁽ⁿ⁾ at t with the same "
+         "torque u(k − 1): the instant each estimate is closer to (evaluation trajectories, "
+         "shipped sensor; scores averaged, RMS pooled).", ""]
+    head = ["estimator", "score, exact model", f"score, model × {scale:g}", "uses the model",
+            "y⁽ⁿ⁾ RMS vs t − L", "vs t", "closer to"]
+    for r, rows in G.items():
+        body = [[x["label"], _g(x["score"], ".2f"), _g(x["score_model"], ".2f"),
+                 "yes" if x["uses_model"] else "no", _g(x["dn_lag"]), _g(x["dn_t"]),
+                 _closer(x["dn_lag"], x["dn_t"])] for x in rows]
+        near = sum(_closer(x["dn_lag"], x["dn_t"]) == "t − L" for x in rows)
+        L += [f"### {r}", "", *_table(head, body), "",
+              f"d̂ closer to y⁽ⁿ⁾(t − L) than to y⁽ⁿ⁾(t): {near} of {len(rows)}; "
+              f"the model moves the score of {sum(x['uses_model'] for x in rows)}.", ""]
+    return L
+
+
+def _closer(lag: float | None, at_t: float | None) -> str:
+    """out: which instant an estimate is closer to: ``t − L``, ``t`` or ``—``."""
+    if lag is None or at_t is None:
+        return "—"
+    return "t − L" if lag <= at_t else "t"
+
+
 def markdown(doc: dict) -> str:
     """out: COMPARE.md, every number read from ``doc`` (compare.json)."""
     L = ["# Estimators compared under one protocol", "",
          "Written by `tdo-mj compare` (docs/theory.md §12.7); every number below is in "
          "`compare.json` with the conditions it was measured under.", "",
          "## The protocol", "", doc["protocol"], ""]
-    L += (_summary(doc) + _conditions(doc) + _tuning(doc) + _open_loop(doc)
+    L += (_summary(doc) + _conditions(doc) + _tuning(doc) + _open_loop(doc) + _given(doc)
           + _closed_loop(doc) + _cost(doc))
     if doc["notes"]:
         L += ["## Notes", ""] + [f"- {n}" for n in doc["notes"]] + [""]

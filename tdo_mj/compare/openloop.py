@@ -109,6 +109,25 @@ def errors(robot: Robot, tr: Trace, Z: np.ndarray, D: np.ndarray, skip: float
     return E
 
 
+def truth_at_t(robot: Robot, params, tr: Trace) -> np.ndarray:
+    """out: (N, q) y⁽ⁿ⁾ at tick k itself, with the torque held over the last interval:
+    f(x(k), u(k − 1)) (NaN at k = 0) — the instant an estimator that uses y(k) could also
+    claim, beside the contract's y⁽ⁿ⁾(t − L) = f(x(k − 1), u(k − 1)) (``tr.d_true``)."""
+    n = tr.n_written
+    T = np.full((n, robot.q), np.nan)
+    with np.errstate(all="ignore"):
+        T[1:] = robot.highest_derivative(tr.x[1:n], tr.u[:n - 1], params)
+    return T
+
+
+def dn_errors_at_t(T: np.ndarray, D: np.ndarray, k0: int) -> np.ndarray:
+    """in: :func:`truth_at_t`, d̂ (B, N, q), the first tick counted.  out: (B, q) the RMS
+    error of d̂ against y⁽ⁿ⁾ at t (the rows :func:`errors` scores against t − L)."""
+    n = len(T)
+    with np.errstate(all="ignore"):
+        return np.sqrt(np.mean((D[:, k0 + 1:n] - T[k0 + 1:n]) ** 2, axis=1))
+
+
 def score(E: np.ndarray, R: np.ndarray) -> np.ndarray:
     """in: errors E (B, q, n), truth RMS R (q, n).  out: (B,) the mean over outputs and
     derivatives of log(E / R) (terms whose truth is 0 left out); +inf for a lane with any

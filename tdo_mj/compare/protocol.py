@@ -18,13 +18,15 @@ from tdo_mj.errors import UserError
 
 RESOLUTIONS = tuple(2 ** k for k in range(10, 21, 2))  # counts per revolution, joint side
 NOISES = (0.0, 1e-6, 1e-5, 1e-4, 1e-3)  # rad
+MODEL_ERROR = 0.7  # the controller's model_scale of the paper's error cases (…-error30)
 
 
 @dataclass(frozen=True)
 class Config:
     """The protocol's sizes: robots and kinds compared (None: all — every robot of the paper
     cases, every registered kind), the factor on every
-    scenario's duration, the sensor grid, seeds, the tuner's grids, the cost's batch."""
+    scenario's duration, the sensor grid, seeds, the tuner's grids, the cost's batch, the
+    model scale every estimator is also judged with (open loop, shipped sensor)."""
 
     robots: tuple[str, ...] | None = None
     kinds: tuple[str, ...] | None = None
@@ -39,6 +41,7 @@ class Config:
     cost_batch: int = 256
     cost_updates: int = 2000
     closed_loop: bool = True
+    model_error: float = MODEL_ERROR
 
     def skip(self, duration: float) -> float:
         """out: the start of a run the errors leave out (the observers' start), s."""
@@ -192,7 +195,7 @@ def evaluate_all(plants: dict, table: dict, cfg: Config, notes: list, say) -> di
             P, res = plants[r], table[r][label]
             out[r][label] = acc.evaluate(P, res.est.kind, res.entry, cfg.points(),
                                         cfg.evaluation_seeds, cfg.skip(P.base.duration),
-                                        notes)
+                                        notes, cfg.model_error)
             bar.update(1)
     finally:
         bar.close()
