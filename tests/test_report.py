@@ -187,6 +187,14 @@ def test_where_the_tdo_stands_is_computed_from_the_comparison():
     assert "best open loop: `tdo.tuned` (-2.00)" in a and "`tdo.tuned` 1 of 2" in a
     assert "best open loop: `numdiff` (-1.00)" in b and "`tdo.tuned` 2 of 2" in b
     assert "| `numdiff` | — | -1.00 | 1/1 |" in a and "| `tdo.tuned` | 2.5 | -2.00 | 0/1 |" in a
+    # with the model error measured: a column, "model-free" where the score does not move
+    d = doc(-2.0)
+    for lb, s_model in (("tdo.tuned", -2.0), ("numdiff", -0.25)):
+        d["open_loop"]["scara"][lb]["step"].update(
+            rms=[[0.1]], rms_dn_at_t=[0.2], model_error={"scale": 0.7, "score": s_model})
+    c = standing_section(d)
+    assert "score, model × 0.7" in c and "| `tdo.tuned` | 2.5 | -2.00 | model-free | 0/1 |" in c
+    assert "| `numdiff` | — | -1.00 | -0.25 | 1/1 |" in c
 
 
 def test_analyze_rates_recomputes_the_loop_at_each_rate():

@@ -173,14 +173,32 @@ def standing_section(doc: dict) -> str:
         L.append(f"**{r}** — best open loop: `{ranked[0]['label']}` "
                  f"({ranked[0]['score']:.2f}); the TDO ranks {', '.join(tdo) or '—'} of "
                  f"{len(ranked)}.\n")
-        L.append("| estimator | tuned value | score | closed-loop cases that work (§17) |")
-        L.append("|---|---|---|---|")
+        given = {g["label"]: g for g in cd.given(doc).get(r, [])}
+        scale = next(iter(given.values()))["scale"] if given else None
+        extra = [] if scale is None else [f"score, model × {scale:g}"]
+        L.append("| " + " | ".join(["estimator", "tuned value", "score", *extra,
+                                    "closed-loop cases that work (§17)"]) + " |")
+        L.append("|---|---|---|" + "---|" * len(extra) + "---|")
         for x in ranked:
             v = "—" if x["value"] is None else f"{x['value']:.4g}"
             c = cd.of_cases(x["works"], x["cases"])
-            L.append(f"| `{x['label']}` | {v} | {x['score']:.2f} | {c} |")
+            m = [] if scale is None else [_model_cell(given.get(x["label"]))]
+            L.append("| " + " | ".join([f"`{x['label']}`", v, f"{x['score']:.2f}", *m, c])
+                     + " |")
+        if scale is not None:
+            L.append(f"\nScore, model × {scale:g}: the same open-loop runs with the "
+                     f"controller's model scaled by {scale:g}, as the paper's error cases "
+                     "have it (\"model-free\": the score does not move; the exact model "
+                     "is what the open loop gives every estimator).")
         L.append("")
     return "\n".join(L) + "\n"
+
+
+def _model_cell(g: dict | None) -> str:
+    """out: an estimator's score with the model error, "model-free" when it does not move."""
+    if g is None or g["score_model"] is None:
+        return "—"
+    return f"{g['score_model']:.2f}" if g["uses_model"] else "model-free"
 
 
 def _robustness_section(rb: dict) -> str:
