@@ -27,7 +27,7 @@ def _design_gains(args: argparse.Namespace) -> int:
     for i, s in enumerate(sols, 1):
         print(f"\nsolution {i}: alpha = {s.alpha:.10g}")
         print("  K = [" + ", ".join(f"{k:.10g}" for k in s.K) + "]")
-        print("  achieved poles: " + ", ".join(D._fmt(p) for p in s.poles))
+        print("  achieved poles: " + ", ".join(D.format_pole(p) for p in s.poles))
         print(f"  steady-state factor sqrt(1 + K1² + … + K_(n-1)²)/|K_n| = {s.steady_factor:.6g}")
     return 0
 
@@ -724,7 +724,7 @@ def print_summary(res: dict) -> None:
     work (docs/theory.md §17; saying so when none does) and the metric, in its unit, by
     axis level, beside the true-state variant's."""
     from tdo_mj.sweep import output as sweep_output
-    from tdo_mj.sweep.execute import unit
+    from tdo_mj.sweep.columns import unit
     from tdo_mj.sweep.run import true_states
 
     sw, rows = res["sweep"], res["rows"]

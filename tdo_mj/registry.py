@@ -99,8 +99,7 @@ def kinds(role: str) -> dict[str, Kind]:
     global _loaded
     if not _loaded:
         _loaded = True
-        import tdo_mj.observers as pkg
-
+        pkg = importlib.import_module("tdo_mj.observers")  # by name, as plug-ins are
         mods = [f"{pkg.__name__}.{m.name}" for m in pkgutil.iter_modules(pkg.__path__)]
         mods += ["tdo_mj.controllers", "tdo_mj.plugins"]
         for m in mods:

@@ -26,7 +26,7 @@ from tdo_mj.plants import AnalyticPlant, MujocoPlant
 from tdo_mj.plants.lanes import AnalyticLanes, MujocoBatch, One
 from tdo_mj.scenario import Scenario, Variant
 from tdo_mj.sensors import Sensor, quantum
-from tdo_mj.trace import Trace
+from tdo_mj.trace import Trace, row_bytes
 
 _INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "Euler": mujoco.mjtIntegrator.mjINT_EULER,
                 "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
@@ -70,8 +70,6 @@ def budget(sc: Scenario, lanes: int = 1) -> dict:
     of all variants), "trace_bytes" (per variant, memory-mapped beyond 512 MB), "ram_bytes"
     (the reference rows held in memory)} — computed from the schema, before anything is
     built."""
-    from tdo_mj.sweep.execute import row_bytes
-
     r = sc.robot
     return {"ticks": sc.N, "steps": sc.N * sc.n_sub(sc.physics_dt) * len(sc.variants),
             "trace_bytes": sc.N * row_bytes(r),

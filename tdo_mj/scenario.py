@@ -37,7 +37,7 @@ YamlLoader.add_implicit_resolver(
                 |\.(?:nan|NaN|NAN))$""", re.X),
     list("-+0123456789."))
 
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 @dataclass
@@ -158,9 +158,9 @@ class DivergenceSection:
                              default_doc="`1e6`")
 
 
-def _name(v: Any, path: str, where: Any = None) -> str:
+def safe_name(v: Any, path: str, where: Any = None) -> str:
     """out: v, a name that is safe as a folder or file name (≤ 100 characters)."""
-    if not isinstance(v, str) or not _NAME.fullmatch(v) or len(v) > 100:
+    if not isinstance(v, str) or not SAFE_NAME.fullmatch(v) or len(v) > 100:
         raise UserError(f"{path}: expected up to 100 letters, digits, '_', '-', '.', got "
                         f"{short(v)}")
     return v
@@ -205,8 +205,8 @@ def _variants(vs: Any, path: str, where: registry.Where) -> list[Variant]:
         raise UserError(f"{path}: expected a non-empty list")
     out, names = [], set()
     for i, v in enumerate(vs):
-        vm = _Map(v, f"{path}[{i}]")
-        vname = _name(vm.get("name", required=True), f"{path}[{i}].name")
+        vm = YamlMap(v, f"{path}[{i}]")
+        vname = safe_name(vm.get("name", required=True), f"{path}[{i}].name")
         if vname in names:
             raise UserError(f"{path}[{i}].name: {vname!r} appears twice")
         names.add(vname)
@@ -232,7 +232,7 @@ class Scenario:
     from their declarations, :func:`docs_table`)."""
 
     name: str = P("output folder name (`logs/<name>/`); letters, digits, `_ - .`", "custom",
-                  type_doc="string", parse=_name)
+                  type_doc="string", parse=safe_name)
     description: str = P("free text", "string", "")
     plant: PlantSection = P("the robot and its physics", "section", section=PlantSection)
     initial_state: str | list[float] = P(
@@ -296,7 +296,7 @@ class Scenario:
         return self.sensor.seed
 
 
-class _Map:
+class YamlMap:
     """A YAML mapping being read: every key must be taken once, the rest are unknown."""
 
     def __init__(self, data: Any, path: str):
@@ -332,11 +332,11 @@ class _Map:
                             f"{short(v)}")
         return v
 
-    def sub(self, key: str, default: Any = ...) -> "_Map | None":
+    def sub(self, key: str, default: Any = ...) -> "YamlMap | None":
         v = self.get(key, default)
         if v is None:
             return None
-        return _Map(v, self._p(key))
+        return YamlMap(v, self._p(key))
 
     def done(self) -> None:
         extra = [k for k in self.d if k not in self.seen]

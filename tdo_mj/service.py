@@ -8,96 +8,12 @@ and prints; a script or notebook calls them the same way::
     sc, lins = service.analyze("scenarios/flexarm-ioltdc-paper.yaml")
 """
 
-import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from tdo_mj import interrupt, metrics, provenance, runner, scenario
+from tdo_mj import interrupt, scenario
 from tdo_mj.errors import UserError
-from tdo_mj.schema import short
-
-
-def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
-                complete: bool = True) -> dict:
-    """out: the metrics.json document of a run (the variants that ran); ``versions`` is
-    the machine's :func:`tdo_mj.provenance.fingerprint` (the versions of tdo_mj, MuJoCo,
-    numpy, scipy and Python, the CPU, the BLAS kernel)."""
-    target = sc.reference.target
-    ms = {name: {"status": tr.status, **metrics.metrics(tr, sc.kind, target)}
-          for name, tr in traces.items()}
-    oracle = next((v.name for v in sc.variants if v.observer.kind == "oracle"), None)
-    return {"scenario": sc.name, "seed": sc.seed, "file": str(path), "complete": complete,
-            "hardware": sc.hardware, "versions": dict(provenance.fingerprint()),
-            "variants": metrics.with_baseline(ms, oracle)}
-
-
-def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
-                 rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
-                 decimate: int = 1, base: str | Path | None = None, large: bool = False,
-                 hardware: str | None = None, start: str | None = None
-                 ) -> tuple[scenario.Scenario, dict, dict]:
-    """in: scenario path, output folder (None: write nothing), which recordings, the folder
-    its relative paths and plug-ins are looked up in (default: the file's own), a hardware
-    profile and a named start to run it on and from (:func:`tdo_mj.scenario.edited`).
-    out: (scenario, traces, metrics document). Validates everything before running or
-    writing. SIGINT/SIGTERM stop the run between two ticks (:mod:`tdo_mj.interrupt`): the
-    folder still gets every tick run so far (marked interrupted) before KeyboardInterrupt
-    propagates. Any other failure (a plug-in's error) removes the partial folder, so the
-    previous run's folder is left as it was. A run beyond :func:`tdo_mj.runner.budget`'s
-    limits is refused; one that is merely large needs ``large=True``. Validation runs
-    before the graceful-stop mode (a Ctrl-C there stops at once)."""
-    sc = scenario.load(path, base, hardware, start)
-    runner.check_budget(sc, large)
-    if out is not None:
-        writable(out)
-    with interrupt.deferred():
-        return _run_recorded(sc, path, out, progress, rrd, mcap, pose_rate, decimate)
-
-
-def _run_recorded(sc, path, out, progress, rrd, mcap, pose_rate, decimate) -> tuple:
-    if out is None:
-        traces = runner.run(sc, progress=progress)
-        return sc, traces, metrics_doc(sc, path, traces)
-    from tdo_mj.record.session import Recorder
-
-    rec = Recorder(sc, out, rrd=rrd, mcap=mcap, pose_rate=pose_rate, decimate=decimate)
-    try:
-        runner.run(sc, progress=progress, sink=rec)
-    except KeyboardInterrupt:  # a stop: the ticks run so far, whole and marked
-        rec.finish(metrics_doc(sc, path, rec.traces, complete=False))
-        raise
-    except OSError as e:  # a write failed (a full disk): one line, the old output stays
-        rec.abort()
-        raise UserError(f"{e.filename or out}: cannot write ({e.strerror or e})") from None
-    except BaseException:  # a failure: the previous good output stays
-        rec.abort()
-        raise
-    doc = metrics_doc(sc, path, rec.traces)
-    rec.finish(doc)
-    return sc, rec.traces, {**doc, "replaced": rec.replaced}  # how many files it replaced
-
-
-def writable(out: str | Path, what: str = "--out") -> Path:
-    """in: an output folder.  out: it, created if need be; UserError (one line) when it is
-    a file or cannot be written (read-only, a name too long, …) — before anything runs."""
-    p = Path(out)
-    if p.exists() and not p.is_dir():
-        raise UserError(f"{what} {short(str(p), 80)}: is a file, not a folder")
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=p, prefix=".tdo_mj-probe-"):
-            pass
-    except OSError as e:
-        raise UserError(f"{what} {short(str(p), 80)}: cannot write there "
-                        f"({e.strerror or e})") from None
-    from tdo_mj.record.session import MIN_FREE_BYTES
-
-    free = shutil.disk_usage(p).free
-    if free < MIN_FREE_BYTES:
-        raise UserError(f"{what} {short(str(p), 80)}: {free // 1024} kB free, a run needs "
-                        f"{MIN_FREE_BYTES // 2**20} MB to write its files")
-    return p
+from tdo_mj.outputs import metrics_doc, run_scenario, writable  # the face re-exports them
 
 
 def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
@@ -250,3 +166,7 @@ def golden(paths: list[str | Path], out: str | Path, decimate: int, tolerance: b
             else:  # a stale one would describe other traces
                 (Path(out) / sc.name / G.TOLERANCE_FILE).unlink(missing_ok=True)
             yield sc, doc, tol
+
+
+__all__ = ["analyze", "analyze_each", "analyze_rates", "compare", "golden", "metrics_doc",
+           "report", "run_scenario", "run_sweep", "tune", "tune_many", "writable"]

@@ -90,3 +90,9 @@ def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, 
 class _Folder:
     def __init__(self, path: str):
         weakref.finalize(self, shutil.rmtree, path, True)
+
+
+def row_bytes(robot) -> int:
+    """out: one tick of one lane's trace: x, the q-signals (y true and measured, d and its
+    truth, u), ẑ and its truth, and the lane's reference row."""
+    return 8 * (robot.n_state + 5 * robot.q + 2 * robot.nz + robot.q * (robot.order + 1))

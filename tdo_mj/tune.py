@@ -610,7 +610,7 @@ def tuned_name(name: str, out: Path) -> str:
     scenario's name: the file's stem (its runs go to their own ``logs/<stem>/``), or
     ``<name>-tuned`` when the stem is not a scenario name or is the tuned one's own."""
     stem = out.stem
-    ok = scenario._NAME.fullmatch(stem) and len(stem) <= 100 and stem != name
+    ok = scenario.SAFE_NAME.fullmatch(stem) and len(stem) <= 100 and stem != name
     return stem if ok else f"{name[:94]}-tuned"
 
 

@@ -4,6 +4,7 @@ reader that goes away (issue 13, Deliver 4)."""
 import os
 import sys
 
+import pytest
 from conftest import run_cli
 
 from tdo_mj import __version__, cli
@@ -78,6 +79,7 @@ def test_golden_does_not_write_into_the_regression_set_unless_asked():
     assert "tests/golden" not in args.out
 
 
+@pytest.mark.slow
 def test_progress_shows_on_a_terminal_and_not_in_a_pipe(tmp_path):
     """Issue 13, Deliver 1: a bar with an ETA (tqdm) on a terminal; nothing in a pipe."""
     import pty

@@ -228,6 +228,7 @@ def test_the_folder_is_replaced_whole_and_a_failure_keeps_the_old_one(tiny_doc, 
 
 # --- the command ------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_compare_runs_end_to_end(tmp_path):
     out = tmp_path / "cmp"
     proc = run_cli("compare", "--quick", "--duration-scale", str(SCALE), "--robots", "scara",

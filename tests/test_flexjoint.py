@@ -308,6 +308,7 @@ def test_check_model_passes_on_the_single_flexible_joint():
     assert "rank 4 (need 4)" in proc.stdout and "dynamics match" in proc.stdout
 
 
+@pytest.mark.slow
 def test_its_scenario_runs_every_built_in_observer_kind():
     from tdo_mj import registry, runner, scenario
 

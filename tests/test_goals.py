@@ -6,6 +6,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 
 from tdo_mj import goals, metrics, service
 from tests.conftest import ROOT, assert_one_line_error, run_cli
@@ -35,6 +36,7 @@ def test_the_front_is_the_non_dominated_set_of_what_ran():
     np.testing.assert_allclose(10 ** evs[0].theta[:2], [15.0, 15.0], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_verified_design_works_when_its_file_is_run(tmp_path):
     out = tmp_path / "scara-goals.yaml"
     proc = run_cli("tune", str(SCARA), "--variant", "tdo-ia", "--goals", "--hardware",

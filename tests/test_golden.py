@@ -46,6 +46,7 @@ def test_every_shipped_scenario_has_a_golden_trace_and_tolerance():
         assert set(doc["variants"]) == {v.name for v in scenario.load(p).variants}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_shipped_scenario_matches_its_golden_trace(path):
     verdict = _check(path.stem, runner.run(scenario.load(path)))
@@ -134,6 +135,7 @@ def other_kernel() -> tuple[str, dict]:
     pytest.skip(f"no other OpenBLAS kernel runs here (this one: {here})")
 
 
+@pytest.mark.slow
 def test_tolerance_mode_passes_under_another_blas_kernel():
     core, fp = other_kernel()
     assert fp["env OPENBLAS_CORETYPE"] == core  # the variable took effect
@@ -156,6 +158,7 @@ def test_tolerance_mode_passes_under_another_blas_kernel():
         assert ok, text
 
 
+@pytest.mark.slow
 def test_golden_writes_a_tolerance_its_own_run_passes_and_no_tolerance_removes_it(tmp_path):
     from tdo_mj import service
 

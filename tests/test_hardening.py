@@ -201,6 +201,7 @@ def test_a_disk_too_small_for_a_run_is_refused_before_it_starts(small_disk, tmp_
     assert list(out.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_disk_filling_during_a_run_stops_it_and_keeps_the_previous_output(small_disk,
                                                                             tmp_path):
     """Defect 1: a write failure must end the run promptly, in one line naming the file and

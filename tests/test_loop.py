@@ -53,6 +53,7 @@ def test_noise_is_seeded():
 
 # --- Show 1: determinism ---------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_same_scenario_and_seed_bit_identical(path, tmp_path):
     sc = scenario.load(path)  # noise on: a hardware profile has its own, else 1e-4 rad

@@ -118,6 +118,7 @@ def quick(tmp_path_factory):
     return M.measure(M.config(quick=True, tuned_dir=d))
 
 
+@pytest.mark.slow
 def test_the_quick_measurement_is_complete_and_json(quick):
     stem = "flexarm-ioltdc-paper"
     assert json.loads(json.dumps(quick, allow_nan=False)) == quick

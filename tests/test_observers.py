@@ -279,7 +279,7 @@ def test_alpha_out_of_range_is_refused():
 # --- Show 6 and the command -----------------------------------------------------------------
 
 def test_design_gains_command_prints_and_json():
-    poles = [D._fmt(p) for p in D.error_poles(G.K1_PAPER, 0.8, L)]
+    poles = [D.format_pole(p) for p in D.error_poles(G.K1_PAPER, 0.8, L)]
     proc = run_cli("design-gains", "--poles", *poles, "--L", "0.001")
     assert proc.returncode == 0, proc.stderr
     assert "alpha = 0.8" in proc.stdout and "steady-state factor" in proc.stdout

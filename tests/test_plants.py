@@ -40,6 +40,7 @@ def test_identification_sees_a_changed_model(tmp_path):
     assert own.k1 == 31000 and own.h4 == pytest.approx(60 + 1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
 def test_open_loop_trajectory_matches_analytic_plant(path):
     plant = MujocoPlant(path)
@@ -149,6 +150,7 @@ def test_named_accessors_follow_the_paper_state_order(flexarm_plant):
     np.testing.assert_array_equal(flexarm_plant.motor_rates(), [0.6, 0.8])
 
 
+@pytest.mark.slow
 def test_check_model_passes_on_shipped_models():
     for path in MODELS:
         proc = run_cli("check-model", str(path), "--states", "100")

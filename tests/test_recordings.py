@@ -181,6 +181,7 @@ def test_rrd_opens_with_rrd_reader_including_its_blueprint(arm_run):
 
 # --- Show 3: tdo-mj diff --------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_diff_exit_codes(arm_run, tmp_path):
     sc, _traces, d = arm_run
     f = d / "tdo-ia.mcap"
@@ -247,6 +248,7 @@ def test_recording_flags(tmp_path):
 
 # --- Show 4: an interrupted run leaves whole, readable files --------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupted_run_leaves_readable_files(sig, tmp_path):
     out = tmp_path / "o"

@@ -53,6 +53,7 @@ def quick_report(tmp_path_factory):
     return out, document.build(out, duration_scale=0.1, grid=(0.5, 1.0, 2.0), tuned=tuned)
 
 
+@pytest.mark.slow
 def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     out, res = quick_report
     for f in FIGURES:
@@ -197,6 +198,7 @@ def test_where_the_tdo_stands_is_computed_from_the_comparison():
     assert "| `numdiff` | — | -1.00 | -0.25 | 1/1 |" in c
 
 
+@pytest.mark.slow
 def test_analyze_rates_recomputes_the_loop_at_each_rate():
     """`analyze --rates`: at the scenario's own rate it is plain analyze's worst radius; at
     another rate the loop is linearised anew (a different radius), and ln ρ / L is given."""

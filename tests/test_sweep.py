@@ -7,7 +7,7 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli
 
-from tdo_mj import runner, service
+from tdo_mj import runner, service, trace
 from tdo_mj.sweep import spec
 from tdo_mj.sweep.batch import BatchLoop
 
@@ -48,6 +48,7 @@ def _sweep(tmp_path, base="scara-tdc-paper", **kw) -> str:
     # measured bit-identical (0) under both Haswell and Sandybridge; 1e-11 (was 1e-7)
     ("flexjoint-iolc", {}, 1e-11),
 ])
+@pytest.mark.slow
 def test_batched_equals_single_runs(base, over, rtol, tmp_path):
     axes = [{"path": "controller.model_scale", "values": [0.9, 1.0, 1.1]},
             {"path": "sensor.noise_std", "values": [0.0, 1.0e-5]},
@@ -83,6 +84,7 @@ def test_batched_equals_single_runs(base, over, rtol, tmp_path):
 
 # --- Show 2: Ray gives the same table as the local executor ---------------------------------
 
+@pytest.mark.slow
 def test_ray_executor_gives_the_local_table(tmp_path):
     pytest.importorskip("ray")
     import pyarrow.parquet as pq
@@ -169,6 +171,7 @@ def test_sweep_section_in_a_scenario_and_cli_outputs(tmp_path):
     assert recorded, "the best member's recordings"
 
 
+@pytest.mark.slow
 def test_sigint_keeps_finished_rows_and_the_rerun_resumes(tmp_path):
     import signal
     import subprocess
@@ -201,7 +204,7 @@ def test_long_members_make_smaller_batches(tmp_path, monkeypatch):
 
     sw = spec.load(_sweep(tmp_path, variants=["oracle"]))
     assert [len(s) for s in execute.shards(sw)] == [4]
-    row = execute.row_bytes(sw.members[0].sc.robot)
+    row = trace.row_bytes(sw.members[0].sc.robot)
     monkeypatch.setattr(execute, "BATCH_BYTES", 3 * 401 * row)  # 0.4 s: 401 ticks
     assert [len(s) for s in execute.shards(sw)] == [3, 1]
 

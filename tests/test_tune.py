@@ -27,6 +27,7 @@ def tuned_tdo(tmp_path_factory):
     return res, out
 
 
+@pytest.mark.slow
 def test_tune_lowers_the_worst_radius(tuned_tdo):
     res, _ = tuned_tdo
     base, best = res["baseline"], res["best"][0]
@@ -204,6 +205,7 @@ def test_candidates_apply_each_axis(tmp_path):
 ARM = ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml"
 
 
+@pytest.mark.slow
 def test_arm_at_its_start_tuned_below_one(tmp_path):
     """The paper's arm under IOLTDC at its start point (x2 = π/2, where link 1's spring mode
     is fastest), nominal model: the printed gains' loop has radius 1.0054; tune finds the

@@ -69,6 +69,7 @@ def test_model_error_files_are_their_twins_regenerated(case):
     assert d["controller"]["model_scale"] == own["controller"]["model_scale"] == 0.7
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", TUNED, ids=lambda p: p.stem)
 def test_stated_radii_are_the_loops_own(path):
     sc, lins = service.analyze(path)
@@ -84,6 +85,7 @@ def test_stated_radii_are_the_loops_own(path):
 
 @pytest.mark.parametrize("path", [p for p in TUNED if "error30" not in p.stem],
                          ids=lambda p: p.stem)
+@pytest.mark.slow
 def test_every_stated_radius_is_rescored(path):
     """Every radius the comments state — each pose along the path, both model scales — is
     what tune's own scoring gives the file's entries now (the error30 files repeat their

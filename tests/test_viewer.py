@@ -78,6 +78,7 @@ def _record(tmp_path, name: str):
     return next((d / "out").glob("*/*.rrd"))
 
 
+@pytest.mark.slow
 def test_web_viewer_shows_the_stored_views_with_ranges_from_true_and_desired(tmp_path,
                                                                                monkeypatch):
     _need_browser()
@@ -103,6 +104,7 @@ def test_web_viewer_shows_the_stored_views_with_ranges_from_true_and_desired(tmp
     assert rows > 150 and rows > 4 * rows_auto, (rows, rows_auto)
 
 
+@pytest.mark.slow
 def test_view_web_serves_the_file_prints_the_url_and_stops_cleanly(tmp_path):
     """`tdo-mj view --web` (no browser needed): the printed URL's page answers, the file URL
     in it gives the recording's bytes with the CORS header the page needs (its origin), and

@@ -35,7 +35,6 @@ def json_doc(cfg, plants: dict, table: dict, tuned: dict, openloop: dict, closed
     trajectories' references, seeds), every estimator's entry (tuned value applied) or why
     it was skipped, the tuning searches, open-loop, closed-loop and cost results."""
     from tdo_mj.compare import PROTOCOL
-    from tdo_mj.compare.protocol import as_json
 
     robots = {}
     for r, P in plants.items():
@@ -57,7 +56,7 @@ def json_doc(cfg, plants: dict, table: dict, tuned: dict, openloop: dict, closed
                                 "entry": res.entry, "skipped": res.skipped or None}
                            for lb, res in table[r].items()}}
     return clean({
-        "protocol": PROTOCOL, "config": as_json(cfg), "robots": robots, "tuning": tuned,
+        "protocol": PROTOCOL, "config": cfg.as_json(), "robots": robots, "tuning": tuned,
         "open_loop": openloop, "closed_loop": closed, "cost": cost,
         "notes": sorted(set(notes)), "runtime_s": runtime_s,
         "versions": dict(provenance.fingerprint())})

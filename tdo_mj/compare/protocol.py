@@ -47,6 +47,10 @@ class Config:
         """out: the start of a run the errors leave out (the observers' start), s."""
         return min(0.2, duration / 5)
 
+    def as_json(self) -> dict:
+        """out: the sizes as JSON, with the sensor points."""
+        return {**asdict(self), "points": [p.as_json() for p in self.points()]}
+
     def points(self) -> list[acc.Point]:
         """out: the shipped sensor, then the grid (resolution-major)."""
         return [acc.Point()] + [acc.Point(c, s) for c in self.resolutions for s in self.noises]
@@ -234,11 +238,6 @@ def cost_all(plants: dict, table: dict, cfg: Config, say) -> dict:
     finally:
         bar.close()
     return out
-
-
-def as_json(cfg: Config) -> dict:
-    """out: the Config as JSON."""
-    return {**asdict(cfg), "points": [p.as_json() for p in cfg.points()]}
 
 
 __all__ = ["PROTOCOL", "QUICK", "Config", "bases", "build", "config", "run"]

@@ -117,12 +117,13 @@ def design(poles: list[complex], L: float) -> list[Design]:
     _check_poles(poles, L)
     out, roots, constraint, A = _solve(poles, L)
     if not out:
-        rs = ", ".join(_fmt(r) for r in roots)
+        rs = ", ".join(format_pole(r) for r in roots)
         extra = ""
         if len(poles) == 3:
             extra = (f"; for n = 2 a real c needs A1² ≥ 4·A2, here A1² = {A[0] ** 2:.6g} < "
                      f"4·A2 = {4 * A[1]:.6g}" if A[0] ** 2 < 4 * A[1] else "")
-        raise UserError(f"poles {' '.join(_fmt(p) for p in poles)}: no admissible solution — "
+        shown = " ".join(format_pole(p) for p in poles)
+        raise UserError(f"poles {shown}: no admissible solution — "
                         f"the constraint {constraint} has no real root c > 0 (roots: {rs})"
                         f"{extra}{_suggestion(poles, L)}")
     return out
@@ -169,7 +170,7 @@ def _suggestion(poles: list[complex], L: float) -> str:
         trial = list(poles)
         trial[i] = poles[i] * f
         if _solve(trial, L)[0]:
-            return (f"; admissible, e.g.: {' '.join(_fmt(p) for p in trial)} (the fastest "
+            return (f"; admissible, e.g.: {' '.join(format_pole(p) for p in trial)} (the fastest "
                     f"pole × {f:.3g})")
     return ""
 
@@ -188,16 +189,16 @@ def _check_poles(poles: list[complex], L: float) -> None:
         if not np.isfinite(p):
             raise UserError(f"--poles: {p} is not finite")
         if abs(p) > POLE_LIMIT:
-            raise UserError(f"--poles: {_fmt(p)}: |p| must be ≤ {POLE_LIMIT:g} rad/s")
+            raise UserError(f"--poles: {format_pole(p)}: |p| must be ≤ {POLE_LIMIT:g} rad/s")
         if p.real >= 0:
-            raise UserError(f"--poles: {_fmt(p)} is not in the open left half-plane")
+            raise UserError(f"--poles: {format_pole(p)} is not in the open left half-plane")
     rest = [p for p in poles if p.imag != 0]
     while rest:
         p = rest.pop()
         match = [q for q in rest if abs(q - p.conjugate()) <= 1e-9 * abs(p)]
         if not match:
-            raise UserError(f"--poles: complex pole {_fmt(p)} needs its conjugate "
-                            f"{_fmt(p.conjugate())}")
+            raise UserError(f"--poles: complex pole {format_pole(p)} needs its conjugate "
+                            f"{format_pole(p.conjugate())}")
         rest.remove(match[0])
 
 
@@ -205,7 +206,7 @@ def _sorted(p: np.ndarray) -> np.ndarray:
     return np.array(sorted(np.asarray(p, complex), key=lambda z: (round(z.real, 6), z.imag)))
 
 
-def _fmt(p: complex) -> str:
+def format_pole(p: complex) -> str:
     p = complex(p)
     return f"{p.real:.6g}" if p.imag == 0 else f"{p.real:.6g}{p.imag:+.6g}j"
 

@@ -70,7 +70,7 @@ def decimated(tr: Trace, decimate: int) -> dict[str, np.ndarray]:
     return out
 
 
-def _gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """out: |a − b| row by row, 0 where both are NaN (or equal infinities), inf where only
     one is finite; rows beyond the shorter side are inf."""
     n = min(len(a), len(b))
@@ -93,7 +93,7 @@ def envelope(golden: dict[str, np.ndarray], reruns: list[dict[str, np.ndarray]]
             continue
         e = np.zeros_like(golden[g])
         for r in reruns:
-            e = np.maximum(e, _gap(golden[g], r[g]))
+            e = np.maximum(e, gap(golden[g], r[g]))
         out[g] = np.maximum.accumulate(e, axis=0) if len(e) else e
     return out
 
@@ -498,8 +498,8 @@ def within(actual: Trace, expected: Trace, tol: dict, doc: dict) -> list[Differe
         if A is None or E is None or not len(k):
             continue
         A, E = A[ia].reshape(len(k), -1), E[ie].reshape(len(k), -1)
-        gap = _gap(A, E)
-        bad = gap > bound(tol, doc, g, kind, k, E)
+        diff = gap(A, E)
+        bad = diff > bound(tol, doc, g, kind, k, E)
         for c in np.nonzero(bad.any(axis=0))[0]:
             r = np.nonzero(bad[:, c])[0]
             out.append(Difference(v, f"{g}[{columns(kind)[g][c]}] (tolerance)",

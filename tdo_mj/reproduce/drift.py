@@ -197,7 +197,7 @@ def drift(a: Trace, b: Trace) -> dict:
         if A is None or B is None:
             continue
         A, B = A[:n].reshape(n, -1), B[:n].reshape(n, -1)
-        gap = G._gap(A, B)
+        gap = G.gap(A, B)
         same &= not gap.any()
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(gap == 0, 0.0, gap / (G.running_scale(B) + G.ATOL))
@@ -212,7 +212,7 @@ def drift(a: Trace, b: Trace) -> dict:
 def _first_flip(a: Trace, b: Trace, n: int, L: float) -> float | None:
     """out: the first time the measured outputs differ by more than round-off (a resolver
     count flipped, or the noise path moved), None if never on the ticks both have."""
-    d = G._gap(a.y_meas[:n].reshape(n, -1), b.y_meas[:n].reshape(n, -1))
+    d = G.gap(a.y_meas[:n].reshape(n, -1), b.y_meas[:n].reshape(n, -1))
     i = np.nonzero((d > 1e-9).any(axis=1))[0]
     return round(float(i[0] * L), 9) if len(i) else None
 
@@ -238,7 +238,7 @@ def against_tolerance(a: Trace, golden_tr: Trace, tol: dict, doc: dict) -> dict:
         if A is None or E is None or not len(k):
             continue
         A, E = A[k].reshape(len(k), -1), E[sel].reshape(len(k), -1)
-        gap = G._gap(A, E)
+        gap = G.gap(A, E)
         kind = golden_tr.meta["kind"]
         mult = max(mult, float((gap / G.bound(tol, unit, g, kind, k, E)).max(initial=0)))
         ratio = max(ratio, float((gap / G.bound(tol, doc, g, kind, k, E)).max(initial=0)))

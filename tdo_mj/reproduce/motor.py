@@ -13,7 +13,7 @@ import re
 import sys
 from pathlib import Path
 
-from tdo_mj import atomic, provenance, runner, scenario, service
+from tdo_mj import atomic, outputs, provenance, runner, scenario
 from tdo_mj.paths import ROOT, SCENARIOS
 
 OUT = ROOT / "docs" / "reproduction"
@@ -39,7 +39,7 @@ def run_case(path: Path, start: str | None, duration_scale: float = 1.0) -> dict
     d = scenario.edited(d, "motor", start)
     d["duration"] = float(d["duration"]) * duration_scale
     sc = scenario.parse(d, base=path.parent, path=path)
-    doc = service.metrics_doc(sc, path, runner.run(sc))
+    doc = outputs.metrics_doc(sc, path, runner.run(sc))
     own = sc.initial_state if isinstance(sc.initial_state, str) else "given"
     return {"file": path.name, "start": start or own, "name": sc.name,
             "variants": [row(n, m) for n, m in doc["variants"].items()]}

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from tdo_mj import analysis, runner, scenario, service
+from tdo_mj import analysis, outputs, runner, scenario
 from tdo_mj.paths import SCENARIOS, shown
 
 
@@ -179,7 +179,7 @@ def _run_one(case: Case, path: Path, backend: str, init: str | None, scale: floa
     scenario :func:`load_variant` makes of these arguments."""
     sc = load_variant(case, backend, init, scale, path=path, variants=variants, perturb=perturb)
     traces = runner.run(sc)
-    return (traces, service.metrics_doc(sc, sc.path, traces)["variants"],
+    return (traces, outputs.metrics_doc(sc, sc.path, traces)["variants"],
             analysis.analyze(sc) if lin else None)
 
 

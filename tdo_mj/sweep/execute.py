@@ -10,17 +10,12 @@ from dataclasses import dataclass
 from tdo_mj import interrupt, metrics
 from tdo_mj.scenario import Scenario
 from tdo_mj.sweep.batch import BatchLoop, group_key
+from tdo_mj.sweep.columns import TORQUE_COLUMNS
 from tdo_mj.sweep.spec import Sweep
-from tdo_mj.trace import Trace
+from tdo_mj.trace import Trace, row_bytes
 
 SHARD = 64  # lanes per batch, at most
 BATCH_BYTES = 512 * 2**20  # and no more lanes than keep a batch's traces within this
-
-
-def row_bytes(robot) -> int:
-    """out: one tick of one lane's trace: x, the q-signals (y true and measured, d and its
-    truth, u), ẑ and its truth, and the lane's reference row."""
-    return 8 * (robot.n_state + 5 * robot.q + 2 * robot.nz + robot.q * (robot.order + 1))
 
 
 @dataclass(frozen=True)
@@ -80,32 +75,6 @@ def row(sw: Sweep, ln: Lane, sc: Scenario, tr: Trace) -> dict:
     r["tracking_rms"] = _mean([m["tracking"][o]["rms"] for o in m["tracking"]])
     r["works"], r["problems"] = m["works"]["works"], m["works"]["problems"]
     return r
-
-
-TORQUE_COLUMNS = ("settled", "rms", "chatter", "saturated_settled")  # of metrics.torque
-
-
-def unit(metric: str) -> str:
-    """out: a row column's unit (for tables and heat maps): rad, N m, s, or a share."""
-    head = metric.split(".", 1)[0]
-    if metric.startswith("torque.saturated"):
-        return "share of ticks"
-    return {"tracking_rms": "rad", "tracking": "rad", "u_peak": "N m", "torque": "N m",
-            "diverged_at": "s"}.get(head, "") if not metric.endswith("overshoot_pct") else "%"
-
-
-def metric_names(sc: Scenario) -> list[str]:
-    """out: every numeric column of a lane's row (:func:`row`) for this scenario's robot —
-    what a sweep's ``metric`` and heat maps may name."""
-    r = sc.robot
-    out = ["tracking_rms", "diverged_at"]
-    keys = ("rms",) + (("overshoot_pct", "settling_time_s", "rise_time_s")
-                       if sc.reference.kind == "step" else ())
-    out += [f"tracking.{o}.{k}" for o in r.outputs for k in keys]
-    out += [f"estimation_rms.{z}" for z in r.z_names]
-    out += [f"estimation_rms.{o}_d{r.order}" for o in r.outputs]
-    out += [f"torque.{k}.{i + 1}" for k in TORQUE_COLUMNS for i in range(r.q)]
-    return out + [f"u_peak.{i + 1}" for i in range(r.q)]
 
 
 def _mean(vals):

@@ -17,7 +17,8 @@ import numpy as np
 from tdo_mj import atomic, provenance
 from tdo_mj.errors import UserError
 from tdo_mj.leftovers import alive
-from tdo_mj.sweep.execute import Lane, unit
+from tdo_mj.sweep.columns import unit
+from tdo_mj.sweep.execute import Lane
 
 
 class Rows:

@@ -10,6 +10,7 @@ from pathlib import Path
 import yaml
 
 from tdo_mj import interrupt
+from tdo_mj.outputs import run_scenario, writable
 from tdo_mj.sweep import execute, output, spec
 
 
@@ -21,8 +22,6 @@ def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local
     writes ``DIR/<name>/`` (rows.jsonl, sweep.parquet, summary.json, heat maps, recordings
     of the members the file names). Resumes from rows.jsonl unless ``fresh``. SIGINT/SIGTERM
     stop it between batches (:mod:`tdo_mj.interrupt`), the finished rows kept."""
-    from tdo_mj.service import writable
-
     sw = spec.load(path, duration_scale, large)  # validation: a Ctrl-C stops it at once
     folder = writable(Path(out) / sw.name, "--out")
     with interrupt.deferred(), output.locked(folder):
@@ -115,8 +114,6 @@ def pick(sw: spec.Sweep, rows: list[dict], which: str | int, variant: str) -> in
 
 
 def _record(sw, rows, folder: Path, variants) -> list[Path]:
-    from tdo_mj.service import run_scenario
-
     out = []
     chosen = dict.fromkeys(i for i in (pick(sw, rows, w, variants[0]) for w in sw.record)
                            if i is not None)

@@ -31,6 +31,7 @@ from tdo_mj import registry, scenario
 from tdo_mj.errors import UserError
 from tdo_mj.paths import resolve
 from tdo_mj.schema import short
+from tdo_mj.sweep.columns import metric_names
 
 DISTS = ("uniform", "loguniform", "normal", "integers")
 
@@ -222,7 +223,7 @@ _KINDS: dict[str, str] = {}
 
 def _axis(a: Any, i: int) -> Axis:
     w = f"sweep.axes[{i}]"
-    m = scenario._Map(a, w)
+    m = scenario.YamlMap(a, w)
     path = m.get("path", required=True)
     if not isinstance(path, str) or not path:
         raise UserError(f"{w}.path: expected a dotted path, got {path!r}")
@@ -323,8 +324,6 @@ def _check_size(sw: "Sweep", base: scenario.Scenario, large: bool) -> None:
 def _check_metrics(sw: "Sweep", base: scenario.Scenario) -> None:
     """The sweep's metric and its heat maps' name columns the rows will have."""
     from tdo_mj.schema import unknown_key
-    from tdo_mj.sweep.execute import metric_names
-
     names = metric_names(base)
     wanted = [("metric", sw.metric)] + [(f"heatmaps[{i}].metric", h.get("metric"))
                                         for i, h in enumerate(sw.heatmaps)
@@ -399,8 +398,8 @@ def load(path: str | Path, duration_scale: float = 1.0, large: bool = False) -> 
     naming the axis."""
     p = Path(path)
     text, doc, sw, base_path, base_data, base_text = _documents(p)
-    m = scenario._Map(sw, "sweep" if "sweep" in doc else "")
-    name = scenario._name(m.get("name", required=True), "name")
+    m = scenario.YamlMap(sw, "sweep" if "sweep" in doc else "")
+    name = scenario.safe_name(m.get("name", required=True), "name")
     m.get("base", None)
     over = m.get("overrides", {}) or {}
     if not isinstance(over, dict):
