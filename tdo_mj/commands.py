@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tdo_mj import text
 from tdo_mj.errors import UserError
 
 if TYPE_CHECKING:
@@ -663,14 +664,14 @@ def print_table(sc: "Scenario", doc: dict) -> None:
         row = f"{name:<14}{verdict_word(m):<30}"
         for o in outs:
             t = m["tracking"][o]
-            row += f"{_g(t['rms']):>11}{_g(t.get('overshoot_pct')):>9}"
+            row += f"{_cell(t['rms']):>11}{_cell(t.get('overshoot_pct')):>9}"
         for z in zn:
-            row += f"{_g(m['estimation_rms'][z]):>10}"
+            row += f"{_cell(m['estimation_rms'][z]):>10}"
         tq = m["torque"]
-        row += f"{'/'.join(_g(u).strip() for u in tq['settled'] or [None]):>20}"
+        row += f"{'/'.join(_cell(u).strip() for u in tq['settled'] or [None]):>20}"
         row += f"{100 * max(tq['saturated_settled'], default=0):>7.3g}"
         ch = [c for c in m["works"]["chatter_share"] if c is not None]
-        row += f"{_g(100 * max(ch) if ch and not m['diverged'] else None):>9}"
+        row += f"{_cell(100 * max(ch) if ch and not m['diverged'] else None):>9}"
         print(row)
     for name, m in doc["variants"].items():  # why each stopped variant stopped
         if m.get("reason"):
@@ -696,8 +697,9 @@ def verdict_word(m: dict) -> str:
     return "+".join(short_.get(p, p) for p in w["problems"])
 
 
-def _g(v) -> str:
-    return "-" if v is None else f" {v:.3g}"
+def _cell(v: float | None) -> str:
+    """out: a console table's number (3 significant digits, "-" for none)."""
+    return text.num(v, missing="-")
 
 
 def print_compare(doc: dict) -> None:
@@ -712,7 +714,7 @@ def print_compare(doc: dict) -> None:
         print(f"{'estimator':<20}{'tuned value':>14}{'open-loop score':>17}"
               f"{'loop works':>16}")
         for x in rows:
-            print(f"{x['label']:<20}{_g(x['value']):>14}{_g(x['score']):>17}"
+            print(f"{x['label']:<20}{_cell(x['value']):>14}{_cell(x['score']):>17}"
                   f"{document.of_cases(x['works'], x['cases']):>16}")
         for lb, e in doc["robots"][r]["estimators"].items():
             if e["entry"] is None:

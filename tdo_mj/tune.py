@@ -30,6 +30,7 @@ from tdo_mj.compare.estimators import tune_key, with_value
 from tdo_mj.errors import UserError
 from tdo_mj.jsonable import finite
 from tdo_mj.scenario import ControllerSection, ObserverSpec, Scenario, Variant
+from tdo_mj.text import num
 
 CTL_SCALE = "controller.pole_scale"
 CTL_RANGE = (0.5, 8.0)  # tracking-pole scales searched (docs/theory.md §13: ±30 % model
@@ -744,7 +745,7 @@ def print_table(res: dict, file=sys.stdout) -> None:
         for i, (c, sm, ok) in enumerate(zip(res["best"], res["sim"][1:], res["verified"],
                                             strict=True))]
     for label, c, sm in rows:
-        vals = "".join(f"{_g(c.values.get(k)):>22}" for k in keys)
+        vals = "".join(f"{num(c.values.get(k), '.4g', 'shipped'):>22}" for k in keys)
         p, m = c.where
         for j, (ms, x) in enumerate(zip(st.scales, sm, strict=True)):
             head = (f"{label:<10}{vals}{c.worst:>11.6f}  {p + ' m=' + f'{m:g}':<16}" if j == 0
@@ -759,10 +760,6 @@ def print_table(res: dict, file=sys.stdout) -> None:
           "within the shipped tracking RMS); ✗ not verified; u end: the largest |u| over "
           "the run's last quarter (sensor quantisation the radius does not see shows there)",
           file=file)
-
-
-def _g(v) -> str:
-    return "shipped" if v is None else f"{v:.4g}"
 
 
 def _gs(vs) -> str:

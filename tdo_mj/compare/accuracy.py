@@ -14,7 +14,7 @@ import numpy as np
 
 from tdo_mj.compare import estimators as est
 from tdo_mj.compare import openloop as ol
-from tdo_mj.compare.trajectories import Plant
+from tdo_mj.compare.trajectories import Trajectories
 from tdo_mj.errors import UserError
 from tdo_mj.trace import Trace
 
@@ -33,7 +33,7 @@ class Point:
             return "shipped sensor"
         return f"2^{round(np.log2(self.counts))}, σ {self.noise:g}"
 
-    def condition(self, P: Plant, seed: int) -> ol.Condition:
+    def condition(self, P: Trajectories, seed: int) -> ol.Condition:
         if self.counts is None:
             return ol.shipped(P.base, seed)
         return ol.grid(P.base.robot.q, self.counts, self.noise, seed)
@@ -42,7 +42,7 @@ class Point:
         return {"counts": self.counts, "noise": self.noise, "label": self.label}
 
 
-def lane_errors(P: Plant, kind: str, params: list[dict | None], tr: Trace,
+def lane_errors(P: Trajectories, kind: str, params: list[dict | None], tr: Trace,
                 conds: list[ol.Condition], skip: float, model=None, at_t: bool = False
                 ) -> tuple[np.ndarray, list[str]]:
     """in: one parameter dict per candidate (None: no observer), a trajectory, the sensor
@@ -99,7 +99,7 @@ def params_or_none(entry: dict, where) -> dict | None:
         return None
 
 
-def criterion(P: Plant, res: est.Resolved, seeds: tuple[int, ...], skip: float,
+def criterion(P: Trajectories, res: est.Resolved, seeds: tuple[int, ...], skip: float,
               notes: list[str]) -> Callable[[np.ndarray], np.ndarray]:
     """in: a robot's trajectories, a tuned estimator (its ``base`` entry), the calibration
     seeds.  out: f(values) -> scores: for each value of the tune key, the mean over the
@@ -121,7 +121,7 @@ def criterion(P: Plant, res: est.Resolved, seeds: tuple[int, ...], skip: float,
     return f
 
 
-def calibration_scores(P: Plant, kind: str, params: list[dict | None],
+def calibration_scores(P: Trajectories, kind: str, params: list[dict | None],
                        conds: list[ol.Condition], skip: float, notes: list[str]
                        ) -> np.ndarray:
     """out: (candidates,) the mean score over the calibration trajectories × ``conds``."""
@@ -136,7 +136,7 @@ def calibration_scores(P: Plant, kind: str, params: list[dict | None],
     return total / len(P.of("calibration"))
 
 
-def evaluate(P: Plant, kind: str, entry: dict, points: list[Point], seeds: tuple[int, ...],
+def evaluate(P: Trajectories, kind: str, entry: dict, points: list[Point], seeds: tuple[int, ...],
              skip: float, notes: list[str], model_error: float | None = None) -> dict:
     """in: an estimator's entry, the sensor grid, the evaluation seeds, the model scale of
     the paper's error cases (None: not judged with it).  out: per evaluation trajectory

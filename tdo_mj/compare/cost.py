@@ -14,14 +14,14 @@ import numpy as np
 
 from tdo_mj.compare import estimators as est
 from tdo_mj.compare import openloop as ol
-from tdo_mj.compare.trajectories import Plant
+from tdo_mj.compare.trajectories import Trajectories
 from tdo_mj.parts import observer_attr
 
 REPEATS = 5
 BUDGET_S = 0.1  # seconds of updates per repeat, at most
 
 
-def mj_step_us(P: Plant, steps: int) -> float:
+def mj_step_us(P: Trajectories, steps: int) -> float:
     """out: µs per ``mj_step`` of the robot's MJCF at the scenario's physics step."""
     m = mujoco.MjModel.from_xml_path(str(P.base.plant.model))
     m.opt.timestep = P.base.physics_dt
@@ -36,7 +36,7 @@ def mj_step_us(P: Plant, steps: int) -> float:
     return 1e6 * best / steps
 
 
-def update_us(P: Plant, kind: str, entry: dict, lanes: int, updates: int) -> float:
+def update_us(P: Trajectories, kind: str, entry: dict, lanes: int, updates: int) -> float:
     """out: µs per ``update`` of the estimator's observer built for ``lanes`` lanes (all of
     the whole batch: divide by ``lanes`` for the cost per lane). At most ``updates``
     updates per repeat, fewer for a slow one (about :data:`BUDGET_S` a repeat)."""
@@ -68,7 +68,7 @@ def update_us(P: Plant, kind: str, entry: dict, lanes: int, updates: int) -> flo
     return 1e6 * min(timed(n) for _ in range(REPEATS))
 
 
-def costs(P: Plant, entries: dict[str, tuple[str, dict]], batch: int, updates: int,
+def costs(P: Trajectories, entries: dict[str, tuple[str, dict]], batch: int, updates: int,
           on_item=None) -> dict:
     """in: {label: (kind, entry)}, the batch size, updates to time.  out: {"mj_step_us",
     "n_sub" (physics steps per control period), "batch", "estimators": {label: {"B1_us",

@@ -10,6 +10,7 @@ import numpy as np
 
 from tdo_mj import provenance
 from tdo_mj.paths import shown
+from tdo_mj.text import num, table
 
 DERIV = "y⁽{}⁾"
 
@@ -62,15 +63,6 @@ def json_doc(cfg, plants: dict, table: dict, tuned: dict, openloop: dict, closed
         "versions": dict(provenance.fingerprint())})
 
 
-def _g(v, fmt: str = ".3g") -> str:
-    return "—" if v is None else format(v, fmt)
-
-
-def _table(head: list[str], rows: list[list[str]]) -> list[str]:
-    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + \
-        ["| " + " | ".join(r) + " |" for r in rows]
-
-
 def summary(doc: dict) -> dict[str, list[dict]]:
     """out: per robot, per estimator that ran: its tuned value (None: not tuned), its
     open-loop score at the shipped sensor (mean over the evaluation trajectories), and how
@@ -114,10 +106,10 @@ def _summary(doc: dict) -> list[str]:
         for r in S:
             x = next((x for x in S[r] if x["label"] == lb), None)
             cells += (["—"] * 3 if x is None else
-                      [_g(x["value"], ".4g"), _g(x["score"], ".2f"),
+                      [num(x["value"], ".4g"), num(x["score"], ".2f"),
                        of_cases(x["works"], x["cases"])])
         rows.append(cells)
-    return L + _table(head, rows) + [""]
+    return L + table(head, rows) + [""]
 
 
 def given(doc: dict) -> dict[str, list[dict]]:
@@ -170,11 +162,11 @@ def _given(doc: dict) -> list[str]:
     head = ["estimator", "score, exact model", f"score, model × {scale:g}", "uses the model",
             "y⁽ⁿ⁾ RMS vs t − L", "vs t", "closer to"]
     for r, rows in G.items():
-        body = [[x["label"], _g(x["score"], ".2f"), _g(x["score_model"], ".2f"),
-                 "yes" if x["uses_model"] else "no", _g(x["dn_lag"]), _g(x["dn_t"]),
+        body = [[x["label"], num(x["score"], ".2f"), num(x["score_model"], ".2f"),
+                 "yes" if x["uses_model"] else "no", num(x["dn_lag"]), num(x["dn_t"]),
                  _closer(x["dn_lag"], x["dn_t"])] for x in rows]
         near = sum(_closer(x["dn_lag"], x["dn_t"]) == "t − L" for x in rows)
-        L += [f"### {r}", "", *_table(head, body), "",
+        L += [f"### {r}", "", *table(head, body), "",
               f"d̂ closer to y⁽ⁿ⁾(t − L) than to y⁽ⁿ⁾(t): {near} of {len(rows)}; "
               f"the model moves the score of {sum(x['uses_model'] for x in rows)}.", ""]
     return L
@@ -223,7 +215,7 @@ def _conditions(doc: dict) -> list[str]:
                      _sensor(R["sensor"]), ", ".join(used) or "—", "; ".join(skipped) or "—"])
     head = ["robot", "trajectories from", "L", "degrees", "duration", "shipped sensor",
             "estimators", "skipped"]
-    L += [*_table(head, rows), ""]
+    L += [*table(head, rows), ""]
     return L
 
 
@@ -244,11 +236,11 @@ def _tuning(doc: dict) -> list[str]:
         for lb, t in T.items():
             if "key" in t:
                 rows.append([r, lb, f"`{t['key']}`", f"[{t['lo']:g}, {t['hi']:g}]",
-                             _g(t["value"], ".4g") + (" (range edge)" if t["edge"] else ""),
-                             _g(t["score"]), str(len(t["tried"]))])
+                             num(t["value"], ".4g") + (" (range edge)" if t["edge"] else ""),
+                             num(t["score"]), str(len(t["tried"]))])
             else:
-                rows.append([r, lb, "—", "—", "—", _g(t["score"]), "—"])
-    return L + _table(["robot", "estimator", "tune key", "range", "tuned value",
+                rows.append([r, lb, "—", "—", "—", num(t["score"]), "—"])
+    return L + table(["robot", "estimator", "tune key", "range", "tuned value",
                        "calibration score", "values tried"], rows) + [""]
 
 
@@ -264,9 +256,9 @@ def _open_loop(doc: dict) -> list[str]:
         head = ["estimator"] + [f"{R['trajectories'][t]['shape']} {DERIV.format(j)}"
                                 for t in trajs for j in range(1, n + 1)] + \
             [f"{R['trajectories'][t]['shape']} score" for t in trajs]
-        rows = [[lb] + [_g(e[t]["rms"][0][j]) for t in trajs for j in range(n)]
-                + [_g(e[t]["score"][0], ".2f") for t in trajs] for lb, e in E.items()]
-        L += [*_table(head, rows), ""]
+        rows = [[lb] + [num(e[t]["rms"][0][j]) for t in trajs for j in range(n)]
+                + [num(e[t]["score"][0], ".2f") for t in trajs] for lb, e in E.items()]
+        L += [*table(head, rows), ""]
         L += _slice(E, pts, trajs, r, "counts", "noise", 0.0, "resolution (noise 0)")
         L += _slice(E, pts, trajs, r, "noise", "counts", max(p["counts"] or 0 for p in pts),
                     "noise (finest resolution)")
@@ -286,12 +278,12 @@ def _slice(E: dict, pts: list, trajs: list, robot: str, along: str, fixed: str, 
     for lb, e in E.items():
         s = [[e[t]["score"][i] for t in trajs] for i in idx]
         d = [[e[t]["rms"][i][-1] for t in trajs] for i in idx]
-        rows_s.append([lb] + [_g(None if None in v else float(np.mean(v)), ".2f") for v in s])
-        rows_d.append([lb] + [_g(None if None in v else float(np.sqrt(np.mean(np.square(v)))))
+        rows_s.append([lb] + [num(None if None in v else float(np.mean(v)), ".2f") for v in s])
+        rows_d.append([lb] + [num(None if None in v else float(np.sqrt(np.mean(np.square(v)))))
                               for v in d])
-    return [f"#### {robot}: score vs {title}", "", *_table(["estimator", *lab], rows_s), "",
+    return [f"#### {robot}: score vs {title}", "", *table(["estimator", *lab], rows_s), "",
             f"#### {robot}: y⁽ⁿ⁾ RMS error vs {title}", "",
-            *_table(["estimator", *lab], rows_d), ""]
+            *table(["estimator", *lab], rows_d), ""]
 
 
 def _closed_loop(doc: dict) -> list[str]:
@@ -309,11 +301,11 @@ def _closed_loop(doc: dict) -> list[str]:
             if "error" in v:
                 rows.append([lb, f"failed: {v['error']}"] + ["—"] * (2 * len(outs) + 2))
                 continue
-            rows.append([lb, _verdict(v)] + [_g(x) for x in v["tracking_rms"]]
-                        + [_g(x) for x in v["overshoot_pct"]]
-                        + ["/".join(_g(x) for x in v["u_peak"]),
-                           "/".join(_g(x) for x in v.get("u_settled") or [None])])
-        L += [*_table(head, rows), ""]
+            rows.append([lb, _verdict(v)] + [num(x) for x in v["tracking_rms"]]
+                        + [num(x) for x in v["overshoot_pct"]]
+                        + ["/".join(num(x) for x in v["u_peak"]),
+                           "/".join(num(x) for x in v.get("u_settled") or [None])])
+        L += [*table(head, rows), ""]
     return L
 
 
@@ -344,14 +336,14 @@ def _cost(doc: dict) -> list[str]:
     rows = []
     for lb in labels:
         cells = [doc["cost"][r]["estimators"].get(lb, {}) for r in robots]
-        rows.append([lb] + [_g(c.get("B1_us")) for c in cells]
-                    + [_g(c.get("per_lane_us")) for c in cells])
-    rows.append(["mj_step (one physics step)"] + [_g(doc["cost"][r]["mj_step_us"])
+        rows.append([lb] + [num(c.get("B1_us")) for c in cells]
+                    + [num(c.get("per_lane_us")) for c in cells])
+    rows.append(["mj_step (one physics step)"] + [num(doc["cost"][r]["mj_step_us"])
                                                   for r in robots] + [""] * len(robots))
     rows.append(["mj_step × steps per control period"] +
-                [_g(doc["cost"][r]["mj_step_us"] * doc["cost"][r]["n_sub"]) for r in robots]
+                [num(doc["cost"][r]["mj_step_us"] * doc["cost"][r]["n_sub"]) for r in robots]
                 + [""] * len(robots))
-    return L + _table(head, rows) + [""]
+    return L + table(head, rows) + [""]
 
 
 def write(out: Path, doc: dict) -> tuple[Path, list[Path], list[str]]:

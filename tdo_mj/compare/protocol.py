@@ -118,7 +118,7 @@ def run(cfg: Config, say: Callable[[str], None] | None = None) -> dict:
                              time.perf_counter() - t0)
 
 
-def resolve_all(P: tj.Plant, cfg: Config) -> dict[str, est.Resolved]:
+def resolve_all(P: tj.Trajectories, cfg: Config) -> dict[str, est.Resolved]:
     """out: {label: Resolved} of every estimator on this robot (skipped ones too, with the
     reason; no ``.shipped`` row for a kind no shipped scenario of the robot names)."""
     shipped = [v.observer.entry for v in P.base.variants]
@@ -176,7 +176,7 @@ def tune_all(plants: dict, table: dict, cfg: Config, notes: list, say) -> dict:
     return out
 
 
-def _tune_one(P: tj.Plant, res: est.Resolved, cfg: Config, skip: float,
+def _tune_one(P: tj.Trajectories, res: est.Resolved, cfg: Config, skip: float,
               notes: list) -> dict:
     kind = registry.kinds("observer")[res.est.kind]
     t = kind.tune

@@ -44,7 +44,7 @@ SHAPES = (Shape("calibration", "smooth", 0.5, 0.5), Shape("calibration", "step",
 
 
 @dataclass
-class Plant:
+class Trajectories:
     """One robot's recorded trajectories: the shipped scenario they come from, the plant's
     true parameters, the controller's model, and a Trace per :data:`SHAPES` entry."""
 
@@ -88,9 +88,10 @@ def reference(shape: Shape, base: Scenario, y0: np.ndarray) -> dict:
             "frequency_hz": [shape.freq_hz] * len(y0), "offset": [float(v) for v in y0]}
 
 
-def record(stem: str, duration_scale: float) -> Plant:
-    """in: the shipped scenario of a robot, a factor on its duration.  out: its :class:`Plant`
-    — the :data:`SHAPES` trajectories run as one batch of oracle lanes."""
+def record(stem: str, duration_scale: float) -> Trajectories:
+    """in: the shipped scenario of a robot, a factor on its duration.  out: its
+    :class:`Trajectories` — the :data:`SHAPES` trajectories run as one batch of oracle
+    lanes."""
     doc, path = load_doc(stem)
     doc["duration"] = float(doc["duration"]) * duration_scale
     base = parse(doc, path)
@@ -110,5 +111,5 @@ def record(stem: str, duration_scale: float) -> Plant:
     for tr in traces:
         if tr.status != "complete":
             raise RuntimeError(f"{stem}: the true-state trajectory {tr.variant} {tr.status}")
-    return Plant(base.kind, base, true_params, model, {t.variant: t for t in traces},
+    return Trajectories(base.kind, base, true_params, model, {t.variant: t for t in traces},
                  {s.name: s for s in SHAPES}, refs)

@@ -1,13 +1,13 @@
 """Plants: the MuJoCo model and the analytic reference, behind one interface.
 
-``Plant`` (in: motor torques u; out: state x in the robot's order, link angles y) — one
+``SinglePlant`` (in: motor torques u; out: state x in the robot's order, link angles y) — one
 simulation, 1-D arrays — is kept by :class:`MujocoPlant` and :class:`AnalyticPlant`;
 :func:`tdo_mj.runner.make_plant` builds either, :mod:`tdo_mj.plants.lanes` runs them as the
 loop's lanes (:class:`tdo_mj.parts.Plant`).
 """
 
 from tdo_mj.plants.analytic import AnalyticPlant
-from tdo_mj.plants.base import Plant
+from tdo_mj.plants.base import SinglePlant
 from tdo_mj.plants.mujoco_plant import MujocoPlant, load_model, model_kind
 
-__all__ = ["AnalyticPlant", "MujocoPlant", "Plant", "load_model", "model_kind"]
+__all__ = ["AnalyticPlant", "MujocoPlant", "SinglePlant", "load_model", "model_kind"]

@@ -11,7 +11,8 @@ BROKE_ANALYTIC = "the integrated state turned non-finite inside a period (RK4)"
 
 
 class AnalyticPlant:
-    """in: motor torques u (held)  out: state x in the paper's order, as :class:`Plant`.
+    """in: motor torques u (held)  out: state x in the paper's order, as
+    :class:`~tdo_mj.plants.base.SinglePlant`.
 
     ``kind`` names the robot (a key of :data:`tdo_mj.models.ROBOTS`); ``params`` are its
     parameters (the paper's printed set, or any other).

@@ -7,7 +7,7 @@ from typing import Protocol
 import numpy as np
 
 
-class Plant(Protocol):
+class SinglePlant(Protocol):
     """in: motor torques u (held until the next ``set_torque``)  out: state x, output y.
 
     The state is ordered as the paper's: for each link joint ``(angle, rate)``, then for

@@ -1,4 +1,4 @@
-"""The MuJoCo backend: an MJCF behind the :class:`~tdo_mj.plants.base.Plant` contract.
+"""The MuJoCo backend: an MJCF behind the :class:`~tdo_mj.plants.base.SinglePlant` contract.
 
 Names are resolved once, here; nothing outside this module indexes ``qpos`` by number.
 """

@@ -11,6 +11,7 @@ from tdo_mj.observers import gains as G
 from tdo_mj.paths import SCENARIOS, shown
 from tdo_mj.reproduce import runs as R
 from tdo_mj.reproduce import shadow, verdicts
+from tdo_mj.text import num
 
 CLAIMS = {
     1: "Flexible arm, IOLC, no model error: TDO-based control ≈ true-state control (link 1 "
@@ -329,10 +330,6 @@ def _scenario_quantum(sc) -> float | None:
     return float(quantum(res.counts_per_rev, res.gear, res.side)[0])
 
 
-def _g(v, unit="") -> str:
-    return "—" if v is None else f"{v:.3g}{unit}"
-
-
 def _status(m) -> str:
     return f"diverged {m['diverged_at']:.3g} s" if m["diverged"] else "ok"
 
@@ -462,9 +459,9 @@ def _metrics_section(w, every) -> None:
             row = [name, _status(m)]
             for o in outs:
                 t = m["tracking"][o]
-                row += [_g(t["rms"]), _g(t["overshoot_pct"], " %"),
-                        _g(t["settling_time_s"], " s")]
-            row += [_g(m["estimation_rms"][e]) for e in est]
+                row += [num(t["rms"]), num(t["overshoot_pct"], " %"),
+                        num(t["settling_time_s"], " s")]
+            row += [num(m["estimation_rms"][e]) for e in est]
             w("| " + " | ".join(row) + " |")
         w("")
 
@@ -610,7 +607,7 @@ def _backends_section(w, runs) -> None:
             for v in mj.traces:
                 def cell(m):
                     return (f"{_status(m)}, RMS " + "/".join(
-                        _g(m['tracking'][o]['rms']) for o in m['tracking']))
+                        num(m['tracking'][o]['rms']) for o in m['tracking']))
                 w(f"| {case.figure} | {'printed' if init == 'paper' else 'rest'} | {v} | "
                   f"{cell(mj.metrics[v])} | {cell(an.metrics[v])} |")
     w("\nThe two plants differ only in h2 (10.53 in MuJoCo, 22.06 printed): link 1's inertia "

@@ -294,7 +294,7 @@ def _t(x: float | None) -> str:
     return "—" if x is None else f"{x:.3f}"
 
 
-def _g(x: float) -> str:
+def _sci(x: float) -> str:
     return "0" if x == 0 else f"{x:.1e}"
 
 
@@ -329,7 +329,7 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
             lines.append(f"| {s['environment']} | {s['why']} | — | — | — | — | — | — |")
             continue
         lines.append(f"| {s['environment']} | {'; '.join(s['differs']) or '(nothing)'} | "
-                     f"{s['bit_identical']}/{s['variants']} | {_g(s['max_rel'])} | "
+                     f"{s['bit_identical']}/{s['variants']} | {_sci(s['max_rel'])} | "
                      f"{s['count_flips']} ({s['flips_inside_horizon']}) | "
                      f"{s['max_multiple']:.2g} | {s['max_ratio']:.2g} | "
                      f"{'pass' if s['pass'] else 'FAIL'} |")
@@ -346,7 +346,7 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
                 dd = "—" if r["ddiv"] is None else f"{r['ddiv']:+.3f}"
                 verdict = ("pass" if r.get("ok") else f"FAIL: {r.get('why', 'no golden')}"
                            [:90])
-                lines.append(f"| {s} / {v} | {r['status']} | {_g(r['max_rel'])} | "
+                lines.append(f"| {s} / {v} | {r['status']} | {_sci(r['max_rel'])} | "
                              f"{_t(f['1e-12'])} | {_t(f['1e-09'])} | {_t(f['1e-06'])} | "
                              f"{_t(r['flip'])} | {_t(r.get('horizon'))} | {dd} | "
                              f"{r.get('multiple', 0):.2g} | {verdict} |")
@@ -403,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
     for s in sums:
         print(f"{s['environment']:<34} " + (s["why"] if not s["runnable"] else
               f"bit-identical {s['bit_identical']}/{s['variants']}, max rel "
-              f"{_g(s['max_rel'])}, max multiple {s['max_multiple']:.2g}, "
+              f"{_sci(s['max_rel'])}, max multiple {s['max_multiple']:.2g}, "
               f"{'pass' if s['pass'] else 'FAIL'}"))
     print(json.dumps(finite({"factor": G.FACTOR, "wall_s": round(wall, 1),
                              "environments": {s["environment"]: s for s in sums}})))

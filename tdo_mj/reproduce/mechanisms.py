@@ -73,7 +73,7 @@ def config(quick: bool = False, tuned_dir: str | Path | None = None) -> Config:
 # --- the loops ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class Loop:
+class LoopCase:
     """One measured loop: a variant of a scenario file, under a label."""
 
     label: str
@@ -81,14 +81,14 @@ class Loop:
     variant: str
 
 
-def loops(stem: str, cfg: Config) -> tuple[list[Loop], dict]:
+def loops(stem: str, cfg: Config) -> tuple[list[LoopCase], dict]:
     """in: a case's scenario stem.  out: (its loops, notes): the paper scenario's
     ``paper_variants`` (printed gains and poles), then from ``<stem>-tuned.yaml`` the true
     states at its tuned poles and every variant whose observer entry differs from the paper
     file's (notes["missing"] names an absent tuned file)."""
     paper = SCENARIOS / f"{stem}.yaml"
     pv = {v["name"]: v for v in scenario.read_yaml(paper)[1]["variants"]}
-    out = [Loop(n if n == "oracle" else f"{n} (printed)", paper, n)
+    out = [LoopCase(n if n == "oracle" else f"{n} (printed)", paper, n)
            for n in cfg.paper_variants if n in pv]
     tuned = Path(cfg.tuned_dir) / f"{stem}-tuned.yaml"
     if not tuned.is_file():
@@ -96,13 +96,13 @@ def loops(stem: str, cfg: Config) -> tuple[list[Loop], dict]:
     for v in scenario.read_yaml(tuned)[1]["variants"]:
         n = v["name"]
         if v["observer"].get("kind") == "oracle":
-            out.append(Loop(f"{n} (tuned poles)", tuned, n))
+            out.append(LoopCase(f"{n} (tuned poles)", tuned, n))
         elif n not in pv or v["observer"] != pv[n]["observer"]:
-            out.append(Loop(f"{n} (tuned)", tuned, n))
+            out.append(LoopCase(f"{n} (tuned)", tuned, n))
     return out, {}
 
 
-def scenario_of(lp: Loop, rate: float | None = None) -> scenario.Scenario:
+def scenario_of(lp: LoopCase, rate: float | None = None) -> scenario.Scenario:
     """out: the loop's scenario with that one variant (``control.rate`` set when given, as
     ``tdo-mj analyze --rates`` does: printed gains kept, pole-given gains redesigned)."""
     from tdo_mj.sweep.spec import apply
@@ -115,7 +115,7 @@ def scenario_of(lp: Loop, rate: float | None = None) -> scenario.Scenario:
     return scenario.parse(doc, base=lp.path.parent, path=lp.path)
 
 
-def conditions(lp: Loop) -> dict:
+def conditions(lp: LoopCase) -> dict:
     """out: the loop's file, variant, observer entry and controller (kind, poles, model
     scale) — the gains every number of it is measured at."""
     sc = scenario_of(lp)
@@ -133,7 +133,7 @@ def _log(rho: float | None) -> float:
     return math.nan if rho is None else math.log(rho)
 
 
-def by_rate(lp: Loop, rates: tuple) -> list[dict]:
+def by_rate(lp: LoopCase, rates: tuple) -> list[dict]:
     """out: per rate, the radius at start and target, the worst, ln ρ / L (1/s) and where
     the worst point's dominant mode lives."""
     out = []
@@ -191,7 +191,7 @@ def plant_frequency(sc: scenario.Scenario, plant, params, y: np.ndarray) -> floa
     return float(np.abs(np.angle(np.linalg.eigvals(J))).max() / sc.L)
 
 
-def by_stiffness(lps: list[Loop], scales: tuple) -> dict:
+def by_stiffness(lps: list[LoopCase], scales: tuple) -> dict:
     """out: {"omega": per scale k1, ω (formula and measured on the plant), ωL; "loops":
     {label: per scale the radius at the start, ln ρ / L, the dominant mode (where it lives,
     its plant share per output), link 1's largest mode and the loop's spring mode}}."""
@@ -248,7 +248,7 @@ def spring_mode(lin: analysis.Linearisation, w: float, sc: scenario.Scenario) ->
 
 # --- (c) where the dominant modes live -------------------------------------------------------
 
-def modes_of(lp: Loop) -> dict:
+def modes_of(lp: LoopCase) -> dict:
     """out: {point: {"y", "radius", "modes": the largest few, each with ln|λ|/L, its
     frequency |arg λ|/L, block shares and the states of largest participation}}."""
     sc = scenario_of(lp)
@@ -419,7 +419,7 @@ def measure(cfg: Config | None = None, progress=None) -> dict:
     return finite(mech)
 
 
-def _linearisable(lps: list[Loop]) -> tuple[list[Loop], dict]:
+def _linearisable(lps: list[LoopCase]) -> tuple[list[LoopCase], dict]:
     """out: (the loops whose parts can be linearised, {label: why not} for the others)."""
     ok, skipped = [], {}
     for lp in lps:
@@ -932,6 +932,6 @@ def _entry(e: dict) -> str:
     return e["kind"] + (f", {json.dumps(rest)}" if rest else "")
 
 
-__all__ = ["Config", "Loop", "by_rate", "by_stiffness", "chain", "conditions", "config",
+__all__ = ["Config", "LoopCase", "by_rate", "by_stiffness", "chain", "conditions", "config",
            "family", "loops", "measure", "modes_of", "plant_frequency", "scenario_of",
            "section", "spring_omega", "stiff_plant", "write"]

@@ -1,0 +1,16 @@
+"""Numbers and tables as text, for every table the commands print and the documents write:
+one formatter, so a missing value and a significant-digit count read alike everywhere."""
+
+MISSING = "—"
+
+
+def num(v: float | None, fmt: str = ".3g", missing: str = MISSING, unit: str = "") -> str:
+    """in: a number or None, a format spec, the text for None, a unit appended.  out: the
+    number as text (``missing`` for None)."""
+    return missing if v is None else format(v, fmt) + unit
+
+
+def table(head: list[str], rows: list[list[str]]) -> list[str]:
+    """in: column heads, rows of cells.  out: the lines of a Markdown table."""
+    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + \
+        ["| " + " | ".join(r) + " |" for r in rows]
