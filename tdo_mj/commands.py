@@ -699,7 +699,7 @@ def verdict_word(m: dict) -> str:
 
 def _cell(v: float | None) -> str:
     """out: a console table's number (3 significant digits, "-" for none)."""
-    return text.num(v, missing="-")
+    return text.cell(v, missing="-")
 
 
 def print_compare(doc: dict) -> None:

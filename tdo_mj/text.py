@@ -4,7 +4,7 @@ one formatter, so a missing value and a significant-digit count read alike every
 MISSING = "—"
 
 
-def num(v: float | None, fmt: str = ".3g", missing: str = MISSING, unit: str = "") -> str:
+def cell(v: float | None, fmt: str = ".3g", missing: str = MISSING, unit: str = "") -> str:
     """in: a number or None, a format spec, the text for None, a unit appended.  out: the
     number as text (``missing`` for None)."""
     return missing if v is None else format(v, fmt) + unit

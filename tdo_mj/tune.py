@@ -25,12 +25,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tdo_mj import analysis, metrics, poles, reference, registry, runner, scenario, schema
+from tdo_mj import analysis, metrics, poles, reference, registry, runner, scenario, schema, text
 from tdo_mj.compare.estimators import tune_key, with_value
 from tdo_mj.errors import UserError
 from tdo_mj.jsonable import finite
 from tdo_mj.scenario import ControllerSection, ObserverSpec, Scenario, Variant
-from tdo_mj.text import num
 
 CTL_SCALE = "controller.pole_scale"
 CTL_RANGE = (0.5, 8.0)  # tracking-pole scales searched (docs/theory.md §13: ±30 % model
@@ -745,7 +744,7 @@ def print_table(res: dict, file=sys.stdout) -> None:
         for i, (c, sm, ok) in enumerate(zip(res["best"], res["sim"][1:], res["verified"],
                                             strict=True))]
     for label, c, sm in rows:
-        vals = "".join(f"{num(c.values.get(k), '.4g', 'shipped'):>22}" for k in keys)
+        vals = "".join(f"{text.cell(c.values.get(k), '.4g', 'shipped'):>22}" for k in keys)
         p, m = c.where
         for j, (ms, x) in enumerate(zip(st.scales, sm, strict=True)):
             head = (f"{label:<10}{vals}{c.worst:>11.6f}  {p + ' m=' + f'{m:g}':<16}" if j == 0

@@ -13,8 +13,8 @@ from conftest import ROOT, assert_one_line_error, run_cli
 
 from tdo_mj import runner, scenario
 from tdo_mj.analysis import analyze
+from tdo_mj.reproduce import cases, verdicts
 from tdo_mj.reproduce import runs as R
-from tdo_mj.reproduce import verdicts
 
 FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",
            "arm_flexarm-ioltdc-paper.png", "arm_flexarm-ioltdc-error30.png", "scara.png",
@@ -230,7 +230,7 @@ def test_tuned_column_is_computed(quick_report, tmp_path):
     out, res = quick_report
     tvs, folder = res["tuned_verdicts"], res["tuned_runs"][0].sc.path.parent
     for v in tvs[:4]:
-        stem = R.CASES[v.claim - 1].stem
+        stem = cases.PAPER[v.claim - 1].stem
         assert v.verdict == "not judged" and v.gains == "tuned" and not v.checks
         assert v.why == f"with tuned gains: {folder / f'{stem}-tuned.yaml'} does not exist"
     text = (out / "REPORT.md").read_text()
@@ -302,7 +302,7 @@ def test_a_perturbed_start_moves_the_link_angles_only_and_is_deterministic():
     """load_variant(perturb=ε): x(0) is the named state with ε on every link angle (the
     at-rest state computed from the backend's parameters); the run differs from the
     unperturbed one and repeats bit for bit."""
-    case = R.CASES[2]
+    case = cases.PAPER[2]
     for backend, init in (("mujoco", "paper"), ("analytic", "rest")):
         plain = R.load_variant(case, backend, init, 0.05, variants=["oracle"])
         moved = R.load_variant(case, backend, init, 0.05, variants=["oracle"],

@@ -10,9 +10,9 @@ against the case's true states), tracking RMS, overshoot, peak and settled torqu
 
 from tdo_mj import metrics, runner
 from tdo_mj.compare.trajectories import load_doc, parse
+from tdo_mj.reproduce.cases import CLOSED_LOOP
 
-CASES = ("flexarm-iolc-paper", "flexarm-iolc-error30", "flexarm-ioltdc-paper",
-         "flexarm-ioltdc-error30", "scara-tdc-paper", "flexjoint-iolc")
+CASES = tuple(c.stem for c in CLOSED_LOOP)
 REFERENCE_VARIANT = {"name": "oracle", "observer": {"kind": "oracle"}}
 
 

@@ -8,9 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tdo_mj import provenance
+from tdo_mj import provenance, text
 from tdo_mj.paths import shown
-from tdo_mj.text import num, table
 
 DERIV = "y⁽{}⁾"
 
@@ -106,10 +105,10 @@ def _summary(doc: dict) -> list[str]:
         for r in S:
             x = next((x for x in S[r] if x["label"] == lb), None)
             cells += (["—"] * 3 if x is None else
-                      [num(x["value"], ".4g"), num(x["score"], ".2f"),
+                      [text.cell(x["value"], ".4g"), text.cell(x["score"], ".2f"),
                        of_cases(x["works"], x["cases"])])
         rows.append(cells)
-    return L + table(head, rows) + [""]
+    return L + text.table(head, rows) + [""]
 
 
 def given(doc: dict) -> dict[str, list[dict]]:
@@ -162,11 +161,11 @@ def _given(doc: dict) -> list[str]:
     head = ["estimator", "score, exact model", f"score, model × {scale:g}", "uses the model",
             "y⁽ⁿ⁾ RMS vs t − L", "vs t", "closer to"]
     for r, rows in G.items():
-        body = [[x["label"], num(x["score"], ".2f"), num(x["score_model"], ".2f"),
-                 "yes" if x["uses_model"] else "no", num(x["dn_lag"]), num(x["dn_t"]),
+        body = [[x["label"], text.cell(x["score"], ".2f"), text.cell(x["score_model"], ".2f"),
+                 "yes" if x["uses_model"] else "no", text.cell(x["dn_lag"]), text.cell(x["dn_t"]),
                  _closer(x["dn_lag"], x["dn_t"])] for x in rows]
         near = sum(_closer(x["dn_lag"], x["dn_t"]) == "t − L" for x in rows)
-        L += [f"### {r}", "", *table(head, body), "",
+        L += [f"### {r}", "", *text.table(head, body), "",
               f"d̂ closer to y⁽ⁿ⁾(t − L) than to y⁽ⁿ⁾(t): {near} of {len(rows)}; "
               f"the model moves the score of {sum(x['uses_model'] for x in rows)}.", ""]
     return L
@@ -215,7 +214,7 @@ def _conditions(doc: dict) -> list[str]:
                      _sensor(R["sensor"]), ", ".join(used) or "—", "; ".join(skipped) or "—"])
     head = ["robot", "trajectories from", "L", "degrees", "duration", "shipped sensor",
             "estimators", "skipped"]
-    L += [*table(head, rows), ""]
+    L += [*text.table(head, rows), ""]
     return L
 
 
@@ -236,11 +235,11 @@ def _tuning(doc: dict) -> list[str]:
         for lb, t in T.items():
             if "key" in t:
                 rows.append([r, lb, f"`{t['key']}`", f"[{t['lo']:g}, {t['hi']:g}]",
-                             num(t["value"], ".4g") + (" (range edge)" if t["edge"] else ""),
-                             num(t["score"]), str(len(t["tried"]))])
+                             text.cell(t["value"], ".4g") + (" (range edge)" if t["edge"] else ""),
+                             text.cell(t["score"]), str(len(t["tried"]))])
             else:
-                rows.append([r, lb, "—", "—", "—", num(t["score"]), "—"])
-    return L + table(["robot", "estimator", "tune key", "range", "tuned value",
+                rows.append([r, lb, "—", "—", "—", text.cell(t["score"]), "—"])
+    return L + text.table(["robot", "estimator", "tune key", "range", "tuned value",
                        "calibration score", "values tried"], rows) + [""]
 
 
@@ -256,9 +255,9 @@ def _open_loop(doc: dict) -> list[str]:
         head = ["estimator"] + [f"{R['trajectories'][t]['shape']} {DERIV.format(j)}"
                                 for t in trajs for j in range(1, n + 1)] + \
             [f"{R['trajectories'][t]['shape']} score" for t in trajs]
-        rows = [[lb] + [num(e[t]["rms"][0][j]) for t in trajs for j in range(n)]
-                + [num(e[t]["score"][0], ".2f") for t in trajs] for lb, e in E.items()]
-        L += [*table(head, rows), ""]
+        rows = [[lb] + [text.cell(e[t]["rms"][0][j]) for t in trajs for j in range(n)]
+                + [text.cell(e[t]["score"][0], ".2f") for t in trajs] for lb, e in E.items()]
+        L += [*text.table(head, rows), ""]
         L += _slice(E, pts, trajs, r, "counts", "noise", 0.0, "resolution (noise 0)")
         L += _slice(E, pts, trajs, r, "noise", "counts", max(p["counts"] or 0 for p in pts),
                     "noise (finest resolution)")
@@ -278,12 +277,11 @@ def _slice(E: dict, pts: list, trajs: list, robot: str, along: str, fixed: str, 
     for lb, e in E.items():
         s = [[e[t]["score"][i] for t in trajs] for i in idx]
         d = [[e[t]["rms"][i][-1] for t in trajs] for i in idx]
-        rows_s.append([lb] + [num(None if None in v else float(np.mean(v)), ".2f") for v in s])
-        rows_d.append([lb] + [num(None if None in v else float(np.sqrt(np.mean(np.square(v)))))
-                              for v in d])
-    return [f"#### {robot}: score vs {title}", "", *table(["estimator", *lab], rows_s), "",
+        rows_s.append([lb] + [text.cell(_mean_or_none(v), ".2f") for v in s])
+        rows_d.append([lb] + [text.cell(_pool(v)) for v in d])
+    return [f"#### {robot}: score vs {title}", "", *text.table(["estimator", *lab], rows_s), "",
             f"#### {robot}: y⁽ⁿ⁾ RMS error vs {title}", "",
-            *table(["estimator", *lab], rows_d), ""]
+            *text.table(["estimator", *lab], rows_d), ""]
 
 
 def _closed_loop(doc: dict) -> list[str]:
@@ -301,11 +299,11 @@ def _closed_loop(doc: dict) -> list[str]:
             if "error" in v:
                 rows.append([lb, f"failed: {v['error']}"] + ["—"] * (2 * len(outs) + 2))
                 continue
-            rows.append([lb, _verdict(v)] + [num(x) for x in v["tracking_rms"]]
-                        + [num(x) for x in v["overshoot_pct"]]
-                        + ["/".join(num(x) for x in v["u_peak"]),
-                           "/".join(num(x) for x in v.get("u_settled") or [None])])
-        L += [*table(head, rows), ""]
+            rows.append([lb, _verdict(v)] + [text.cell(x) for x in v["tracking_rms"]]
+                        + [text.cell(x) for x in v["overshoot_pct"]]
+                        + ["/".join(text.cell(x) for x in v["u_peak"]),
+                           "/".join(text.cell(x) for x in v.get("u_settled") or [None])])
+        L += [*text.table(head, rows), ""]
     return L
 
 
@@ -336,14 +334,14 @@ def _cost(doc: dict) -> list[str]:
     rows = []
     for lb in labels:
         cells = [doc["cost"][r]["estimators"].get(lb, {}) for r in robots]
-        rows.append([lb] + [num(c.get("B1_us")) for c in cells]
-                    + [num(c.get("per_lane_us")) for c in cells])
-    rows.append(["mj_step (one physics step)"] + [num(doc["cost"][r]["mj_step_us"])
+        rows.append([lb] + [text.cell(c.get("B1_us")) for c in cells]
+                    + [text.cell(c.get("per_lane_us")) for c in cells])
+    rows.append(["mj_step (one physics step)"] + [text.cell(doc["cost"][r]["mj_step_us"])
                                                   for r in robots] + [""] * len(robots))
     rows.append(["mj_step × steps per control period"] +
-                [num(doc["cost"][r]["mj_step_us"] * doc["cost"][r]["n_sub"]) for r in robots]
+                [text.cell(doc["cost"][r]["mj_step_us"] * doc["cost"][r]["n_sub"]) for r in robots]
                 + [""] * len(robots))
-    return L + table(head, rows) + [""]
+    return L + text.table(head, rows) + [""]
 
 
 def write(out: Path, doc: dict) -> tuple[Path, list[Path], list[str]]:

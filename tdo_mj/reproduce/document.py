@@ -5,13 +5,12 @@ from pathlib import Path
 
 import numpy as np
 
-from tdo_mj import provenance
+from tdo_mj import provenance, text
 from tdo_mj.observers import design
 from tdo_mj.observers import gains as G
 from tdo_mj.paths import SCENARIOS, shown
+from tdo_mj.reproduce import cases, shadow, verdicts
 from tdo_mj.reproduce import runs as R
-from tdo_mj.reproduce import shadow, verdicts
-from tdo_mj.text import num
 
 CLAIMS = {
     1: "Flexible arm, IOLC, no model error: TDO-based control ≈ true-state control (link 1 "
@@ -59,7 +58,7 @@ def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | N
     runs = R.run_all(duration_scale, say)
     tuned_runs, unavailable = R.run_tuned(duration_scale, say, tuned)
     figs = []
-    for case in R.CASES[:4]:
+    for case in cases.PAPER[:4]:
         mine = [r for r in runs if r.case == case]
         figs.append(F.arm_case(mine, out, case.stem, f"{case.title} ({case.figure})"))
     scara_run = R.find(runs, "scara-tdc-paper", ("mujoco", "rest-scara"))
@@ -393,7 +392,7 @@ def _verdicts_section(w, runs, vs, tvs, region, tuned_runs, motor_doc=None) -> N
       "the paper's start and from rest; the loops that work, from [MOTOR.md](MOTOR.md).\n")
     w("| claim | printed gains | tuned gains | on the motor |")
     w("|---|---|---|---|")
-    fig_case = {c.claim: c.stem for c in R.CASES}
+    fig_case = {c.claim: c.stem for c in cases.PAPER}
     for v, t in zip(vs, tvs, strict=True):
         w(f"| {v.claim}. {CLAIMS[v.claim]} | **{v.verdict}** | **{t.verdict}** | "
           f"{_on_motor(motor_doc, fig_case[v.claim])} |")
@@ -405,7 +404,7 @@ def _verdicts_section(w, runs, vs, tvs, region, tuned_runs, motor_doc=None) -> N
     w("### How the verdicts are computed\n")
     w(verdicts.__doc__.split("\n\n", 1)[1].strip() + "\n")
     fig_of = {c.claim: (f"arm_{c.stem}.png" if c.stem.startswith("flexarm") else "scara.png")
-              for c in R.CASES}
+              for c in cases.PAPER}
     for v, t in zip(vs, tvs, strict=True):
         w(f"**Claim {v.claim}.** " + "; ".join(verdicts.CRITERIA[v.claim]) + ".\n")
         w(f"![claim {v.claim}]({fig_of[v.claim]})\n")
@@ -459,9 +458,9 @@ def _metrics_section(w, every) -> None:
             row = [name, _status(m)]
             for o in outs:
                 t = m["tracking"][o]
-                row += [num(t["rms"]), num(t["overshoot_pct"], " %"),
-                        num(t["settling_time_s"], " s")]
-            row += [num(m["estimation_rms"][e]) for e in est]
+                row += [text.cell(t["rms"]), text.cell(t["overshoot_pct"], unit=" %"),
+                        text.cell(t["settling_time_s"], unit=" s")]
+            row += [text.cell(m["estimation_rms"][e]) for e in est]
             w("| " + " | ".join(row) + " |")
         w("")
 
@@ -478,7 +477,7 @@ def _linear_section(w, runs, region) -> None:
     w("|---|---|---|---|---|---|---|")
     n_agree = n_all = 0
     missed = {"stable": [], "unstable": []}  # predicted stable but diverged, and vice versa
-    for case in R.CASES:
+    for case in cases.PAPER:
         mine = [r for r in runs if r.case == case]
         for backend in dict.fromkeys(r.config[0] for r in mine):
             rs = [r for r in mine if r.config[0] == backend]
@@ -600,14 +599,14 @@ def _backends_section(w, runs) -> None:
     w("## Backends: MuJoCo arm against the paper's parameters\n")
     w("| case | initial state | variant | MuJoCo | analytic (paper) |")
     w("|---|---|---|---|---|")
-    for case in R.CASES[:4]:
+    for case in cases.PAPER[:4]:
         for init in ("paper", "rest"):
             mj = R.find(runs, case.stem, ("mujoco", init))
             an = R.find(runs, case.stem, ("analytic", init))
             for v in mj.traces:
                 def cell(m):
                     return (f"{_status(m)}, RMS " + "/".join(
-                        num(m['tracking'][o]['rms']) for o in m['tracking']))
+                        text.cell(m['tracking'][o]['rms']) for o in m['tracking']))
                 w(f"| {case.figure} | {'printed' if init == 'paper' else 'rest'} | {v} | "
                   f"{cell(mj.metrics[v])} | {cell(an.metrics[v])} |")
     w("\nThe two plants differ only in h2 (10.53 in MuJoCo, 22.06 printed): link 1's inertia "

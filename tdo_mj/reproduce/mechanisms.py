@@ -33,8 +33,9 @@ from tdo_mj import analysis, runner, scenario
 from tdo_mj.errors import UserError
 from tdo_mj.jsonable import finite, plain
 from tdo_mj.paths import SCENARIOS, shown
+from tdo_mj.reproduce.cases import by_stem
 
-CASES = {"flexarm-ioltdc-paper": "Fig. 4", "flexarm-iolc-paper": "Fig. 2"}
+CASES = {s: by_stem(s).figure for s in ("flexarm-ioltdc-paper", "flexarm-iolc-paper")}
 PAPER_VARIANTS = ("oracle", "tdo", "tdo-ia")  # from the paper scenario, printed gains
 PRINTED = "tdo (printed)"  # the paper's design: its TDO with its printed gains
 SPRING = 0  # link 1's spring: flexarm.SPRINGS[0], stiffness k1

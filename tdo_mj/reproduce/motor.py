@@ -13,9 +13,8 @@ import re
 import sys
 from pathlib import Path
 
-from tdo_mj import atomic, outputs, provenance, runner, scenario
+from tdo_mj import atomic, outputs, provenance, runner, scenario, text
 from tdo_mj.paths import ROOT, SCENARIOS
-from tdo_mj.text import num
 
 OUT = ROOT / "docs" / "reproduction"
 README = ROOT / "README.md"
@@ -107,15 +106,15 @@ def markdown(doc: dict) -> str:
               "| saturated, last quarter | chatter, share of limit |",
               "|---|---|---|---|---|---|---|"]
         for r in c["variants"]:
-            L.append(f"| `{r['variant']}` | {word(r)} | {num(r['worst_rms'])} | "
-                     f"{num(r['settled_rms'])} | {_gs(r['u_settled'])} | "
+            L.append(f"| `{r['variant']}` | {word(r)} | {text.cell(r['worst_rms'])} | "
+                     f"{text.cell(r['settled_rms'])} | {_gs(r['u_settled'])} | "
                      f"{_gs(r['saturated_settled'])} | {_gs(r['chatter_share'])} |")
         L.append("")
     return "\n".join(L)
 
 
 def _gs(vs) -> str:
-    return "—" if vs is None else " / ".join(num(v) for v in vs)
+    return "—" if vs is None else " / ".join(text.cell(v) for v in vs)
 
 
 def rendered_readme(text: str, doc: dict) -> str:

@@ -16,23 +16,7 @@ import yaml
 
 from tdo_mj import analysis, outputs, runner, scenario
 from tdo_mj.paths import SCENARIOS, shown
-
-
-@dataclass(frozen=True)
-class Case:
-    stem: str  # scenario file stem
-    claim: int  # the claim of docs/theory.md §8 it tests
-    figure: str
-    title: str
-
-
-CASES = (
-    Case("flexarm-iolc-paper", 1, "Fig. 2", "arm, IOLC, no model error"),
-    Case("flexarm-iolc-error30", 2, "Fig. 3", "arm, IOLC, 30 % model error"),
-    Case("flexarm-ioltdc-paper", 3, "Fig. 4", "arm, IOLTDC, no model error"),
-    Case("flexarm-ioltdc-error30", 4, "Fig. 5", "arm, IOLTDC, 30 % model error"),
-    Case("scara-tdc-paper", 5, "Fig. 6", "SCARA, TDC, 60° steps"),
-)
+from tdo_mj.reproduce.cases import PAPER, Case
 
 # (backend, initial state) for the arm; the SCARA runs as shipped.
 ARM_CONFIGS = (("mujoco", "paper"), ("mujoco", "rest"), ("analytic", "paper"),
@@ -119,7 +103,7 @@ def run_all(duration_scale: float = 1.0, progress: Callable | None = None) -> li
     """in: a factor on every scenario's duration (1 for the report, less for tests).
     out: every Run with the printed gains, linearisations (computed once per case and
     backend) and spreads included."""
-    return _run_cases({c: SCENARIOS / f"{c.stem}.yaml" for c in CASES}, "printed",
+    return _run_cases({c: SCENARIOS / f"{c.stem}.yaml" for c in PAPER}, "printed",
                       duration_scale, progress, None)
 
 
@@ -130,7 +114,7 @@ def run_tuned(duration_scale: float = 1.0, progress: Callable | None = None,
     variants the verdicts read — the same configurations as :func:`run_all`, those variants
     only —, {stem: why it was not run} for the others)."""
     paths, missing = {}, {}
-    for case in CASES:
+    for case in PAPER:
         p = tuned_path(case, folder)
         if not p.is_file():
             missing[case.stem] = f"{shown(p)} does not exist"
@@ -277,7 +261,7 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
     from tdo_mj.errors import UserError
     from tdo_mj.sweep import spec
 
-    case = CASES[2]
+    case = PAPER[2]
     base = SCENARIOS / f"{case.stem}.yaml"
     d0 = yaml.load(base.read_text(), Loader=scenario.YamlLoader)
     target = np.array(d0["reference"]["target"])

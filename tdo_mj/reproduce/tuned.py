@@ -19,6 +19,7 @@ from tdo_mj import scenario
 from tdo_mj import tune as T
 from tdo_mj.errors import UserError
 from tdo_mj.paths import SCENARIOS
+from tdo_mj.reproduce.cases import TWINS
 
 MODEL_SCALES = (0.7, 1.0)  # the paper's conditions: exact model, 30 % modelling error
 
@@ -39,9 +40,8 @@ PLAN = {"flexarm-iolc-paper": _IOLC, "flexarm-ioltdc-paper": _TDE,
         "scara-tdc-paper": (("oracle", "tdo-ia", "tdo", "ekf", "eso-ia"), _TDE[1])}
 # A case with modelling error is its twin's tuned file with the twin's controller model scale
 # changed: the search over MODEL_SCALES does not depend on the scenario's own model scale
-# (every candidate is scored at each of MODEL_SCALES), so tuning it again finds the same.
-TWINS = {"flexarm-iolc-error30": "flexarm-iolc-paper",
-         "flexarm-ioltdc-error30": "flexarm-ioltdc-paper"}
+# (every candidate is scored at each of MODEL_SCALES), so tuning it again finds the same
+# (the pairs: tdo_mj.reproduce.cases.TWINS).
 
 
 def path_of(case: str) -> Path:

@@ -24,7 +24,8 @@ divergence times — never as one time.
 from dataclasses import dataclass, field
 
 from tdo_mj.paths import shown
-from tdo_mj.reproduce.runs import CASES, PERTURB, Outcome, Run
+from tdo_mj.reproduce.cases import PAPER
+from tdo_mj.reproduce.runs import PERTURB, Outcome, Run
 
 CLOSE_REL, CLOSE_ABS = 0.25, 0.005  # "≈ true states": RMS within 25 % + 5 mrad
 FOLLOW_FRAC = 0.10  # "follows the desired response": RMS ≤ 10 % of the step
@@ -230,9 +231,9 @@ def judge(runs: list[Run], unavailable: dict[str, str] | None = None) -> list[Ve
     unavailable = unavailable or {}
     gains = runs[0].gains if runs else "tuned"
     out = []
-    for case in CASES:
+    for case in PAPER:
         mine = [r for r in runs if r.case == case]
-        base_stem = CASES[case.claim - 2].stem if case.claim in (2, 4) else None
+        base_stem = PAPER[case.claim - 2].stem if case.claim in (2, 4) else None
         lacks = unavailable.get(case.stem) or ("no runs" if not mine else None)
         if lacks is None and case.claim == 4 and base_stem in unavailable:
             lacks = f"it compares with the no-error case, and {unavailable[base_stem]}"
