@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tdo_mj import analysis, metrics, poles, reference, registry, runner, scenario, schema
+from tdo_mj import analysis, metrics, poles, reference, registry, runner, scenario, schema, text
 from tdo_mj.compare.estimators import tune_key, with_value
 from tdo_mj.errors import UserError
 from tdo_mj.jsonable import finite
@@ -610,7 +610,7 @@ def tuned_name(name: str, out: Path) -> str:
     scenario's name: the file's stem (its runs go to their own ``logs/<stem>/``), or
     ``<name>-tuned`` when the stem is not a scenario name or is the tuned one's own."""
     stem = out.stem
-    ok = scenario._NAME.fullmatch(stem) and len(stem) <= 100 and stem != name
+    ok = scenario.SAFE_NAME.fullmatch(stem) and len(stem) <= 100 and stem != name
     return stem if ok else f"{name[:94]}-tuned"
 
 
@@ -744,7 +744,7 @@ def print_table(res: dict, file=sys.stdout) -> None:
         for i, (c, sm, ok) in enumerate(zip(res["best"], res["sim"][1:], res["verified"],
                                             strict=True))]
     for label, c, sm in rows:
-        vals = "".join(f"{_g(c.values.get(k)):>22}" for k in keys)
+        vals = "".join(f"{text.cell(c.values.get(k), '.4g', 'shipped'):>22}" for k in keys)
         p, m = c.where
         for j, (ms, x) in enumerate(zip(st.scales, sm, strict=True)):
             head = (f"{label:<10}{vals}{c.worst:>11.6f}  {p + ' m=' + f'{m:g}':<16}" if j == 0
@@ -759,10 +759,6 @@ def print_table(res: dict, file=sys.stdout) -> None:
           "within the shipped tracking RMS); ✗ not verified; u end: the largest |u| over "
           "the run's last quarter (sensor quantisation the radius does not see shows there)",
           file=file)
-
-
-def _g(v) -> str:
-    return "shipped" if v is None else f"{v:.4g}"
 
 
 def _gs(vs) -> str:

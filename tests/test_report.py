@@ -13,8 +13,8 @@ from conftest import ROOT, assert_one_line_error, run_cli
 
 from tdo_mj import runner, scenario
 from tdo_mj.analysis import analyze
+from tdo_mj.reproduce import cases, verdicts
 from tdo_mj.reproduce import runs as R
-from tdo_mj.reproduce import verdicts
 
 FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",
            "arm_flexarm-ioltdc-paper.png", "arm_flexarm-ioltdc-error30.png", "scara.png",
@@ -53,6 +53,7 @@ def quick_report(tmp_path_factory):
     return out, document.build(out, duration_scale=0.1, grid=(0.5, 1.0, 2.0), tuned=tuned)
 
 
+@pytest.mark.slow
 def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     out, res = quick_report
     for f in FIGURES:
@@ -197,6 +198,7 @@ def test_where_the_tdo_stands_is_computed_from_the_comparison():
     assert "| `numdiff` | — | -1.00 | -0.25 | 1/1 |" in c
 
 
+@pytest.mark.slow
 def test_analyze_rates_recomputes_the_loop_at_each_rate():
     """`analyze --rates`: at the scenario's own rate it is plain analyze's worst radius; at
     another rate the loop is linearised anew (a different radius), and ln ρ / L is given."""
@@ -228,7 +230,7 @@ def test_tuned_column_is_computed(quick_report, tmp_path):
     out, res = quick_report
     tvs, folder = res["tuned_verdicts"], res["tuned_runs"][0].sc.path.parent
     for v in tvs[:4]:
-        stem = R.CASES[v.claim - 1].stem
+        stem = cases.PAPER[v.claim - 1].stem
         assert v.verdict == "not judged" and v.gains == "tuned" and not v.checks
         assert v.why == f"with tuned gains: {folder / f'{stem}-tuned.yaml'} does not exist"
     text = (out / "REPORT.md").read_text()
@@ -300,7 +302,7 @@ def test_a_perturbed_start_moves_the_link_angles_only_and_is_deterministic():
     """load_variant(perturb=ε): x(0) is the named state with ε on every link angle (the
     at-rest state computed from the backend's parameters); the run differs from the
     unperturbed one and repeats bit for bit."""
-    case = R.CASES[2]
+    case = cases.PAPER[2]
     for backend, init in (("mujoco", "paper"), ("analytic", "rest")):
         plain = R.load_variant(case, backend, init, 0.05, variants=["oracle"])
         moved = R.load_variant(case, backend, init, 0.05, variants=["oracle"],

@@ -47,6 +47,10 @@ class Config:
         """out: the start of a run the errors leave out (the observers' start), s."""
         return min(0.2, duration / 5)
 
+    def as_json(self) -> dict:
+        """out: the sizes as JSON, with the sensor points."""
+        return {**asdict(self), "points": [p.as_json() for p in self.points()]}
+
     def points(self) -> list[acc.Point]:
         """out: the shipped sensor, then the grid (resolution-major)."""
         return [acc.Point()] + [acc.Point(c, s) for c in self.resolutions for s in self.noises]
@@ -114,7 +118,7 @@ def run(cfg: Config, say: Callable[[str], None] | None = None) -> dict:
                              time.perf_counter() - t0)
 
 
-def resolve_all(P: tj.Plant, cfg: Config) -> dict[str, est.Resolved]:
+def resolve_all(P: tj.Trajectories, cfg: Config) -> dict[str, est.Resolved]:
     """out: {label: Resolved} of every estimator on this robot (skipped ones too, with the
     reason; no ``.shipped`` row for a kind no shipped scenario of the robot names)."""
     shipped = [v.observer.entry for v in P.base.variants]
@@ -172,7 +176,7 @@ def tune_all(plants: dict, table: dict, cfg: Config, notes: list, say) -> dict:
     return out
 
 
-def _tune_one(P: tj.Plant, res: est.Resolved, cfg: Config, skip: float,
+def _tune_one(P: tj.Trajectories, res: est.Resolved, cfg: Config, skip: float,
               notes: list) -> dict:
     kind = registry.kinds("observer")[res.est.kind]
     t = kind.tune
@@ -234,11 +238,6 @@ def cost_all(plants: dict, table: dict, cfg: Config, say) -> dict:
     finally:
         bar.close()
     return out
-
-
-def as_json(cfg: Config) -> dict:
-    """out: the Config as JSON."""
-    return {**asdict(cfg), "points": [p.as_json() for p in cfg.points()]}
 
 
 __all__ = ["PROTOCOL", "QUICK", "Config", "bases", "build", "config", "run"]

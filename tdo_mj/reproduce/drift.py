@@ -197,7 +197,7 @@ def drift(a: Trace, b: Trace) -> dict:
         if A is None or B is None:
             continue
         A, B = A[:n].reshape(n, -1), B[:n].reshape(n, -1)
-        gap = G._gap(A, B)
+        gap = G.gap(A, B)
         same &= not gap.any()
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.where(gap == 0, 0.0, gap / (G.running_scale(B) + G.ATOL))
@@ -212,7 +212,7 @@ def drift(a: Trace, b: Trace) -> dict:
 def _first_flip(a: Trace, b: Trace, n: int, L: float) -> float | None:
     """out: the first time the measured outputs differ by more than round-off (a resolver
     count flipped, or the noise path moved), None if never on the ticks both have."""
-    d = G._gap(a.y_meas[:n].reshape(n, -1), b.y_meas[:n].reshape(n, -1))
+    d = G.gap(a.y_meas[:n].reshape(n, -1), b.y_meas[:n].reshape(n, -1))
     i = np.nonzero((d > 1e-9).any(axis=1))[0]
     return round(float(i[0] * L), 9) if len(i) else None
 
@@ -238,7 +238,7 @@ def against_tolerance(a: Trace, golden_tr: Trace, tol: dict, doc: dict) -> dict:
         if A is None or E is None or not len(k):
             continue
         A, E = A[k].reshape(len(k), -1), E[sel].reshape(len(k), -1)
-        gap = G._gap(A, E)
+        gap = G.gap(A, E)
         kind = golden_tr.meta["kind"]
         mult = max(mult, float((gap / G.bound(tol, unit, g, kind, k, E)).max(initial=0)))
         ratio = max(ratio, float((gap / G.bound(tol, doc, g, kind, k, E)).max(initial=0)))
@@ -294,7 +294,7 @@ def _t(x: float | None) -> str:
     return "—" if x is None else f"{x:.3f}"
 
 
-def _g(x: float) -> str:
+def _sci(x: float) -> str:
     return "0" if x == 0 else f"{x:.1e}"
 
 
@@ -329,7 +329,7 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
             lines.append(f"| {s['environment']} | {s['why']} | — | — | — | — | — | — |")
             continue
         lines.append(f"| {s['environment']} | {'; '.join(s['differs']) or '(nothing)'} | "
-                     f"{s['bit_identical']}/{s['variants']} | {_g(s['max_rel'])} | "
+                     f"{s['bit_identical']}/{s['variants']} | {_sci(s['max_rel'])} | "
                      f"{s['count_flips']} ({s['flips_inside_horizon']}) | "
                      f"{s['max_multiple']:.2g} | {s['max_ratio']:.2g} | "
                      f"{'pass' if s['pass'] else 'FAIL'} |")
@@ -346,7 +346,7 @@ def markdown(sums: list[dict], results: dict, base_fp: dict, command: str,
                 dd = "—" if r["ddiv"] is None else f"{r['ddiv']:+.3f}"
                 verdict = ("pass" if r.get("ok") else f"FAIL: {r.get('why', 'no golden')}"
                            [:90])
-                lines.append(f"| {s} / {v} | {r['status']} | {_g(r['max_rel'])} | "
+                lines.append(f"| {s} / {v} | {r['status']} | {_sci(r['max_rel'])} | "
                              f"{_t(f['1e-12'])} | {_t(f['1e-09'])} | {_t(f['1e-06'])} | "
                              f"{_t(r['flip'])} | {_t(r.get('horizon'))} | {dd} | "
                              f"{r.get('multiple', 0):.2g} | {verdict} |")
@@ -403,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
     for s in sums:
         print(f"{s['environment']:<34} " + (s["why"] if not s["runnable"] else
               f"bit-identical {s['bit_identical']}/{s['variants']}, max rel "
-              f"{_g(s['max_rel'])}, max multiple {s['max_multiple']:.2g}, "
+              f"{_sci(s['max_rel'])}, max multiple {s['max_multiple']:.2g}, "
               f"{'pass' if s['pass'] else 'FAIL'}"))
     print(json.dumps(finite({"factor": G.FACTOR, "wall_s": round(wall, 1),
                              "environments": {s["environment"]: s for s in sums}})))

@@ -13,7 +13,7 @@ import re
 import sys
 from pathlib import Path
 
-from tdo_mj import atomic, provenance, runner, scenario, service
+from tdo_mj import atomic, outputs, provenance, runner, scenario, text
 from tdo_mj.paths import ROOT, SCENARIOS
 
 OUT = ROOT / "docs" / "reproduction"
@@ -39,7 +39,7 @@ def run_case(path: Path, start: str | None, duration_scale: float = 1.0) -> dict
     d = scenario.edited(d, "motor", start)
     d["duration"] = float(d["duration"]) * duration_scale
     sc = scenario.parse(d, base=path.parent, path=path)
-    doc = service.metrics_doc(sc, path, runner.run(sc))
+    doc = outputs.metrics_doc(sc, path, runner.run(sc))
     own = sc.initial_state if isinstance(sc.initial_state, str) else "given"
     return {"file": path.name, "start": start or own, "name": sc.name,
             "variants": [row(n, m) for n, m in doc["variants"].items()]}
@@ -106,19 +106,15 @@ def markdown(doc: dict) -> str:
               "| saturated, last quarter | chatter, share of limit |",
               "|---|---|---|---|---|---|---|"]
         for r in c["variants"]:
-            L.append(f"| `{r['variant']}` | {word(r)} | {_g(r['worst_rms'])} | "
-                     f"{_g(r['settled_rms'])} | {_gs(r['u_settled'])} | "
+            L.append(f"| `{r['variant']}` | {word(r)} | {text.cell(r['worst_rms'])} | "
+                     f"{text.cell(r['settled_rms'])} | {_gs(r['u_settled'])} | "
                      f"{_gs(r['saturated_settled'])} | {_gs(r['chatter_share'])} |")
         L.append("")
     return "\n".join(L)
 
 
-def _g(v) -> str:
-    return "—" if v is None else f"{v:.3g}"
-
-
 def _gs(vs) -> str:
-    return "—" if vs is None else " / ".join(_g(v) for v in vs)
+    return "—" if vs is None else " / ".join(text.cell(v) for v in vs)
 
 
 def rendered_readme(text: str, doc: dict) -> str:
