@@ -8,7 +8,7 @@
 #     start    y=[0, 1.571]  m=0.7: 0.948129 ±3.8e-11 stable  m=1: 0.930423 ±5.2e-11 stable
 #     path25%  y=[0.1255, 1.445]  m=0.7: 0.911870 ±2.3e-10 stable  m=1: 0.919432 ±7.0e-11 stable
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.917090 ±1.8e-11 stable  m=1: 0.910052 ±3.6e-11 stable
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.920135 ±1.9e-11 stable  m=1: 0.905293 ±7.2e-11 stable
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.920135 ±2.0e-11 stable  m=1: 0.905293 ±7.2e-11 stable
 #     target   y=[0.5, 1.071]  m=0.7: 0.921172 ±1.4e-11 stable  m=1: 0.902767 ±3.5e-11 stable
 # variant tdo, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
@@ -19,7 +19,7 @@
 #     start    y=[0, 1.571]  m=0.7: 1.115728 ±9.8e-03 undecided  m=1: 1.115726 ±9.7e-03 undecided
 #     path25%  y=[0.1255, 1.445]  m=0.7: 1.115728 ±inf undecided  m=1: 1.115726 ±inf undecided
 #     path50%  y=[0.2508, 1.32]  m=0.7: 1.115727 ±inf undecided  m=1: 1.115725 ±inf undecided
-#     path75%  y=[0.3757, 1.195]  m=0.7: 1.115725 ±inf undecided  m=1: 1.115724 ±inf undecided
+#     path75%  y=[0.3757, 1.195]  m=0.7: 1.115725 ±3.4e-02 undecided  m=1: 1.115724 ±inf undecided
 #     target   y=[0.5, 1.071]  m=0.7: 1.115724 ±inf undecided  m=1: 1.115722 ±inf undecided
 # variant tdo-ia, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 114.326, observer.pick = 0
@@ -30,18 +30,18 @@
 #     start    y=[0, 1.571]  m=0.7: 1.228265 ±4.7e-05 undecided  m=1: 1.025309 ±4.3e-04 undecided
 #     path25%  y=[0.1255, 1.445]  m=0.7: 1.023505 ±1.5e-01 undecided  m=1: 1.050609 ±4.0e-01 undecided
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.994335 ±3.6e-02 undecided  m=1: 0.990602 ±4.5e-02 undecided
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.991029 ±5.4e-01 undecided  m=1: 0.985809 ±5.5e-01 undecided
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.991032 ±5.6e-01 undecided  m=1: 0.985813 ±5.5e-01 undecided
 #     target   y=[0.5, 1.071]  m=0.7: 0.987729 ±1.2e-02 undecided  m=1: 0.981570 ±2.6e-02 undecided
 # variant ekf, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 4641.59
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
-#   worst spectral radius of the linearised loop 0.988803 at target, model_scale 0.7 (as shipped: 1.005261 at start, model_scale 0.7)
+#   worst spectral radius of the linearised loop 0.989526 at target, model_scale 0.7 (as shipped: 1.005261 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 0.982842 ±inf no rest point  m=1: 0.976166 ±inf undecided
+#     start    y=[0, 1.571]  m=0.7: 0.982844 ±inf undecided  m=1: 0.976166 ±inf undecided
 #     path25%  y=[0.1255, 1.445]  m=0.7: 0.982845 ±inf undecided  m=1: 0.976166 ±inf undecided
-#     path50%  y=[0.2508, 1.32]  m=0.7: 0.982846 ±inf undecided  m=1: 0.976166 ±inf no rest point
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.984328 ±inf no rest point  m=1: 0.978670 ±inf no rest point
-#     target   y=[0.5, 1.071]  m=0.7: 0.988803 ±inf no rest point  m=1: 0.977822 ±inf no rest point
+#     path50%  y=[0.2508, 1.32]  m=0.7: 0.982846 ±inf undecided  m=1: 0.976166 ±inf undecided
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.984649 ±inf undecided  m=1: 0.976166 ±inf undecided
+#     target   y=[0.5, 1.071]  m=0.7: 0.989526 ±inf undecided  m=1: 0.976166 ±inf undecided
 # variant kalman, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 1e-10
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))

@@ -35,13 +35,13 @@
 # variant ekf, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 2154.43
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
-#   worst spectral radius of the linearised loop 0.989191 at target, model_scale 0.7 (as shipped: 1.007654 at start, model_scale 0.7)
+#   worst spectral radius of the linearised loop 0.989780 at target, model_scale 0.7 (as shipped: 1.007654 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
 #     start    y=[0, 1.571]  m=0.7: 0.982857 ±inf undecided  m=1: 0.976166 ±inf undecided
 #     path25%  y=[0.1255, 1.445]  m=0.7: 0.982858 ±inf undecided  m=1: 0.976166 ±inf undecided
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.982859 ±inf undecided  m=1: 0.976166 ±inf undecided
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.984786 ±inf no rest point  m=1: 0.976166 ±inf no rest point
-#     target   y=[0.5, 1.071]  m=0.7: 0.989191 ±inf no rest point  m=1: 0.976166 ±inf no rest point
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.984786 ±inf undecided  m=1: 0.976166 ±inf undecided
+#     target   y=[0.5, 1.071]  m=0.7: 0.989780 ±inf undecided  m=1: 0.976166 ±inf undecided
 # variant eso-ia, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.omega = 1865.07
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)

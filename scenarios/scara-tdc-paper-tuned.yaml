@@ -17,8 +17,8 @@
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
 #     start    y=[0, 0]  m=0.7: 0.988024 ±2.6e-11 stable  m=1: 0.982408 ±5.1e-11 stable
 #     path25%  y=[0.2671, 0.2671]  m=0.7: 0.987893 ±1.8e-05 stable  m=1: 0.982210 ±2.2e-05 stable
-#     path50%  y=[0.5241, 0.5241]  m=0.7: 0.987513 ±1.7e-05 stable  m=1: 0.981633 ±2.0e-05 stable
-#     path75%  y=[0.7868, 0.7868]  m=0.7: 0.986847 ±2.0e-05 stable  m=1: 0.980619 ±2.4e-05 stable
+#     path50%  y=[0.5241, 0.5241]  m=0.7: 0.987513 ±1.8e-05 stable  m=1: 0.981633 ±2.1e-05 stable
+#     path75%  y=[0.7868, 0.7868]  m=0.7: 0.986847 ±1.2e-05 stable  m=1: 0.980619 ±2.1e-05 stable
 #     target   y=[1.047, 1.047]  m=0.7: 0.985880 ±1.0e-05 stable  m=1: 0.979137 ±2.3e-05 stable
 # variant tdo, by `python -m tdo_mj.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 3, observer.pole_base = 5, observer.pick = 1

@@ -332,10 +332,14 @@ class LoopMap:
         return np.concatenate([x, self.obs.get_state()[0], cs, u]), yd
 
     def _observer_rest(self, y, u, x) -> np.ndarray:
-        """out: the observer's fixed point for constant y, u (its update is affine in its
-        state there, so Newton's method lands in one or two steps)."""
+        """out: the observer's fixed point for constant y, u: Newton's method from its reset
+        state (an update affine in its state there lands in one or two steps), or from the
+        state it says it rests in where it has ``rest_state(y, u)`` (a filter whose
+        covariance follows a Riccati equation: the EKF)."""
         obs = self.obs
         xs = x[None] if obs.needs_state else None
+        if hasattr(obs, "rest_state"):
+            obs.set_state(obs.rest_state(y[None], u[None]))
 
         def f(so):
             obs.set_state(so[None])

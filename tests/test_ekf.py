@@ -308,3 +308,41 @@ def test_cholesky_of_a_broken_lane_is_nan():
     assert np.isnan(C[1]).all()
     for i in (0, 2):
         np.testing.assert_allclose(C[i] @ C[i].T, P[i], rtol=1e-15)
+
+
+@pytest.mark.parametrize("robot", ["flexjoint", "scara", "flexarm"])
+def test_rest_state_is_a_fixed_point_of_the_update(robot):
+    """rest_state (DARE for the covariance, Newton for the estimate) gives the carried state
+    one update at that y, u leaves where it is, with the plant's model and a 4096-count
+    resolver's σ, and with a model off the plant's (×0.7) and σ = 1e-3 rad; the reset state,
+    by contrast, moves (the Riccati transient). Measured: ≤ 7.9e-10 relative over q = 1e-4 …
+    10 on the three robots (the covariance; the estimate ≤ 2e-13). With an exact sensor
+    (R at its floor) the DARE is ill-conditioned (up to 0.9 relative on the arm): analyze's
+    Newton polish then has to do the rest."""
+    r = ROBOTS[robot]
+    sc = scenario.load(SCEN / CASES[robot][0])
+    _, p = runner.make_plant(sc)
+    y = np.asarray(sc.reference.target, float)
+    u = r.rest_torque(y, p)
+    for params, sigma in ((p, 2 * np.pi / 4096 / 12 ** 0.5), (r.scale(p, 0.7), 1e-3)):
+        obs = _ekf(robot, params, q=1e-2, sigma=sigma)
+        s = obs.rest_state(y[None], u[None])
+        obs.set_state(s)
+        obs.update(y[None], u[None])
+        scale = np.maximum(1.0, np.abs(s))
+        assert np.max(np.abs(obs.get_state() - s) / scale) < 1e-8
+        obs.reset(y[None])
+        s0 = obs.get_state()
+        obs.update(y[None], u[None])
+        assert np.max(np.abs(obs.get_state() - s0) / np.maximum(1.0, np.abs(s0))) > 1e-6
+
+
+def test_analyze_finds_the_rest_point_of_the_arm_on_the_motor():
+    """Newton's method from the reset covariance found none here (residual ~0.5: the Riccati
+    map is far from affine there); from rest_state it lands (residual ~1e-13)."""
+    from tdo_mj import analysis
+
+    sc = scenario.load(SCEN / "flexarm-iolc-paper-motor.yaml")
+    v = next(v for v in sc.variants if v.observer.kind == "ekf")
+    lin = analysis.LoopMap(sc, v).linearise(np.asarray(sc.reference.target, float), "target")
+    assert lin.rest and lin.residual < 1e-11 and lin.verdict != analysis.NO_REST

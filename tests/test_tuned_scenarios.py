@@ -130,3 +130,13 @@ def test_scara_tuned_input_aware_tdo_tracks():
     tuned_rms = rms(ROOT / "scenarios" / "scara-tdc-paper-tuned.yaml")
     shipped_rms = rms(ROOT / "scenarios" / "scara-tdc-paper.yaml")
     assert np.all(tuned_rms <= shipped_rms / 5), (tuned_rms, shipped_rms)
+
+
+def test_the_readme_states_the_ekf_radii_of_the_arm_files():
+    """The README's "the EKF at A–B" is the range of the radii the arm's tuned files state
+    for their EKF (every pose, both model scales), to the printed three decimals."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    lo, hi = map(float, re.search(r"the EKF at ([0-9.]+)–([0-9.]+)", text).groups())
+    radii = [r for p in TUNED if p.stem.startswith("flexarm")
+             for (v, _, _), (r, _, _) in stated(p).items() if v == "ekf"]
+    assert radii and (lo, hi) == (round(min(radii), 3), round(max(radii), 3))

@@ -34,6 +34,7 @@ from tdo_mj.observers.base import MEAS_STD_FLOOR as R_FLOOR
 EPS_FD = float(np.sqrt(np.finfo(float).eps))  # forward-difference step, relative (≈ 1.5e-8)
 H_CS = 1e-20  # complex-step size: no subtraction, so any tiny value is exact to round-off
 JACOBIANS = ("complex", "forward")
+REST_ITERATIONS = 20  # rest_state: DARE and Newton alternations, at most
 
 
 def lane_fields(ps: list[Params], column: bool) -> Params:
@@ -187,6 +188,37 @@ class ExtendedKalmanFilter:
         self.C[:] = 0.0
         self.C[:, self._tril[0], self._tril[1]] = s[:, self.nx:] * self._c[:, None]
         self._emit()
+
+    def rest_state(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """in: a constant measurement y (B, q) and torque u (B, p).  out: (B, m) the carried
+        state the filter comes to rest in (:meth:`get_state`'s layout): the covariance at
+        the stabilising solution of the Riccati equation of the model linearised there
+        (scipy's DARE), the estimate at the fixed point x̂ = F(x̂) + K (y − H F(x̂)) by
+        Newton's method, the two alternated until x̂ moves by less than 1e-14 (relative) —
+        where ``tdo-mj analyze`` linearises the loop (docs/theory.md §12.6)."""
+        y = np.asarray(y, float).reshape(self.lanes, self.q)
+        u = np.asarray(u, float).reshape(self.lanes, -1)
+        return np.stack([self._rest_lane(i, y, u) for i in range(self.lanes)])
+
+    def _rest_lane(self, i: int, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        from scipy.linalg import solve_discrete_are  # only where a rest point is asked
+
+        nx, H = self.nx, np.eye(self.nx)[self._idx]
+        R, x = np.diag(self._sig[i] ** 2), self.robot.rest_state(y[i], self._plist[i])
+        X, U = np.repeat(x[None], self.lanes, 0), u.copy()
+        for _ in range(REST_ITERATIONS):
+            X[i] = x
+            F, Phi = (a[i].copy() for a in self.propagate(X, U))
+            Pm = solve_discrete_are(Phi.T, H.T, self._Qd[i], R)  # the prior's P⁻
+            S = H @ Pm @ H.T + R
+            K = np.linalg.solve(S, H @ Pm).T
+            g = F + K @ (y[i] - H @ F) - x
+            x = x - np.linalg.solve((np.eye(nx) - K @ H) @ Phi - np.eye(nx), g)
+            if np.max(np.abs(g)) <= 1e-14 * max(1.0, float(np.max(np.abs(x)))):
+                break
+        Pp = Pm - K @ S @ K.T  # the posterior, what the filter carries
+        C = np.linalg.cholesky(0.5 * (Pp + Pp.T))
+        return np.concatenate([x, C[self._tril] / self._c[i]])
 
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         """in: y(k) (B, q), u(k−1) (B, p) (x, the true state, is not read).  d_hat and a_hat
