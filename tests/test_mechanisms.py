@@ -14,6 +14,7 @@ from conftest import ROOT
 from tdo_mj import analysis, runner, scenario
 from tdo_mj.errors import UserError
 from tdo_mj.reproduce import mechanisms as M
+from tdo_mj.reproduce import mechanisms_doc as MD
 
 # --- participation factors -------------------------------------------------------------------
 
@@ -157,7 +158,7 @@ def test_a_missing_tuned_file_is_named(tmp_path):
 
 def test_the_section_is_computed_from_the_numbers(quick):
     """A sentence flips when the number behind it does."""
-    text = M.section(quick)
+    text = MD.section(quick)
     assert text.startswith("## Why the printed design fails, and what works")
     assert f"]({M.FIG_RATE})" in text and f"]({M.FIG_STIFF})" in text
     assert "`tdo (printed)`: ρ" in text and "ρ ≥ 1 at every rate" in text
@@ -166,42 +167,42 @@ def test_the_section_is_computed_from_the_numbers(quick):
     m = copy.deepcopy(quick)
     for r in m["rates"]["flexarm-ioltdc-paper"]["tdo (printed)"]:
         r["worst"], r["rate_per_s"] = 0.99, -10.0
-    line = next(x for x in M.section(m).splitlines() if "`tdo (printed)`: ρ 0.99" in x)
+    line = next(x for x in MD.section(m).splitlines() if "`tdo (printed)`: ρ 0.99" in x)
     assert "ρ < 1 at every rate; certified" in line
 
     m = copy.deepcopy(quick)  # certified verdicts, not ρ < 1, say "stable"
     for r in m["rates"]["flexarm-ioltdc-paper"]["tdo (printed)"]:
         r["verdict"] = {"start": "stable", "target": "undecided"}
-    line = next(x for x in M.section(m).splitlines() if "`tdo (printed)`: ρ" in x)
+    line = next(x for x in MD.section(m).splitlines() if "`tdo (printed)`: ρ" in x)
     assert line.endswith("certified undecided at every rate.")
     m["rates"]["flexarm-ioltdc-paper"]["tdo (printed)"][0]["verdict"]["start"] = "unstable"
-    line = next(x for x in M.section(m).splitlines() if "`tdo (printed)`: ρ" in x)
+    line = next(x for x in MD.section(m).splitlines() if "`tdo (printed)`: ρ" in x)
     assert "certified: unstable at 1 kHz, undecided at 2 kHz" in line
 
     m = copy.deepcopy(quick)  # no rest point anywhere a radius is quoted: said, no crash
     st = m["stiffness"]["flexarm-ioltdc-paper"]["loops"]["oracle"][0]
     st.update(radius=None, verdict="no rest point", rate_per_s=None)
     m["modes"]["flexarm-ioltdc-paper"]["oracle"]["start"]["radius"] = None
-    text = M.section(m)
+    text = MD.section(m)
     assert "no rest point at k1 × 0.5" in text and "| — |" in text
 
     m = copy.deepcopy(quick)
     m["chain"]["paper"]["stable"] = 3
-    assert "no design of the grid stabilises it" not in M.section(m).split("paper TDO")[1]
+    assert "no design of the grid stabilises it" not in MD.section(m).split("paper TDO")[1]
 
     m = copy.deepcopy(quick)
     fam = m["family"]["flexarm-iolc-paper"]
     # the quick search leaves candidates unreached: the text must not call it exhaustive
     assert fam["stats"]["unevaluated"] > 0
-    q = M.section(m)
+    q = MD.section(m)
     assert "every admissible candidate evaluated" not in q
     assert "not reached" in q and "unsuited to IOLC" not in q
     for f in m["family"].values():  # as if every candidate had been reached
         f["stats"]["unevaluated"] = 0
-    a = M.section(m)
+    a = MD.section(m)
     assert "every admissible candidate evaluated" in a
     fam["best"]["radius"] = 0.99
-    b = M.section(m)
+    b = MD.section(m)
     assert ("no candidate of the family is stable" in a) != ("no candidate of the family is "
                                                             "stable" in b)
     assert "can be stabilised under IOLC" in b
@@ -209,7 +210,7 @@ def test_the_section_is_computed_from_the_numbers(quick):
 
 def test_write_stores_the_dict_and_two_figures(quick, tmp_path):
     pytest.importorskip("matplotlib")
-    figs = M.write(quick, tmp_path)
+    figs = MD.write(quick, tmp_path)
     assert [f.name for f in figs] == [M.FIG_RATE, M.FIG_STIFF]
     assert all(f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for f in figs)
     assert json.loads((tmp_path / "mechanisms.json").read_text()) == quick

@@ -53,6 +53,7 @@ def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | N
     ``out``."""
     from tdo_mj.reproduce import figures as F
     from tdo_mj.reproduce import mechanisms as M
+    from tdo_mj.reproduce import mechanisms_doc as MD
 
     say = progress or (lambda s: None)
     runs = R.run_all(duration_scale, say)
@@ -95,7 +96,7 @@ def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | N
     say("estimators compared (tdo-mj compare)")
     cmp_doc = _compare(out, duration_scale, say)
     mech = M.measure(M.config(quick=duration_scale < 1, tuned_dir=tuned), say)
-    figs += M.write(mech, out)  # mechanisms.json and its two figures
+    figs += MD.write(mech, out)  # mechanisms.json and its two figures
     from tdo_mj.reproduce import motor
 
     motor_doc = motor.measure(duration_scale=duration_scale, say=say)
@@ -104,7 +105,7 @@ def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | N
     tvs = verdicts.judge(tuned_runs, unavailable)
     text = _document(runs, vs, sens, bounds, errs, region, duration_scale, out,
                      tuned=(tuned_runs, tvs), motor_doc=motor_doc)
-    text += M.section(mech)
+    text += MD.section(mech)
     text += _robustness_section(robust)
     text += standing_section(cmp_doc)
     rep = out / "REPORT.md"
