@@ -55,15 +55,22 @@ def _failed(path: Path, e: OSError, what: str, verb: str = "cannot write") -> Us
                      f"{': ' + where if where else ''})")
 
 
-def check_destination(path: str | Path, kind: str = "file", what: str = "--out") -> Path:
-    """in: where a result goes, ``kind`` "file" or "folder", the option that named it.
-    out: the path; UserError (one line) when it cannot take the result — checked before
-    any work starts. A file's folder must exist; a folder's missing parents are created
-    later, so the nearest existing one must be writable."""
+MIN_FREE_BYTES = 8 * 2**20  # a write stops, whole, before the disk has less than this left
+
+
+def check_destination(path: str | Path, kind: str = "file", what: str = "--out",
+                      probe: bool = False) -> Path:
+    """in: where a result goes; ``kind`` "file", "folder" (the result is the folder, replaced
+    whole) or "into" (a folder results are written into, the current one allowed); the
+    option that named it; ``probe``: for a folder, also create it, write a temporary file
+    in it and check the free space (MIN_FREE_BYTES).  out: the path; UserError (one line)
+    when it cannot take the result — checked before any work starts. A file's folder must
+    exist; a folder's missing parents are created later (or by the probe), so the nearest
+    existing one must be writable."""
     p = Path(path)
     say = f"{what} {short(str(p), 80)}"
     real, here = p.resolve(), Path.cwd().resolve()
-    if p.name in ("", ".", "..") or real == here or real in here.parents:
+    if kind != "into" and (p.name in ("", ".", "..") or real == here or real in here.parents):
         raise UserError(f"{say}: names the current folder or one that holds it; give the "
                         f"new {kind} a name of its own")
     inside = next((s for s in SPECIAL if s == real or s in real.parents), None)
@@ -71,24 +78,45 @@ def check_destination(path: str | Path, kind: str = "file", what: str = "--out")
         raise UserError(f"{say}: is inside {inside}, where results cannot be written")
     if kind == "file" and p.is_dir():
         raise UserError(f"{say}: is a folder; expected a file")
-    if kind == "folder" and p.exists() and not p.is_dir():
+    if kind != "file" and p.exists() and not p.is_dir():
         raise UserError(f"{say}: is a file, not a folder")
-    base = p.parent if kind == "file" else next(a for a in (p.parent, *p.parent.parents)
-                                                if a.exists())
+    into = kind == "into"  # written into, not built under a temporary and renamed
+    base = p.parent if kind == "file" else next(
+        a for a in ((p, *p.parents) if into else (p.parent, *p.parent.parents)) if a.exists())
     if not base.is_dir():
         raise UserError(f"{say}: its folder does not exist")
-    _check_names(p, base, say)
+    _check_names(p, base, say, whole=not into)
     if not os.access(base, os.W_OK | os.X_OK):
         raise UserError(f"{say}: cannot write in {short(str(base), 80)} (permission denied)")
+    if probe and kind != "file":
+        _probe(p, say)
     return p
 
 
-def _check_names(p: Path, base: Path, say: str) -> None:
-    """UserError when a name to create under ``base`` — the last one as its temporary —
-    is longer than the filesystem allows."""
-    names = [*p.relative_to(base).parts[:-1], partial(p).name]
+def _probe(p: Path, say: str) -> None:
+    """Create the folder, write and remove a temporary file in it, check the free space:
+    UserError (one line) where any of it fails."""
+    import tempfile
+
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=p, prefix=".tdo_mj-probe-"):
+            pass
+    except OSError as e:
+        raise UserError(f"{say}: cannot write there ({e.strerror or e})") from None
+    free = shutil.disk_usage(p).free
+    if free < MIN_FREE_BYTES:
+        raise UserError(f"{say}: {free // 1024} kB free, a run needs "
+                        f"{MIN_FREE_BYTES // 2**20} MB to write its files")
+
+
+def _check_names(p: Path, base: Path, say: str, whole: bool = True) -> None:
+    """UserError when a name to create under ``base`` — the last one as its temporary, for
+    a result written ``whole`` — is longer than the filesystem allows."""
+    parts = p.relative_to(base).parts
+    names = [*parts[:-1], partial(p).name] if whole else list(parts)
     most = os.pathconf(base, "PC_NAME_MAX")
-    if max(len(n.encode()) for n in names) > most:
+    if names and max(len(n.encode()) for n in names) > most:
         extra = len(partial(p).name) - len(p.name)
         raise UserError(f"{say}: a name too long for the filesystem (at most {most} bytes, "
                         f"{extra} of them for the temporary it is written under)")

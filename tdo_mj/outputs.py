@@ -1,16 +1,13 @@
-"""A scenario run into its folder: the run itself (:func:`run_scenario`), the metrics.json
-document (:func:`metrics_doc`) and the check that an output folder can be written
-(:func:`writable`) — the layer :mod:`tdo_mj.service` (the commands' face), the sweep and the
-reproduction all run scenarios through.
+"""A scenario run into its folder: the run itself (:func:`run_scenario`) and the
+metrics.json document (:func:`metrics_doc`) — the layer :mod:`tdo_mj.service` (the
+commands' face), the sweep and the reproduction all run scenarios through.
 """
 
-import shutil
-import tempfile
 from pathlib import Path
 
 from tdo_mj import interrupt, metrics, provenance, runner, scenario
+from tdo_mj.atomic import check_destination
 from tdo_mj.errors import UserError
-from tdo_mj.schema import short
 
 
 def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
@@ -45,7 +42,7 @@ def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bo
     sc = scenario.load(path, base, hardware, start)
     runner.check_budget(sc, large)
     if out is not None:
-        writable(out)
+        check_destination(out, "into", probe=True)
     with interrupt.deferred():
         return _run_recorded(sc, path, out, progress, rrd, mcap, pose_rate, decimate)
 
@@ -72,24 +69,3 @@ def _run_recorded(sc, path, out, progress, rrd, mcap, pose_rate, decimate) -> tu
     rec.finish(doc)
     return sc, rec.traces, {**doc, "replaced": rec.replaced}  # how many files it replaced
 
-
-def writable(out: str | Path, what: str = "--out") -> Path:
-    """in: an output folder.  out: it, created if need be; UserError (one line) when it is
-    a file or cannot be written (read-only, a name too long, …) — before anything runs."""
-    p = Path(out)
-    if p.exists() and not p.is_dir():
-        raise UserError(f"{what} {short(str(p), 80)}: is a file, not a folder")
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=p, prefix=".tdo_mj-probe-"):
-            pass
-    except OSError as e:
-        raise UserError(f"{what} {short(str(p), 80)}: cannot write there "
-                        f"({e.strerror or e})") from None
-    from tdo_mj.record.session import MIN_FREE_BYTES
-
-    free = shutil.disk_usage(p).free
-    if free < MIN_FREE_BYTES:
-        raise UserError(f"{what} {short(str(p), 80)}: {free // 1024} kB free, a run needs "
-                        f"{MIN_FREE_BYTES // 2**20} MB to write its files")
-    return p

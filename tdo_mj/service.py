@@ -13,7 +13,7 @@ from pathlib import Path
 
 from tdo_mj import interrupt, scenario
 from tdo_mj.errors import UserError
-from tdo_mj.outputs import metrics_doc, run_scenario, writable  # the face re-exports them
+from tdo_mj.outputs import metrics_doc, run_scenario  # the face re-exports them
 
 
 def analyze(path: str | Path) -> tuple[scenario.Scenario, list]:
@@ -137,7 +137,7 @@ def compare(out: str | Path = "logs/compare", quick: bool = False,
     from tdo_mj.compare import protocol as C
 
     cfg = C.config(quick, duration_scale, robots, kinds)
-    writable(check_destination(out, "folder"))  # a folder of its own: it is replaced whole
+    check_destination(out, "folder", probe=True)  # a folder of its own: replaced whole
     with interrupt.deferred():
         return C.build(Path(out), cfg, progress)
 
@@ -169,4 +169,4 @@ def golden(paths: list[str | Path], out: str | Path, decimate: int, tolerance: b
 
 
 __all__ = ["analyze", "analyze_each", "analyze_rates", "compare", "golden", "metrics_doc",
-           "report", "run_scenario", "run_sweep", "tune", "tune_many", "writable"]
+           "report", "run_scenario", "run_sweep", "tune", "tune_many"]

@@ -14,14 +14,13 @@ import shutil
 from pathlib import Path
 
 from tdo_mj import provenance
+from tdo_mj.atomic import MIN_FREE_BYTES
 from tdo_mj.errors import UserError
 from tdo_mj.record.geometry import shapes
 from tdo_mj.record.mcapio import McapTraceWriter
 from tdo_mj.record.rrdio import RrdScenarioWriter
 from tdo_mj.scenario import Scenario
 from tdo_mj.trace import Trace
-
-MIN_FREE_BYTES = 8 * 2**20  # a run stops, whole, before the disk has less than this left
 
 
 def header(sc: Scenario) -> dict[str, str]:

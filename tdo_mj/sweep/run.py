@@ -10,7 +10,8 @@ from pathlib import Path
 import yaml
 
 from tdo_mj import interrupt
-from tdo_mj.outputs import run_scenario, writable
+from tdo_mj.atomic import check_destination
+from tdo_mj.outputs import run_scenario
 from tdo_mj.sweep import execute, output, spec
 
 
@@ -23,7 +24,7 @@ def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local
     of the members the file names). Resumes from rows.jsonl unless ``fresh``. SIGINT/SIGTERM
     stop it between batches (:mod:`tdo_mj.interrupt`), the finished rows kept."""
     sw = spec.load(path, duration_scale, large)  # validation: a Ctrl-C stops it at once
-    folder = writable(Path(out) / sw.name, "--out")
+    folder = check_destination(Path(out) / sw.name, "into", probe=True)
     with interrupt.deferred(), output.locked(folder):
         return _run(sw, folder, executor, address, fresh, nthread, quiet, record)
 
