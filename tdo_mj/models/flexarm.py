@@ -12,7 +12,9 @@ import mujoco
 import numpy as np
 
 from tdo_mj.errors import UserError
+from tdo_mj.models import gobcf
 from tdo_mj.models.inertia import first_moment, inertia_about_axis, subtree, tendon_coefs
+from tdo_mj.models.robot import NOISE_LSB, Hardware, Robot
 
 # Names in assets/flexarm.xml — the only place that knows them.
 LINKS = ("link1", "link2")
@@ -217,15 +219,10 @@ def _random_states(n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def _observability(p: FlexArmParams, seed: int) -> dict:
-    from tdo_mj.models import gobcf
-
     return gobcf.transformability(p, n_samples=100, seed=seed)
 
 
 def _robot():
-    from tdo_mj.models import gobcf
-    from tdo_mj.models.robot import NOISE_LSB, Hardware, Robot
-
     hardware = (Hardware("motor", "500 N m per motor (the MJCF's u_max, 1.7x the gravity torque "
                                   "h6), 4096-count link-side resolvers, noise 1/sqrt(12) count",
                          4096, (1.0, 1.0), "joint", NOISE_LSB),)  # assets/README.md

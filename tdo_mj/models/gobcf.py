@@ -8,12 +8,10 @@ axis; complex input is allowed (the tests differentiate by complex step).
 
 import functools
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from tdo_mj.models.flexarm import FlexArmParams
+from tdo_mj.models.robot import Params  # p: the arm's FlexArmParams (models/flexarm.py)
 
 
 def _split(x: np.ndarray):
@@ -49,7 +47,7 @@ def _stack(parts: list, m) -> np.ndarray:
     return np.array(parts) if m is math else np.stack(parts, axis=-1)
 
 
-def _parts(x: np.ndarray, p: "FlexArmParams"):
+def _parts(x: np.ndarray, p: Params):
     (x1, v1, x2, v2, x3, v3, x4, v4), m = _split(x)
     M = p.h5 + p.h2 * m.cos(x2) ** 2
     S, C = m.sin(2 * x2), m.cos(2 * x2)
@@ -63,14 +61,14 @@ def _parts(x: np.ndarray, p: "FlexArmParams"):
 
 
 @_overflow_safe
-def v(x: np.ndarray, p: "FlexArmParams") -> np.ndarray:
+def v(x: np.ndarray, p: Params) -> np.ndarray:
     """in: x (…, 8).  out: z (…, 8) = v(x)."""
     x1, v1, x2, v2, _, _, _, _, _, z13, z23, z14, z24, m = _parts(x, p)
     return _stack([x1, v1, z13, z14, x2, v2, z23, z24], m)
 
 
 @_overflow_safe
-def v_inv(z: np.ndarray, p: "FlexArmParams") -> np.ndarray:
+def v_inv(z: np.ndarray, p: Params) -> np.ndarray:
     """in: z (…, 8).  out: x (…, 8) = v⁻¹(z), the explicit inverse of docs/theory.md §3."""
     (z11, z12, z13, z14, z21, z22, z23, z24), m = _split(z)
     M = p.h5 + p.h2 * m.cos(z21) ** 2
@@ -85,7 +83,7 @@ def v_inv(z: np.ndarray, p: "FlexArmParams") -> np.ndarray:
 
 
 @_overflow_safe
-def a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
+def a_b(x: np.ndarray, p: Params) -> tuple[np.ndarray, np.ndarray]:
     """in: x (…, 8).  out: a (…, 2), b (…, 2) with ``y_i⁽⁴⁾ = a_i + b_i u_i``.
 
     Derived by differentiating z14, z24 once more along eq. 25 (the printed eq. 28 is
@@ -95,7 +93,7 @@ def a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
 
 
 @_overflow_safe
-def v_a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def v_a_b(x: np.ndarray, p: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """in: x (…, 8).  out: (v(x), a(x), b(x)) in one pass over the shared terms (what the
     oracle needs each tick), equal to :func:`v` and :func:`a_b` to the bit."""
     parts = _parts(x, p)
@@ -103,7 +101,7 @@ def v_a_b(x: np.ndarray, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray, np
     return (_stack([x1, v1, z13, z14, x2, v2, z23, z24], m), *_a_b(parts, p))
 
 
-def _a_b(parts: tuple, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
+def _a_b(parts: tuple, p: Params) -> tuple[np.ndarray, np.ndarray]:
     x1, v1, x2, v2, x3, x4, M, S, C, z13, z23, z14, z24, m = parts
     h1, h2, h3, h4, h6, k1, k2 = p.h1, p.h2, p.h3, p.h4, p.h6, p.k1, p.k2
     a1 = (6 * h2 * C * (v2**2 * z13 + v1 * v2 * z23)
@@ -120,14 +118,14 @@ def _a_b(parts: tuple, p: "FlexArmParams") -> tuple[np.ndarray, np.ndarray]:
     return np.stack([a1, a2], -1), np.stack([b1, b2], -1)
 
 
-def input_gain(y: np.ndarray, p: "FlexArmParams") -> np.ndarray:
+def input_gain(y: np.ndarray, p: Params) -> np.ndarray:
     """in: y = [x1, x2] (…, 2).  out: b (…, 2) — depends on the output only (b̄ of IOLTDC)."""
     x2 = np.asarray(y)[..., 1]
     b1 = p.k1 / (p.h3 * (p.h5 + p.h2 * np.cos(x2) ** 2))
     return np.stack([b1, np.broadcast_to(p.h1 * p.k2 / p.h4, np.shape(b1))], -1)
 
 
-def jacobian(x: np.ndarray, p: "FlexArmParams") -> np.ndarray:
+def jacobian(x: np.ndarray, p: Params) -> np.ndarray:
     """in: x (8,).  out: ∂v/∂x (8×8), exact to round-off by complex-step differentiation
     (the observability matrix Q of eq. 2, rows ordered as z)."""
     from tdo_mj.models.observability import jacobian as jac
@@ -135,7 +133,7 @@ def jacobian(x: np.ndarray, p: "FlexArmParams") -> np.ndarray:
     return jac(v, x, p)
 
 
-def transformability(p: "FlexArmParams", n_samples: int = 200, seed: int = 0,
+def transformability(p: Params, n_samples: int = 200, seed: int = 0,
                      scale: np.ndarray | None = None) -> dict:
     """in: parameters, how many random states to sample.  out: ``{"min_rank", "samples",
     "max_condition", "need"}`` — the GOBCF transformability test of eq. 2
