@@ -14,10 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tdo_mj.loop import Loop, Parts
 from tdo_mj.models.robot import Robot
 from tdo_mj.observers.base import offsets
-from tdo_mj.reproduce.shadow import Recorded, Replay
+from tdo_mj.reproduce import shadow
 from tdo_mj.sensors import Sensor, measurement_std, quantum
 from tdo_mj.trace import Trace
 
@@ -66,13 +65,9 @@ def sensor(conds: list[Condition], q: int) -> Sensor:
 def replay(obs: object, tr: Trace, robot: Robot, conds: list[Condition]
            ) -> tuple[np.ndarray, np.ndarray]:
     """in: a lane-shaped observer of B = len(conds) lanes, a recorded true-state trace, the
-    lanes' sensor conditions.  out: (Z (B, N, nz), D (B, N, q)) — its z_hat and d_hat."""
-    B, n = len(conds), tr.n_written
-    parts = Parts(robot, Recorded(tr, B), sensor(conds, robot.q), obs, Replay(tr, B),
-                  float(tr.meta["L"]), 1, n, np.repeat(tr.x[:1], B, axis=0),
-                  [tr.y_d[:n]] * B, None, np.inf, fill_truth=False, closed=False)
-    out = Loop(parts, [tr.variant] * B).run()
-    return (np.stack([o.z_hat[:n] for o in out]), np.stack([o.d_hat[:n] for o in out]))
+    lanes' sensor conditions.  out: (Z (B, N, nz), D (B, N, q)) — its z_hat and d_hat
+    (:func:`tdo_mj.reproduce.shadow.replay` with the conditions' sensor)."""
+    return shadow.replay(obs, tr, sensor(conds, robot.q), len(conds))
 
 
 def first_row(tr: Trace, skip: float) -> int:

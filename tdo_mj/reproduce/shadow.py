@@ -9,6 +9,8 @@ out: its z_hat and d_hat over the run, and RMS errors against the truth.
 import numpy as np
 
 from tdo_mj import runner
+from tdo_mj.loop import Loop, Parts
+from tdo_mj.models import ROBOTS
 from tdo_mj.scenario import Scenario
 from tdo_mj.sensors import Sensor
 from tdo_mj.trace import Trace
@@ -62,23 +64,31 @@ class Replay:
         return self.u
 
 
+def replay(obs: object, tr: Trace, sensor: Sensor, lanes: int = 1
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """in: a lane-shaped observer of ``lanes`` lanes, a recorded true-state trace, the lanes'
+    sensor.  out: (Z (lanes, N, nz), D (lanes, N, q)) — its z_hat and d_hat, fed the trace's
+    true output through the sensor: the loop's own tick on the recorded plant, the recorded
+    torques replayed, nothing closed (the one replay: :func:`run_observer` and
+    :func:`tdo_mj.compare.openloop.replay` are its one-lane and grid forms)."""
+    n = tr.n_written
+    parts = Parts(ROBOTS[tr.meta["kind"]], Recorded(tr, lanes), sensor, obs, Replay(tr, lanes),
+                  float(tr.meta["L"]), lanes, n, np.repeat(tr.x[:1], lanes, axis=0),
+                  [tr.y_d[:n]] * lanes, None, np.inf, fill_truth=False, closed=False)
+    out = Loop(parts, [tr.variant] * lanes).run()
+    return (np.stack([o.z_hat[:n] for o in out]), np.stack([o.d_hat[:n] for o in out]))
+
+
 def run_observer(obs: object, tr: Trace, q_step: float | None, noise: float,
                  seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """out: (z_hat (N, nz), d_hat (N, q)) of ``obs`` fed the trace's true output through a
-    joint-side quantiser of step ``q_step`` (None: none) and Gaussian noise — the loop's own
-    tick on the recorded plant, the recorded torques replayed."""
-    from tdo_mj.loop import Loop, Parts
-    from tdo_mj.models import ROBOTS
-
-    n, q = tr.n_written, tr.y_true.shape[1]
-    robot = ROBOTS[tr.meta["kind"]]
+    """out: (z_hat (N, nz), d_hat (N, q)) of ``obs`` (one lane) fed the trace's true output
+    through a joint-side quantiser of step ``q_step`` (None: none) and Gaussian noise — the
+    noise stream of seed s is ``SeedSequence([s, 1])`` (:func:`replay`, one lane)."""
+    q = tr.y_true.shape[1]
     Q = None if q_step is None else np.full((1, q), q_step)
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 1])))
-    sensor = Sensor(Q, np.full((1, q), noise), 0, [rng])
-    parts = Parts(robot, Recorded(tr), sensor, obs, Replay(tr), float(tr.meta["L"]), 1, n,
-                  tr.x[:1], [tr.y_d[:n]], None, np.inf, fill_truth=False, closed=False)
-    out = Loop(parts, [tr.variant]).run()[0]
-    return out.z_hat[:n].copy(), out.d_hat[:n].copy()
+    Z, D = replay(obs, tr, Sensor(Q, np.full((1, q), noise), 0, [rng]))
+    return Z[0], D[0]
 
 
 def rms_errors(kind: str, tr: Trace, Z: np.ndarray, D: np.ndarray,
@@ -90,8 +100,6 @@ def rms_errors(kind: str, tr: Trace, Z: np.ndarray, D: np.ndarray,
     E = Z[k0:n] - tr.z_true[k0:n]
     r = lambda cols: float(np.sqrt(np.mean(E[:, cols] ** 2)))  # noqa: E731
     dd = D[k0 + 1:n] - tr.d_true[k0 + 1:n]
-    from tdo_mj.models import ROBOTS
-
     robot = ROBOTS[kind]
     names = ("velocity", "acceleration", "jerk", "snap")
     z0 = np.concatenate([[0], np.cumsum(robot.degrees)[:-1]])
