@@ -1,8 +1,16 @@
+import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+# A suite started in the background of a shell without job control (``cmd &`` in a script,
+# ``nohup``) inherits SIGINT ignored, and so would every command a test starts: the tests
+# that stop one with Ctrl-C would see it ignored (a hang, or a run that completes). Give the
+# tests' commands the terminal's default, as a user's shell does.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 ROOT = Path(__file__).resolve().parent.parent
 FLEXARM = ROOT / "assets" / "flexarm.xml"
