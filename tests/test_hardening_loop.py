@@ -226,15 +226,42 @@ def test_a_plugin_s_nan_d_hat_ends_the_variant(lanes, tmp_path):
     assert "d_hat" in tr.reason, tr.reason
 
 
-def test_open_loop_replays_keep_non_finite_estimates_as_results():
+def test_open_loop_replays_keep_non_finite_estimates_as_results(tmp_path):
     """Defect 22's boundary: an observer replayed on a recorded plant drives nothing — its
-    non-finite estimate is a result (compare scores it +inf), not a stop."""
+    non-finite estimate is a result (compare scores it +inf), not a stop: the one replay
+    (``shadow.replay``, which compare's open loop runs through) keeps every tick of it, while
+    the same estimate in a closed loop ends the variant (the test above)."""
+    from tdo_mj.compare import openloop
     from tdo_mj.loop import Parts
+    from tdo_mj.reproduce import shadow
 
     assert Parts.__dataclass_fields__["closed"].default is True
-    src = (ROOT / "tdo_mj" / "reproduce" / "shadow.py").read_text()
-    assert "closed=False" in src
-    assert "closed=False" in (ROOT / "tdo_mj" / "compare" / "openloop.py").read_text()
+    sc = scenario.load(short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.05,
+                                      variants=[{"name": "o", "observer": {"kind": "oracle"}}]))
+    tr = runner.run_variant(sc, sc.variants[0])
+    r = sc.robot
+
+    class Obs:
+        degrees = r.degrees
+
+        def __init__(self, lanes):
+            self.k, self.z_hat, self.d_hat = 0, np.zeros((lanes, r.nz)), np.zeros((lanes, r.q))
+
+        def reset(self, y0, x=None):
+            self.k = 0
+
+        def update(self, y, u_prev, x=None):
+            self.k += 1
+            self.z_hat[:, 0] = y[:, 0]
+            if self.k >= 5:
+                self.d_hat[:] = np.inf
+
+    conds = [openloop.grid(r.q, 2 ** 16, 0.0, 1), openloop.grid(r.q, 2 ** 12, 1e-4, 2)]
+    Z, D = openloop.replay(Obs(2), tr, r, conds)
+    assert Z.shape[:2] == D.shape[:2] == (2, tr.n_written)
+    assert np.isinf(D[:, 5:]).all() and np.isfinite(Z).all()
+    _, D1 = shadow.run_observer(Obs(1), tr, None, 0.0)
+    assert len(D1) == tr.n_written and np.isinf(D1[5:]).all()
 
 
 # --- defect 26: plug-in errors for their authors ---------------------------------------------
