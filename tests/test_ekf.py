@@ -337,6 +337,24 @@ def test_rest_state_is_a_fixed_point_of_the_update(robot):
         assert np.max(np.abs(obs.get_state() - s0) / np.maximum(1.0, np.abs(s0))) > 1e-6
 
 
+def test_rest_state_of_two_lanes_is_each_lane_s():
+    """Lanes with their own model and sensor rest where each would alone (one batched
+    propagation per iteration; each lane's DARE and Newton step its own)."""
+    r, sc = ROBOTS["flexjoint"], scenario.load(SCEN / CASES["flexjoint"][0])
+    _, p = runner.make_plant(sc)
+    y = np.asarray(sc.reference.target, float)
+    u = r.rest_torque(y, p)
+    lanes = [(p, 4e-4), (r.scale(p, 0.7), 1e-3)]
+    both = ExtendedKalmanFilter(r, L, [m for m, _ in lanes], np.array([1e-2, 1e-2]),
+                                np.array([[s] * r.q for _, s in lanes]),
+                                np.array([[0.05, 1.0]] * 2))
+    got = both.rest_state(np.repeat(y[None], 2, 0), np.repeat(u[None], 2, 0))
+    for i, (m, s) in enumerate(lanes):
+        one = _ekf("flexjoint", m, q=1e-2, sigma=s).rest_state(y[None], u[None])[0]
+        np.testing.assert_allclose(got[i], one, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(got[0], got[1])
+
+
 def test_analyze_finds_the_rest_point_of_the_arm_on_the_motor():
     """Newton's method from the reset covariance found none here (residual ~0.5: the Riccati
     map is far from affine there); from rest_state it lands (residual ~1e-13)."""

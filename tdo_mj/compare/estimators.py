@@ -173,14 +173,12 @@ def with_value(entry: dict, value: float, where: registry.Where) -> dict:
     return {**entry, name: v}
 
 
-def context(robot: Robot, L: float, true_params: Params, model: Params | list[Params],
-            lanes: int, meas_std: np.ndarray | None, base=None) -> Context:
-    """out: the builder's :class:`~tdo_mj.parts.Context` for ``lanes`` lanes with the
-    controller's model ``model`` (one shared, or a list: each lane's), with each lane's
-    measurement-error std (B, q)."""
-    models = list(model) if isinstance(model, list) else [model] * lanes
-    stacked = models[0] if lanes == 1 else stack_params(models)
-    return Context(robot, L, lanes, true_params, models, stacked, base,
+def context(robot: Robot, L: float, true_params: Params, model: Params, lanes: int,
+            meas_std: np.ndarray | None, base=None) -> Context:
+    """out: the builder's :class:`~tdo_mj.parts.Context` for ``lanes`` lanes sharing the
+    controller's model ``model``, with each lane's measurement-error std (B, q)."""
+    stacked = model if lanes == 1 else stack_params([model] * lanes)
+    return Context(robot, L, lanes, true_params, [model] * lanes, stacked, base,
                    [None] * lanes, meas_std)
 
 

@@ -196,29 +196,30 @@ class ExtendedKalmanFilter:
         (scipy's DARE), the estimate at the fixed point x̂ = F(x̂) + K (y − H F(x̂)) by
         Newton's method, the two alternated until x̂ moves by less than 1e-14 (relative) —
         where ``tdo-mj analyze`` linearises the loop (docs/theory.md §12.6)."""
-        y = np.asarray(y, float).reshape(self.lanes, self.q)
-        u = np.asarray(u, float).reshape(self.lanes, -1)
-        return np.stack([self._rest_lane(i, y, u) for i in range(self.lanes)])
-
-    def _rest_lane(self, i: int, y: np.ndarray, u: np.ndarray) -> np.ndarray:
         from scipy.linalg import solve_discrete_are  # only where a rest point is asked
 
-        nx, H = self.nx, np.eye(self.nx)[self._idx]
-        R, x = np.diag(self._sig[i] ** 2), self.robot.rest_state(y[i], self._plist[i])
-        X, U = np.repeat(x[None], self.lanes, 0), u.copy()
+        B, nx, H = self.lanes, self.nx, np.eye(self.nx)[self._idx]
+        y = np.asarray(y, float).reshape(B, self.q)
+        u = np.asarray(u, float).reshape(B, -1)
+        x = np.stack([self.robot.rest_state(y[i], p) for i, p in enumerate(self._plist)])
+        done = np.zeros(B, bool)
+        out = np.empty((B, nx + len(self._tril[0])))
         for _ in range(REST_ITERATIONS):
-            X[i] = x
-            F, Phi = (a[i].copy() for a in self.propagate(X, U))
-            Pm = solve_discrete_are(Phi.T, H.T, self._Qd[i], R)  # the prior's P⁻
-            S = H @ Pm @ H.T + R
-            K = np.linalg.solve(S, H @ Pm).T
-            g = F + K @ (y[i] - H @ F) - x
-            x = x - np.linalg.solve((np.eye(nx) - K @ H) @ Phi - np.eye(nx), g)
-            if np.max(np.abs(g)) <= 1e-14 * max(1.0, float(np.max(np.abs(x)))):
+            F, Phi = (a.copy() for a in self.propagate(x, u))  # every lane in one pass
+            for i in np.flatnonzero(~done):
+                R = np.diag(self._sig[i] ** 2)
+                Pm = solve_discrete_are(Phi[i].T, H.T, self._Qd[i], R)  # the prior's P⁻
+                S = H @ Pm @ H.T + R
+                K = np.linalg.solve(S, H @ Pm).T
+                g = F[i] + K @ (y[i] - H @ F[i]) - x[i]
+                x[i] -= np.linalg.solve((np.eye(nx) - K @ H) @ Phi[i] - np.eye(nx), g)
+                Pp = Pm - K @ S @ K.T  # the posterior, what the filter carries
+                C = np.linalg.cholesky(0.5 * (Pp + Pp.T))
+                out[i] = np.concatenate([x[i], C[self._tril] / self._c[i]])
+                done[i] = np.max(np.abs(g)) <= 1e-14 * max(1.0, float(np.max(np.abs(x[i]))))
+            if done.all():
                 break
-        Pp = Pm - K @ S @ K.T  # the posterior, what the filter carries
-        C = np.linalg.cholesky(0.5 * (Pp + Pp.T))
-        return np.concatenate([x, C[self._tril] / self._c[i]])
+        return out
 
     def update(self, y: np.ndarray, u_prev: np.ndarray, x: np.ndarray | None = None) -> None:
         """in: y(k) (B, q), u(k−1) (B, p) (x, the true state, is not read).  d_hat and a_hat

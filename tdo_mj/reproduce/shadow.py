@@ -73,7 +73,7 @@ def replay(obs: object, tr: Trace, sensor: Sensor, lanes: int = 1
     :func:`tdo_mj.compare.openloop.replay` are its one-lane and grid forms)."""
     n = tr.n_written
     parts = Parts(ROBOTS[tr.meta["kind"]], Recorded(tr, lanes), sensor, obs, Replay(tr, lanes),
-                  float(tr.meta["L"]), lanes, n, np.repeat(tr.x[:1], lanes, axis=0),
+                  float(tr.meta["L"]), 1, n, np.repeat(tr.x[:1], lanes, axis=0),
                   [tr.y_d[:n]] * lanes, None, np.inf, fill_truth=False, closed=False)
     out = Loop(parts, [tr.variant] * lanes).run()
     return (np.stack([o.z_hat[:n] for o in out]), np.stack([o.d_hat[:n] for o in out]))
