@@ -124,10 +124,10 @@ def given(doc: dict) -> dict[str, list[dict]]:
             runs = list(e.values())
             if not runs or any("model_error" not in v for v in runs):
                 continue
-            mean = _mean_or_none
             rows.append({"label": lb, "scale": runs[0]["model_error"]["scale"],
-                         "score": mean([v["score"][0] for v in runs]),
-                         "score_model": mean([v["model_error"]["score"] for v in runs]),
+                         "score": _mean_or_none([v["score"][0] for v in runs]),
+                         "score_model": _mean_or_none([v["model_error"]["score"]
+                                                       for v in runs]),
                          "uses_model": any(v["model_error"]["score"] != v["score"][0]
                                            for v in runs),
                          "dn_lag": _pool([v["rms"][0][-1] for v in runs]),

@@ -177,15 +177,11 @@ def standing_section(doc: dict) -> str:
         given = {g["label"]: g for g in cd.given(doc).get(r, [])}
         scale = next(iter(given.values()))["scale"] if given else None
         extra = [] if scale is None else [f"score, model × {scale:g}"]
-        L.append("| " + " | ".join(["estimator", "tuned value", "score", *extra,
-                                    "closed-loop cases that work (§17)"]) + " |")
-        L.append("|---|---|---|" + "---|" * len(extra) + "---|")
-        for x in ranked:
-            v = "—" if x["value"] is None else f"{x['value']:.4g}"
-            c = cd.of_cases(x["works"], x["cases"])
-            m = [] if scale is None else [_model_cell(given.get(x["label"]))]
-            L.append("| " + " | ".join([f"`{x['label']}`", v, f"{x['score']:.2f}", *m, c])
-                     + " |")
+        head = ["estimator", "tuned value", "score", *extra, "closed-loop cases that work (§17)"]
+        rows = [[f"`{x['label']}`", text.cell(x["value"], ".4g"), f"{x['score']:.2f}",
+                 *([] if scale is None else [_model_cell(given.get(x["label"]))]),
+                 cd.of_cases(x["works"], x["cases"])] for x in ranked]
+        L += text.table(head, rows)
         if scale is not None:
             L.append(f"\nScore, model × {scale:g}: the same open-loop runs with the "
                      f"controller's model scaled by {scale:g}, as the paper's error cases "
@@ -370,10 +366,10 @@ def _on_motor(doc: dict | None, stem: str) -> str:
     """out: one short cell: which loops of the case's files work on the motor, per start."""
     if doc is None:
         return "not run"
+    tags = {f"{stem}.yaml": "printed", f"{stem}-tuned.yaml": "tuned",
+            f"{stem}-motor.yaml": "designed on the motor"}
     bits = []
     for c in doc["cases"]:
-        tags = {f"{stem}.yaml": "printed", f"{stem}-tuned.yaml": "tuned",
-                f"{stem}-motor.yaml": "designed on the motor"}
         if c["file"] in tags:
             ok = [r["variant"] for r in c["variants"] if r["works"]]
             tag = tags[c["file"]]
