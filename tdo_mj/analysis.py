@@ -370,7 +370,7 @@ class LoopMap:
             out = self.split_jacobian(s, yd)
             if out is not None:
                 return out
-        return ridders_jacobian(lambda z: self.tick(z, yd), s, self._first_step())
+        return ridders_jacobian(lambda z: self.tick(z, yd), s, *self.ridders_steps())
 
     def parts_map(self, s: np.ndarray, yd: np.ndarray) -> np.ndarray:
         """in: the loop state s = [x, observer state, controller state, u(k−1)], the
@@ -444,7 +444,7 @@ class LoopMap:
             return None
         nx, q = self.nx, self.robot.q
         s = np.asarray(s, float)
-        G, EG = ridders_jacobian(lambda z: self.parts_map(z, yd), s, self._first_step())
+        G, EG = ridders_jacobian(lambda z: self.parts_map(z, yd), s, *self.ridders_steps())
         u = self.parts_map(s, yd)[-q:]
         x1, Px, Pu, Pa = period_jacobian(f, s[:nx], u, self.parts.plant.physics_dt,
                                          self.parts.n_sub)
@@ -457,15 +457,15 @@ class LoopMap:
         Ex = np.abs(Pu) @ EG[-q:] + _gamma(K) * mag
         return np.vstack([Jx, G]), np.vstack([Ex, EG])
 
-    def _first_step(self) -> float:
-        """out: Ridders' first relative step: RIDDERS_STEP; for an observer that declares a
-        width within which its update is smooth (``smooth_within``, a robust exact
-        differentiator's sliding set), a tenth of it, within [1e-9, SMOOTH_STEP]
-        (docs/theory.md §14)."""
+    def ridders_steps(self) -> tuple[float, int, float | None]:
+        """out: Ridders' (first relative step, levels, wide step): RIDDERS_STEP and
+        WIDE_STEP; for an observer that declares a width within which its update is smooth
+        (``smooth_within``, a robust exact differentiator's sliding set), a tenth of it,
+        within [1e-9, SMOOTH_STEP], and no wide step (docs/theory.md §14.2)."""
         width = getattr(self.obs, "smooth_within", None)
         if width is None:
-            return RIDDERS_STEP
-        return float(np.clip(0.1 * width, 1e-9, SMOOTH_STEP))
+            return RIDDERS_STEP, RIDDERS_LEVELS, WIDE_STEP
+        return float(np.clip(0.1 * width, 1e-9, SMOOTH_STEP)), RIDDERS_LEVELS, None
 
     def rest_point(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """in: an output y (q,).  out: (the loop state s at rest there, the reference row,
@@ -582,23 +582,55 @@ def _central_jacobian(f, s: np.ndarray, rel: float) -> np.ndarray:
 RIDDERS_STEP = 1e-4  # the first step, relative to max(1, |s_j|)
 SMOOTH_STEP = 1e-6  # at most, for an observer with a smooth_within width
 RIDDERS_LEVELS = 6  # central differences at steps h, h/2, …, h/2⁵
+WIDE_STEP = 1e-2  # the second tableau's first step (relative), where no smooth_within
 ROUND_OFF = 4 * 2.2e-16  # the rounding of one difference quotient, relative to |f|/h
 
 
 def ridders_jacobian(f, s: np.ndarray, rel: float = RIDDERS_STEP,
-                     levels: int = RIDDERS_LEVELS) -> tuple[np.ndarray, np.ndarray]:
-    """in: a map f: Rⁿ → Rᵐ, a point s, the first relative step, how many halvings.
-    out: (∂f/∂s, an entrywise error estimate) — per column, central differences at steps
-    h·2⁻ⁱ extrapolated by the Neville tableau (Ridders): each entry takes the tableau value
-    whose error estimate (its distance to the two values it was made of) is smallest, and
-    that estimate, at least the round-off of the smallest step's quotient — or, where the
-    quotients agree to the bit at every step (an entry that is exactly linear, zero
-    included), the round-off of the value itself (docs/theory.md §14)."""
+                     levels: int = RIDDERS_LEVELS,
+                     wide: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """in: a map f: Rⁿ → Rᵐ, a point s, the first relative step, how many halvings, a
+    second (wider) first step or None.  out: (∂f/∂s, an entrywise error estimate) — per
+    column, central differences at steps h·2⁻ⁱ extrapolated by the Neville tableau
+    (Ridders): each entry takes the tableau value whose error estimate (its distance to the
+    two values it was made of) is smallest, and that estimate, at least the round-off of
+    the smallest step's quotient — or, where the quotients agree to the bit at every step
+    (an entry that is exactly linear, zero included), the round-off of the value itself.
+    Every entry's estimate is at least 4u of itself. With ``wide``, a second tableau from
+    that first step refines an entry where its estimate is smaller (the round-off floor
+    falls as 1/h where the map is smooth over the wider step) and the two agree; where they
+    disagree, :func:`_two_tableaux` says which estimate stands (docs/theory.md §14.2)."""
     s = np.asarray(s, float)
     f0 = np.abs(f(s))
-    cols = [_ridders_column(f, s, j, rel * max(1.0, abs(s[j])), levels, f0)
-            for j in range(len(s))]
+    cols = []
+    for j in range(len(s)):
+        scale = max(1.0, abs(s[j]))
+        d, e = _ridders_column(f, s, j, rel * scale, levels, f0)
+        if wide is not None:
+            dw, ew = _ridders_column(f, s, j, wide * scale, levels, f0)
+            d, e = _two_tableaux(d, e, dw, ew)
+        cols.append((d, e))
     return np.column_stack([c[0] for c in cols]), np.column_stack([c[1] for c in cols])
+
+
+RESOLVED = 1e-3  # a tableau whose estimate is below this share of its value claims the entry
+
+
+def _two_tableaux(d, e, dw, ew) -> tuple[np.ndarray, np.ndarray]:
+    """in: one column from the first tableau (values, estimates) and from the wide one.
+    out: the column kept (docs/theory.md §14.2). Where the two agree within the sum of their
+    estimates, the smaller estimate's entry. Where they do not and the wide one claims the
+    entry (estimate ≤ RESOLVED of its value), two confident tableaux disagree: the entry of
+    the smaller estimate, the disagreement plus the larger estimate (the two tableaux' steps are
+    not powers of two apart, so their rounding differs; within one tableau it can repeat
+    from step to step, and its estimate then misses it). Where the wide one does not claim
+    it (a wide step across a near-singularity of the map), the first's entry stands."""
+    gap = np.abs(dw - d)
+    agree = gap <= e + ew
+    claims = ew <= RESOLVED * np.abs(dw)
+    use = (ew < e) & (agree | claims)
+    return np.where(use, dw, d), np.where(~agree & claims, gap + np.maximum(e, ew),
+                                          np.where(use, ew, e))
 
 
 def _ridders_column(f, s, j, h, levels, f0) -> tuple[np.ndarray, np.ndarray]:
@@ -624,7 +656,8 @@ def _ridders_column(f, s, j, h, levels, f0) -> tuple[np.ndarray, np.ndarray]:
             better = e_k <= err
             best, err = np.where(better, new[k], best), np.where(better, e_k, err)
         row = new
-    floor = np.where(same, ROUND_OFF * np.abs(best), ROUND_OFF * np.maximum(f0, 1.0) / h)
+    floor = ROUND_OFF * np.abs(best)  # no entry is known to better than its own ulps
+    floor = np.where(same, floor, np.maximum(floor, ROUND_OFF * np.maximum(f0, 1.0) / h))
     return best, np.maximum(err, floor)
 
 

@@ -11,12 +11,23 @@ certain (docs/theory.md §14).
   the number of them inside the circle is the same for t = 0 (the computed B) and t = 1
   (the true matrix, up to the diagonal similarity of balancing). So ρ < 1 with d > ε
   certifies ``stable``, ρ > 1 with d > ε certifies ``unstable``; otherwise ``undecided``.
+- :func:`disks`: the componentwise certificate (docs/theory.md §14.7). With V the computed
+  eigenvectors and W ≈ V⁻¹, every eigenvalue of J + E (|E| ≤ e entrywise) lies in the union
+  of the Gershgorin disks of W J V whose radii add ``|W| e |V|`` and every rounding and
+  inverse error; a union of k disks apart from the others holds k eigenvalues. So the true
+  radius lies in [``radius_lower``, ``radius_upper``]: ``stable`` when the upper bound is
+  below 1, ``unstable`` when the lower is above. It sees the error where it is (a large
+  error where the loop is insensitive costs nothing) and needs no search of the circle; it
+  says nothing where V is ill-conditioned (a defective eigenvalue), where the distance
+  still may.
+- The verdict is decided when either test decides (both hold under the same bound).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sl
+from scipy.sparse.csgraph import connected_components
 
 U = 2.2e-16  # unit round-off
 FLOOR_C = 4.0  # ε ≥ FLOOR_C · n · u · ‖B‖_F: the backward error of eig/SVD in floating point
@@ -36,7 +47,8 @@ class Certificate:
     ``σ_min(zI − B)`` found on |z| = 1; distance_lower: a certified lower bound of it;
     epsilon: ε, the error bound in the balanced coordinates (Frobenius, ≥ the round-off
     floor); verdict: ``stable`` | ``unstable`` | ``undecided``; evaluations: how many
-    σ_min were computed."""
+    σ_min were computed; radius_lower, radius_upper: the enclosure of the true radius by
+    :func:`disks` (0, inf where the disks say nothing)."""
 
     radius: float
     radius_error: float
@@ -45,6 +57,14 @@ class Certificate:
     epsilon: float
     verdict: str
     evaluations: int = 0
+    radius_lower: float = 0.0
+    radius_upper: float = np.inf
+
+    @property
+    def bound(self) -> float:
+        """out: an upper bound of the true radius: the disks' where they give one, else the
+        first-order ρ + radius_error (inf where that says nothing)."""
+        return min(self.radius_upper, self.radius + self.radius_error)
 
     def as_json(self) -> dict:
         """out: the fields as plain floats and strings (inf as None)."""
@@ -54,7 +74,8 @@ class Certificate:
         return {"radius": f(self.radius), "radius_error": f(self.radius_error),
                 "distance": f(self.distance), "distance_lower": f(self.distance_lower),
                 "epsilon": f(self.epsilon), "verdict": self.verdict,
-                "evaluations": self.evaluations}
+                "evaluations": self.evaluations, "radius_lower": f(self.radius_lower),
+                "radius_upper": f(self.radius_upper)}
 
 
 def balanced(J: np.ndarray, err: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
@@ -107,14 +128,16 @@ def _smin(B: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return np.linalg.svd(M, compute_uv=False)[:, -1]
 
 
-def distance(B: np.ndarray, eps: float) -> tuple[float, float, int]:
-    """in: a real square matrix, the perturbation size ε.  out: (the smallest σ_min(zI − B)
+def distance(B: np.ndarray, eps: float,
+             budget: int = MAX_EVAL) -> tuple[float, float, int]:
+    """in: a real square matrix, the perturbation size ε, the σ_min evaluations allowed.
+    out: (the smallest σ_min(zI − B)
     found on |z| = 1, a certified lower bound of the minimum, evaluations). Branch-and-bound
     on arcs of the upper half circle (B real: σ_min at z̄ equals that at z): an arc of
     angular half-width w about θ with value s holds values ≥ s − w (σ_min is 1-Lipschitz in
     z and the chord is at most the arc). An arc is split while s − w ≤ max(ε, (1 − RTOL)·best);
     the search stops at once when a value ≤ ε is found (then the lower bound is 0), and
-    after MAX_EVAL evaluations (the lower bound then over the arcs still open)."""
+    after ``budget`` evaluations (the lower bound then over the arcs still open)."""
     w = np.pi / (2 * GRID)
     theta = (np.arange(GRID) + 0.5) * 2 * w
     s = _smin(B, theta)
@@ -128,7 +151,7 @@ def distance(B: np.ndarray, eps: float) -> tuple[float, float, int]:
         lower = min(lower, float((s[~open_] - w).min(initial=np.inf)))
         if not open_.any():
             return best, min(lower, best), n_eval
-        if n_eval + 2 * open_.sum() > MAX_EVAL:
+        if n_eval + 2 * open_.sum() > budget:
             break
         w /= 2
         theta = np.concatenate([theta[open_] - w, theta[open_] + w])
@@ -137,15 +160,89 @@ def distance(B: np.ndarray, eps: float) -> tuple[float, float, int]:
     return best, max(0.0, min(lower, float((s - w).min()), best)), n_eval  # arcs left open
 
 
+def _gamma(k: int) -> float:
+    """out: γ_k = k·u/(1 − k·u), the bound of k rounded operations in a chain (Higham)."""
+    return k * U / (1.0 - k * U)
+
+
+def _rows(M: np.ndarray) -> np.ndarray:
+    return M.sum(axis=1)
+
+
+def gershgorin(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """in: a real square J, its entrywise error bound e (|E| ≤ e).  out: (centres c_i,
+    radii r_i) such that every eigenvalue of every J + E lies in ∪ disk(c_i, r_i) and a
+    union of k disks apart from the others holds k of them; None where the eigenvectors
+    do not give one (not finite, or ‖WV − I‖_∞ ≥ ½).
+
+    With V the computed eigenvectors (unit columns), W the computed inverse, F = WV − I
+    (exact, |F − fl(F)| ≤ γ_n|W||V|): V⁻¹(J + E)V = (I + F)⁻¹K with K = W(J + E)V, which
+    is K plus a matrix of ∞-norm at most f/(1 − f)·‖K‖_∞, f = ‖F‖_∞. K is fl(WJV) plus its
+    rounding (≤ γ_{4n}|W||J||V|, complex products counted twice) plus WEV (≤ |W|e|V|).
+    Each radius: the off-diagonal row sum of fl(WJV), those two row sums, the inverse's
+    term; then × (1 + γ_{2n}) for the rounding of the sums themselves."""
+    n = len(J)
+    _, V = sl.eig(J, check_finite=False)
+    if not np.all(np.isfinite(V)):
+        return None
+    try:
+        W = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return None
+    aW, aV = np.abs(W), np.abs(V)
+    f = float(np.max(_rows(np.abs(W @ V - np.eye(n)) + _gamma(2 * n) * (aW @ aV))))
+    if not np.isfinite(f) or f >= 0.5:
+        return None
+    D = W @ J @ V
+    WJV = aW @ np.abs(J) @ aV
+    WeV = aW @ e @ aV
+    known = _gamma(4 * n) * _rows(WJV) + _rows(WeV)  # K − fl(WJV), row sums at most
+    K = float(np.max(_rows(np.abs(D)) + known))  # ‖K‖_∞ at most
+    off = _rows(np.abs(D)) - np.abs(np.diag(D))
+    r = off + known + f / (1 - f) * K
+    return np.diag(D), r * (1 + _gamma(2 * n))
+
+
+def enclosure(c: np.ndarray, r: np.ndarray) -> tuple[float, float]:
+    """in: Gershgorin centres and radii.  out: (lower, upper) bounds of the spectral radius
+    of any matrix whose eigenvalues they enclose: upper = max |c_i| + r_i; lower = the
+    largest, over the connected unions of disks (each holds an eigenvalue), of its
+    smallest |c_i| − r_i (at least 0)."""
+    touch = np.abs(c[:, None] - c[None, :]) <= r[:, None] + r[None, :]
+    _, label = connected_components(touch, directed=False)
+    near = np.abs(c) - r
+    lower = max(float(near[label == k].min()) for k in np.unique(label))
+    return max(lower, 0.0), float(np.max(np.abs(c) + r))
+
+
+def disks(J: np.ndarray, err: np.ndarray | float) -> tuple[float, float]:
+    """in: a real square J, its entrywise error bound (a matrix, or a scalar relative bound).
+    out: (lower, upper) bounds of the spectral radius of every J + E with |E| ≤ e
+    (:func:`gershgorin`, :func:`enclosure`; docs/theory.md §14.7); (0, inf) where the
+    eigenvectors give no disks."""
+    J = np.asarray(J, float)
+    e = np.abs(J) * float(err) if np.ndim(err) == 0 else np.abs(np.asarray(err, float))
+    g = gershgorin(J, e)
+    return (0.0, np.inf) if g is None else enclosure(*g)
+
+
 def certify(J: np.ndarray, err: np.ndarray | float) -> Certificate:
     """in: a real square matrix J (e.g. a loop's one-tick Jacobian), an entrywise bound on
     its error |E_ij| ≤ e_ij (a matrix, or a scalar relative bound).  out: the
     :class:`Certificate` of its spectral radius — balanced first, ε measured there, the
-    verdict by the homotopy argument of the module docstring (docs/theory.md §14)."""
+    distance's verdict by the homotopy argument of the module docstring, the disks'
+    enclosure beside it; decided when either decides, the distance searched beyond its first
+    grid only where the disks do not decide (docs/theory.md §14)."""
     B, eB = balanced(J, err)
     eps = epsilon(B, eB)
     rho, drho = radius_error(B, eps)
-    d, lower, n_eval = distance(B, eps)
-    verdict = "undecided" if lower <= eps or rho == 1.0 else (
+    lo, hi = disks(B, eB)  # its own rounding counted: no floor (balancing scales by 2^k)
+    by_disks = "stable" if hi < 1.0 else "unstable" if lo > 1.0 else "undecided"
+    # decided by the disks: the distance on the first grid only (a 650-state loop's full
+    # search is ~1700 SVDs, 200 s; its grid 66)
+    d, lower, n_eval = distance(B, eps, MAX_EVAL if by_disks == "undecided" else GRID + 2)
+    by_distance = "undecided" if lower <= eps or rho == 1.0 else (
         "stable" if rho < 1.0 else "unstable")
-    return Certificate(rho, drho, d, lower, eps, verdict, n_eval)
+    decided = {by_distance, by_disks} - {"undecided"}
+    verdict = decided.pop() if len(decided) == 1 else "undecided"
+    return Certificate(rho, drho, d, lower, eps, verdict, n_eval, lo, hi)

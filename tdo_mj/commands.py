@@ -298,21 +298,24 @@ def _analyze(args: argparse.Namespace) -> int:
           f"L = {1e3 * sc.L:g} ms;"
           f" sampled loop linearised at rest (sensor taken exact: no quantisation, noise or"
           f" delay)")
-    print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius ρ ± first-order':<26}"
+    print(f"{'variant':<12}{'point':<8}{'output y':<22}{'radius ρ, certified range':<36}"
           f"{'verdict':<15}{'lives in':<18}largest eigenvalues")
     for r, fl in zip(res, floors, strict=True):
         ev = ", ".join(_eig(e) for e in _conj_once(r.eigenvalues)[:3]) if r.rest else "—"
         y = "[" + ", ".join(f"{v:.4g}" for v in r.y) + "]"
         flag = "" if r.rest else f"  (residual {r.residual:.1e})"
         home = f"{r.lives_in[0]} {r.lives_in[1]:.2f}" if r.lives_in and r.rest else "—"
-        print(f"{r.variant:<12}{r.point:<8}{y:<22}{_rho(r):<26}{r.verdict:<15}{home:<18}"
+        print(f"{r.variant:<12}{r.point:<8}{y:<22}{_rho(r):<36}{r.verdict:<15}{home:<18}"
               f"{ev}{flag}")
         print(f"{'':<12}{fl.line()}")
     for v, why in cannot.items():
-        print(f"{v:<12}{'—':<8}{'—':<22}{'—':<26}{CANNOT}: {why}")
-    print("\nρ ± δ: δ = max_i(|λ_i| + κ_i ε) − ρ, first order in the Jacobian's estimated error "
-          "ε; verdict: certified stable / unstable when the distance d = min over |z| = 1 of "
-          "σ_min(zI − J) (balanced) exceeds ε, else undecided (docs/theory.md §14)")
+        print(f"{v:<12}{'—':<8}{'—':<22}{'—':<36}{CANNOT}: {why}")
+    print("\nρ in [a, b]: the true radius lies there for every Jacobian within the estimated "
+          "entrywise error (Gershgorin disks about the eigenvectors, §14.7); where the "
+          "eigenvectors give none, ρ ± δ: δ = max_i(|λ_i| + κ_i ε) − ρ, first order in the "
+          "error ε (balanced). Verdict: certified stable / unstable when [a, b] lies on one "
+          "side of 1 or the distance d = min over |z| = 1 of σ_min(zI − J) exceeds ε, else "
+          "undecided (docs/theory.md §14)")
     print("lives in: the block of the loop state (plant, observer, controller, u(k-1)) with "
           "the largest share of the dominant mode's participation factors (docs/theory.md "
           "§11.3)")
@@ -332,9 +335,14 @@ CANNOT = "cannot linearise"  # the verdict of a variant whose parts expose no st
 
 
 def _rho(r) -> str:
-    """out: ``ρ = 0.97413 ± 0.008`` (``—`` without a rest point)."""
+    """out: ``ρ = 0.97413 in [0.97412, 0.97414]`` (the certified enclosure), else
+    ``ρ = 0.97413 ± 0.008`` (first order); ``—`` without a rest point."""
     if r.radius is None:
         return "—"
+    c = r.certificate
+    if c is not None and math.isfinite(c.radius_upper):
+        hi = f"{c.radius_upper:.5f}" if c.radius_upper < 10 else f"{c.radius_upper:.3g}"
+        return f"ρ = {r.radius:.5f} in [{c.radius_lower:.5f}, {hi}]"
     e = r.radius_error
     err = "" if e is None else (" ± ∞" if not math.isfinite(e) else f" ± {e:.2g}")
     return f"ρ = {r.radius:.5f}{err}"

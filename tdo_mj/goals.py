@@ -229,7 +229,8 @@ def front(evs: list[Evaluation]) -> list[Evaluation]:
 
 def certify(st: T.Setup, e: Evaluation, margin: float) -> dict:
     """in: a front member, the margin the radius must keep from 1.  out: {"radius" (worst
-    ρ + its uncertainty over poses × model scales), "verdicts", "certified" (every verdict
+    certified upper bound of ρ over poses × model scales: the disks' enclosure, else ρ plus
+    its first-order uncertainty; docs/theory.md §14.7), "verdicts", "certified" (every verdict
     stable and the worst below 1 − margin), "floor" (the torque-noise floor at the target,
     N m RMS per input, None when not certified)} — by :func:`tdo_mj.tune.evaluate`."""
     c = T.Candidate({}, e.obs, e.ctl)

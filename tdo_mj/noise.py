@@ -90,7 +90,7 @@ def input_jacobian(lm: LoopMap, s: np.ndarray,
     """in: a LoopMap, a loop state s, the reference row.  out: (G = ∂tick/∂v at v = 0, its
     entrywise error estimate) — v an additive perturbation of the measurement y that the
     observer and the controller see at this tick, by Ridders' extrapolation
-    (:func:`tdo_mj.analysis.ridders_jacobian`) with the LoopMap's first step."""
+    (:func:`tdo_mj.analysis.ridders_jacobian`) from the LoopMap's first step."""
     q = lm.robot.q
     sensor, lm.parts.sensor = lm.parts.sensor, OffsetSensor(q)
     off = lm.parts.sensor.offset
@@ -100,7 +100,7 @@ def input_jacobian(lm: LoopMap, s: np.ndarray,
         return lm.tick(s, yd)
 
     try:
-        return ridders_jacobian(f, np.zeros(q), lm._first_step())
+        return ridders_jacobian(f, np.zeros(q), lm.ridders_steps()[0])  # one tableau
     finally:
         lm.parts.sensor = sensor
 

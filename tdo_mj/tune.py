@@ -300,7 +300,7 @@ def evaluate(st: Setup, c: Candidate, order: list, bound: float, budget: Budget)
                 maps[s] = analysis.LoopMap(one, one.variants[0])
             lin = maps[s].linearise(y, label)  # ranked by the radius at the point Newton
             r, verdict = float(np.abs(lin.eigenvalues[0])), lin.verdict  # ends at, as before
-            err = math.inf if lin.radius_error is None else lin.radius_error
+            err = lin.certificate.bound - r if lin.certificate else math.inf  # §14.7
         except (UserError, np.linalg.LinAlgError, FloatingPointError, ValueError):
             r, verdict, err = math.inf, "failed", math.inf
         c.radii[(label, s)] = r if math.isfinite(r) else math.inf

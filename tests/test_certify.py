@@ -27,12 +27,12 @@ def test_a_jordan_blocks_eigenvalue_moves_like_eps_to_the_1_over_k(k):
 def test_a_jordan_block_near_the_circle_is_undecided_and_inside_it_stable(k):
     eps = 1e-8
     reach = eps ** (1 / k)  # how far an ε-perturbation moves the eigenvalue
-    near = C.certify(jordan(1 - reach / 2, k), eps / np.sqrt(k))  # ‖e‖_F ≈ ε
-    assert near.verdict == "undecided"
-    assert near.radius < 1 and near.radius_error > reach / 2  # κ ε: the defect is seen
+    near = C.certify(jordan(1 - reach / 2, k), np.full((k, k), eps))  # every entry ± ε
+    assert near.verdict == "undecided"  # the box holds a matrix with an eigenvalue outside:
     P = jordan(1 - reach / 2, k)
     P[-1, 0] = eps  # the perturbation that crosses: one eigenvalue now outside
     assert np.abs(np.linalg.eigvals(P)).max() > 1
+    assert near.radius < 1 and near.radius_error > reach / 2  # κ ε: the defect is seen
     inside = C.certify(jordan(0.5, k), eps / np.sqrt(k))
     assert inside.verdict == "stable" and inside.distance_lower > inside.epsilon
 
@@ -167,6 +167,36 @@ def test_ridders_jacobian_is_accurate_and_its_estimate_bounds_the_error():
     assert E[0, 2] == 0.0 and E[1, 2] == 0.0  # structural zeros: exact quotients
 
 
+def test_the_wide_tableau_refines_a_noisy_entry_and_yields_to_a_near_singularity():
+    from tdo_mj.analysis import ridders_jacobian
+
+    def f(x):  # a small slope on 1 (the floor 4u·|f|/h), a pole pair of width 1e-3 at x₂ = 0
+        return np.array([1.0 + 4.3e-5 * np.sin(x[0]), x[1] / (x[1] ** 2 + 1e-6)])
+
+    x = np.array([0.7, 0.0])
+    exact = np.array([4.3e-5 * np.cos(0.7), 1e6])
+    J1, E1 = ridders_jacobian(f, x, 1e-4)
+    J2, E2 = ridders_jacobian(f, x, 1e-4, wide=1e-2)
+    assert np.all(np.abs(np.diag(J2) - exact) <= np.diag(E2))
+    assert E2[0, 0] < E1[0, 0] / 10  # the floor fell as 1/h
+    wrong, _ = ridders_jacobian(f, x, 1e-2)  # from h = 10 widths: nonsense
+    assert abs(wrong[1, 1] - 1e6) > 1e5
+    assert J2[1, 1] == J1[1, 1] and E2[1, 1] == E1[1, 1]  # the first tableau's entry stands
+
+
+def test_two_confident_tableaux_that_disagree_widen_the_estimate():
+    from tdo_mj.analysis import ridders_jacobian
+
+    def f(x):  # a slope read off a cancelling sum: rounding repeats as h halves
+        big = 1e3 * (1 + x[0])
+        return np.array([(big + 4.3e-5 * x[0]) - big])
+
+    J1, E1 = ridders_jacobian(f, np.array([0.7]), 1e-4)
+    J2, E2 = ridders_jacobian(f, np.array([0.7]), 1e-4, wide=1e-2)
+    assert abs(J1[0, 0] - 4.3e-5) > 10 * E1[0, 0]  # one tableau alone: optimistic
+    assert abs(J2[0, 0] - 4.3e-5) <= E2[0, 0] and E2[0, 0] >= abs(J1 - J2)[0, 0]
+
+
 def test_a_linearisation_without_a_rest_point_has_no_radius():
     from tdo_mj.analysis import REST_TOL, Linearisation
 
@@ -184,3 +214,103 @@ def test_a_linearisation_without_a_rest_point_has_no_radius():
     und = Linearisation("v", "start", np.zeros(1), ev, 0.0,
                         certificate=C.certify(np.diag([0.5, 0.2]), np.full((2, 2), 0.5)))
     assert und.verdict == "undecided" and not und.stable and und.radius == 0.5
+
+
+# --- the componentwise certificate: Gershgorin disks about the eigenvectors (§14.7) --------
+
+def nonnormal(seed: int, n: int, rho: float) -> np.ndarray:
+    """A diagonalizable, non-normal matrix of spectral radius rho (eigenvectors of condition
+    ~1e3): V diag(λ) V⁻¹ with V badly scaled."""
+    rng = np.random.default_rng(seed)
+    lam = rng.uniform(-1, 1, n) * rho
+    lam[0] = rho
+    V = rng.normal(size=(n, n)) @ np.diag(10.0 ** rng.uniform(-1.5, 1.5, n))
+    return V @ np.diag(lam) @ np.linalg.inv(V)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_disks_enclose_the_radius_of_every_matrix_within_the_bound(seed):
+    rng = np.random.default_rng(200 + seed)
+    n = 7
+    J = nonnormal(seed, n, rng.uniform(0.8, 1.2))
+    e = np.abs(J) * 10.0 ** rng.uniform(-9, -6)
+    e[rng.random((n, n)) < 0.4] = 0.0  # a structure: those entries are exact
+    lo, hi = C.disks(J, e)
+    assert 0 <= lo <= hi < np.inf
+    for _ in range(300):
+        E = e * (np.sign(rng.uniform(-1, 1, (n, n))) if rng.random() < 0.5
+                 else rng.uniform(-1, 1, (n, n)))
+        r = np.abs(np.linalg.eigvals(J + E)).max()
+        assert lo <= r <= hi, (lo, r, hi)
+
+
+def test_an_error_where_the_loop_is_insensitive_costs_the_disks_nothing():
+    # J = [[a, b], [0, c]]: an error on b, however large, moves no eigenvalue. The distance
+    # admits every direction of size ε (balanced) and cannot decide; the disks see that the
+    # error on b reaches eigenvalue a only through the eigenvector of c (≈ 5e-4 of it).
+    J = np.array([[0.99, 1e3], [0.0, 0.5]])
+    e = np.array([[1e-12, 10.0], [0.0, 1e-12]])
+    c = C.certify(J, e)
+    assert c.distance_lower <= c.epsilon  # the normwise test alone: undecided
+    assert c.verdict == "stable" and c.radius_lower <= 0.99 <= c.radius_upper < 0.996
+    assert c.bound == c.radius_upper
+
+
+def test_the_disks_certify_an_isolated_eigenvalue_outside_as_unstable():
+    J = np.diag([1.05, 0.3, -0.4]) + 1e-3 * np.triu(np.ones((3, 3)), 1)
+    lo, hi = C.disks(J, 1e-6)
+    assert 1.0 < lo <= 1.05 <= hi
+    assert C.certify(J, 1e-6).verdict == "unstable"
+
+
+def test_a_defective_matrix_gets_no_disks_from_a_full_error_box():
+    lo, hi = C.disks(jordan(0.5, 3), np.full((3, 3), 1e-8))
+    assert lo <= 0.5 - 1e-3 or hi == np.inf or hi >= 0.5 + 1e-3  # ε^(1/3) motion is seen
+
+
+# --- the README's verdict sentences, recomputed -----------------------------------------------
+
+PAPER = ("flexarm-iolc-paper", "flexarm-iolc-error30", "flexarm-ioltdc-paper",
+         "flexarm-ioltdc-error30", "scara-tdc-paper")
+
+
+def _verdicts(stem: str, names: set | None = None) -> dict:
+    import dataclasses
+
+    from conftest import ROOT
+
+    from tdo_mj import analysis, scenario
+
+    sc = scenario.load(ROOT / "scenarios" / f"{stem}.yaml")
+    keep = [v for v in sc.variants if names is None or v.name in names]
+    return {(lin.variant, lin.point): lin.verdict
+            for lin in analysis.analyze(dataclasses.replace(sc, variants=keep))}
+
+
+@pytest.mark.parametrize("stem", PAPER)
+def test_the_paper_form_tdo_is_certified_unstable_in_every_paper_case(stem):
+    """README: "certified unstable at the start and at the target of each"."""
+    from conftest import ROOT
+
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert "certified unstable at the start and at the target of each" in text
+    assert set(_verdicts(stem, {"tdo"}).values()) == {"unstable"}
+
+
+@pytest.mark.slow
+def test_the_readme_flexjoint_verdicts_are_analyzes():
+    from conftest import ROOT
+
+    text = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert ("certifies the true-state, EKF and algebraic-differentiator loops stable at the "
+            "start and at the target, both TDOs unstable at both, numerical differentiation "
+            "stable at the start and unstable at the target, and the other five undecided") in text
+    got = _verdicts("flexjoint-iolc")
+    want = {"oracle": "stable", "ekf": "stable", "algebraic": "stable", "tdo": "unstable",
+            "tdo-ia": "unstable"}
+    for (v, point), verdict in got.items():
+        if v == "numdiff":
+            assert verdict == ("stable" if point == "start" else "unstable")
+        else:
+            assert verdict == want.get(v, "undecided"), (v, point, verdict)
+    assert len({v for v, _ in got}) == 11

@@ -109,7 +109,8 @@ def test_the_split_jacobian_is_the_ridders_jacobian_within_its_estimate(path, na
 
 def test_the_split_keeps_the_rest_point_and_shrinks_the_plant_rows_error():
     """The same rest point either way (the polish's Newton steps take the careful Jacobian),
-    and the balanced error ε drops by five decades."""
+    and the balanced error ε drops by two decades (five before the whole tick's Ridders
+    Jacobian had its wide tableau, docs/theory.md §14.2)."""
     sc = scenario.load(ROOT / "scenarios" / "flexarm-iolc-paper-tuned.yaml")
     v = next(v for v in sc.variants if v.name == "oracle")
     lm = analysis.LoopMap(sc, v)
@@ -119,7 +120,7 @@ def test_the_split_keeps_the_rest_point_and_shrinks_the_plant_rows_error():
     b = lm.linearise(y, "target")
     assert a.residual == b.residual
     assert np.abs(a.jacobian - b.jacobian).max() <= 1e-6
-    assert a.certificate.epsilon < 1e-3 * b.certificate.epsilon  # measured 1.5e-12, 2.0e-7
+    assert a.certificate.epsilon < 3e-2 * b.certificate.epsilon  # measured 1.3e-11, 2.0e-9
 
 
 def test_without_a_twin_the_whole_tick_is_differentiated():

@@ -1,7 +1,9 @@
 """The robot as built (docs/theory.md §17): hardware profiles, torque in every result and the
 verdict whether a loop works — each check one that the wrong code would fail."""
 
+import dataclasses
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -175,6 +177,50 @@ def test_motor_json_holds_when_a_case_is_run_again():
             (b["variant"], b["works"], b["problems"])
         if a["works"]:
             assert a["worst_rms"] == pytest.approx(b["worst_rms"], rel=1e-6)
+
+
+def _motor_row(doc: dict, file: str, variant: str) -> dict:
+    case = next(c for c in doc["cases"] if c["file"] == file and c["start"] == "rest")
+    return next(r for r in case["variants"] if r["variant"] == variant)
+
+
+def test_readme_motor_ekf_sentence_is_what_motor_json_certified():
+    """Issue [motor]'s Show: on the motor files the EKF works and its loop is certified
+    stable — the README's sentence against motor.json's runs and `analyze` verdicts."""
+    doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
+    text = " ".join((ROOT / "README.md").read_text().split())
+    a, b = re.search(r"enclose the radius within 1e-6 of ([0-9.]+) and ([0-9.]+)", text).groups()
+    iolc = _motor_row(doc, "flexarm-iolc-paper-motor.yaml", "ekf")
+    ioltdc = _motor_row(doc, "flexarm-ioltdc-paper-motor.yaml", "ekf")
+    assert iolc["works"] and ioltdc["works"]
+    for point, stated in (("start", a), ("target", b)):
+        c = iolc["certified"][point]
+        assert c["verdict"] == "stable" and c["upper"] < 1
+        assert c["upper"] - c["lower"] <= 2e-6 and _same(stated, c["radius"])
+    assert ioltdc["certified"]["target"]["verdict"] == "stable"
+    start = ioltdc["certified"]["start"]
+    assert start["verdict"] == "undecided"
+    assert _same(re.search(r"IOLTDC start its radius is ([0-9.]+)", text).group(1),
+                 start["radius"])
+    eso = _motor_row(doc, "flexarm-iolc-paper-motor.yaml", "eso-ia")
+    assert eso["certified"]["target"]["verdict"] == "stable" and "saturates" in eso["problems"]
+
+
+def test_a_motor_file_certified_again_gives_motor_json_verdicts():
+    """The certified column recomputed for the IOLC motor file's EKF: the same verdicts, the
+    radius inside motor.json's enclosure widened by the new one's (both enclose the true
+    radius)."""
+    from tdo_mj import analysis
+
+    doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
+    want = _motor_row(doc, "flexarm-iolc-paper-motor.yaml", "ekf")["certified"]
+    sc = scenario.load(SCEN / "flexarm-iolc-paper-motor.yaml")
+    one = dataclasses.replace(sc, variants=[v for v in sc.variants if v.name == "ekf"])
+    for lin in analysis.analyze(one):
+        w, c = want[lin.point], lin.certificate
+        assert lin.verdict == w["verdict"]
+        assert w["lower"] - (c.radius_upper - c.radius_lower) <= lin.radius
+        assert lin.radius <= w["upper"] + (c.radius_upper - c.radius_lower)
 
 
 # --- the README's statements about runs, tested against the golden runs' metrics ----------

@@ -3,14 +3,15 @@ linearised loops' own — ``analyze`` and tune's scoring on the file give them b
 pose and model scale, within the uncertainty each states and with the same certified verdict
 (docs/theory.md §14) — and the SCARA's tuned input-aware TDO, stable by them, tracks.
 
-Cross-machine: a radius is compared within its stated first-order uncertainty κ·ε, where ε is
-the Jacobian's error estimate — orders of magnitude above what another BLAS kernel moves the
-Jacobian by (≤ 3e-14 relative, docs/reproduction/DRIFT.md). A radius stated with
-uncertainty ∞ (eigenvalues too ill-conditioned for a first-order bound) is not a number
-another machine reproduces: there only its verdict, ``undecided``, is compared."""
+Cross-machine: a radius is compared within its stated uncertainty plus the one computed now —
+each the certified enclosure's reach above the radius (docs/theory.md §14.7), else the
+first-order κ·ε, where ε is the Jacobian's error estimate: both enclose the true radius, so
+they overlap, and the estimate is above what another BLAS kernel moves the Jacobian by
+(≤ 3e-14 relative, docs/reproduction/DRIFT.md). A radius stated with uncertainty ∞
+(eigenvalues too ill-conditioned for any bound) is not a number another machine reproduces:
+there only its verdict is compared."""
 
 import math
-import re
 
 import numpy as np
 import pytest
@@ -21,37 +22,21 @@ from tdo_mj import runner, scenario, service
 from tdo_mj.reproduce import tuned
 
 TUNED = sorted((ROOT / "scenarios").glob("*-tuned.yaml"))
-BLOCK = re.compile(r"^# variant (\S+), by `")
-ROW = re.compile(r"^#\s+(start|path\d+%|target)\s+y=\[[^]]*\]\s+(.*)$")
-CELL = re.compile(r"m=([0-9.]+): ([0-9.]+|inf) ±(\S+) (stable|unstable|undecided|no rest point"
-                  r"|failed)")
 SLACK = 1e-9  # beside the stated uncertainty: the last printed digit (%.6f) is 5e-7 at most
+stated = tuned.stated
 
 
-def stated(path) -> dict:
-    """out: {(variant, pose, model scale): (radius, its uncertainty, verdict)} from the file's
-    comment blocks."""
-    out, v = {}, None
-    for line in path.read_text(encoding="utf-8").splitlines():
-        if not line.startswith("#"):
-            break
-        if m := BLOCK.match(line):
-            v = m.group(1)
-        elif (m := ROW.match(line)) and v is not None:
-            for s, r, e, verdict in CELL.findall(m.group(2)):
-                out[(v, m.group(1), float(s))] = (float(r), float(e), verdict)
-    return out
-
-
-def assert_rescored(key, claim: tuple, radius: float, verdict: str) -> None:
-    """The radius computed now against the one stated: the same verdict, and the radius within
-    the stated uncertainty (plus the printed rounding) where that is finite."""
+def assert_rescored(key, claim: tuple, radius: float, verdict: str,
+                    err_now: float = 0.0) -> None:
+    """The radius computed now against the one stated: the same verdict, and the two radii
+    within the two uncertainties (each an enclosure of the true radius about its own
+    computed one, so the two must overlap; plus the printed rounding) where finite."""
     r, err, want = claim
     open_ = ("undecided", "no rest point")  # neither claims anything: a rest residual at
     # REST_TOL flips between them with an ulp in the pose (measured on the EKF's, path25%)
     assert verdict == want or (verdict in open_ and want in open_), (key, verdict, want)
     if want in ("stable", "unstable", "undecided") and math.isfinite(err):
-        assert abs(radius - r) <= err + 5e-7 + SLACK, (key, radius, r, err)
+        assert abs(radius - r) <= err + err_now + 5e-7 + SLACK, (key, radius, r, err)
 
 
 def test_every_paper_case_has_a_tuned_file():
@@ -80,7 +65,9 @@ def test_stated_radii_are_the_loops_own(path):
     got = {(r.variant, r.point): r for r in lins}
     for key, claim in claims.items():
         lin = got[key]
-        assert_rescored(key, claim, float(abs(lin.eigenvalues[0])), lin.verdict)
+        rho = float(abs(lin.eigenvalues[0]))
+        now = lin.certificate.bound - rho if lin.certificate else math.inf
+        assert_rescored(key, claim, rho, lin.verdict, now if math.isfinite(now) else 0.0)
 
 
 @pytest.mark.parametrize("path", [p for p in TUNED if "error30" not in p.stem],
@@ -95,7 +82,9 @@ def test_every_stated_radius_is_rescored(path):
     for v in sorted({v for v, _, _ in claims}):
         _, c = tuned.scored(path, v)
         for (label, s), r in c.radii.items():
-            assert_rescored((v, label, s), claims[(v, label, s)], r, c.verdicts[(label, s)])
+            now = c.errors[(label, s)]
+            assert_rescored((v, label, s), claims[(v, label, s)], r, c.verdicts[(label, s)],
+                            now if math.isfinite(now) else 0.0)
 
 
 def test_a_changed_gain_changes_the_radius(tmp_path):
@@ -132,11 +121,22 @@ def test_scara_tuned_input_aware_tdo_tracks():
     assert np.all(tuned_rms <= shipped_rms / 5), (tuned_rms, shipped_rms)
 
 
-def test_the_readme_states_the_ekf_radii_of_the_arm_files():
-    """The README's "the EKF at A–B" is the range of the radii the arm's tuned files state
-    for their EKF (every pose, both model scales), to the printed three decimals."""
+def test_readme_verdict_table_is_the_tuned_files():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    lo, hi = map(float, re.search(r"the EKF at ([0-9.]+)–([0-9.]+)", text).groups())
-    radii = [r for p in TUNED if p.stem.startswith("flexarm")
-             for (v, _, _), (r, _, _) in stated(p).items() if v == "ekf"]
-    assert radii and (lo, hi) == (round(min(radii), 3), round(max(radii), 3))
+    assert tuned.rendered_readme(text) == text  # python -m tdo_mj.reproduce.tuned --readme
+    everywhere = {  # the README's sentences after the table
+        ("scara-tdc-paper", "tdo-ia"): "stable", ("scara-tdc-paper", "eso-ia"): "stable",
+        ("scara-tdc-paper", "tdo"): "unstable", ("scara-tdc-paper", "oracle"): "stable",
+        ("flexarm-iolc-paper", "oracle"): "stable", ("flexarm-ioltdc-paper", "oracle"): "stable",
+        ("flexarm-iolc-paper", "tdo"): "unstable", ("flexarm-ioltdc-paper", "tdo"): "unstable",
+        ("flexarm-iolc-paper", "kalman"): "unstable"}
+    for (case, v), want in everywhere.items():
+        got = {w for (vv, _, _), (_, _, w) in tuned.stated(tuned.path_of(case)).items()
+               if vv == v}
+        assert got == {want}, (case, v, got)
+    for case, v in (("flexarm-iolc-paper", "ekf"), ("flexarm-ioltdc-paper", "ekf"),
+                    ("flexarm-iolc-paper", "tdo-ia"), ("flexarm-ioltdc-paper", "tdo-ia"),
+                    ("flexarm-ioltdc-paper", "eso-ia")):  # "split" / "undecided at every"
+        got = {w for (vv, _, _), (_, _, w) in tuned.stated(tuned.path_of(case)).items()
+               if vv == v}
+        assert len(got) > 1 if v != "eso-ia" else got == {"undecided"}, (case, v, got)

@@ -196,7 +196,9 @@ class ExtendedKalmanFilter:
         (scipy's DARE), the estimate at the fixed point x̂ = F(x̂) + K (y − H F(x̂)) by
         Newton's method, the two alternated until x̂ moves by less than 1e-14 (relative) —
         where ``tdo-mj analyze`` linearises the loop (docs/theory.md §12.6)."""
-        from scipy.linalg import solve_discrete_are  # only where a rest point is asked
+        import warnings
+
+        from scipy.linalg import LinAlgWarning, solve_discrete_are  # only for a rest point
 
         B, nx, H = self.lanes, self.nx, np.eye(self.nx)[self._idx]
         y = np.asarray(y, float).reshape(B, self.q)
@@ -208,7 +210,9 @@ class ExtendedKalmanFilter:
             F, Phi = (a.copy() for a in self.propagate(x, u))  # every lane in one pass
             for i in np.flatnonzero(~done):
                 R = np.diag(self._sig[i] ** 2)
-                Pm = solve_discrete_are(Phi[i].T, H.T, self._Qd[i], R)  # the prior's P⁻
+                with warnings.catch_warnings():  # rcond ~1e-17 on the arm's units; the
+                    warnings.simplefilter("ignore", LinAlgWarning)  # residual judges the rest
+                    Pm = solve_discrete_are(Phi[i].T, H.T, self._Qd[i], R)  # the prior's P⁻
                 S = H @ Pm @ H.T + R
                 K = np.linalg.solve(S, H @ Pm).T
                 g = F[i] + K @ (y[i] - H @ F[i]) - x[i]

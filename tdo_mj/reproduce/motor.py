@@ -13,7 +13,7 @@ import re
 import sys
 from pathlib import Path
 
-from tdo_mj import atomic, outputs, provenance, runner, scenario, text
+from tdo_mj import analysis, atomic, outputs, provenance, runner, scenario, text
 from tdo_mj.paths import ROOT, SCENARIOS
 
 OUT = ROOT / "docs" / "reproduction"
@@ -45,15 +45,40 @@ def run_case(path: Path, start: str | None, duration_scale: float = 1.0) -> dict
             "variants": [row(n, m) for n, m in doc["variants"].items()]}
 
 
+def certified(path: Path) -> dict[str, dict]:
+    """out: {variant: {point: {verdict, radius, lower, upper}}} — ``tdo-mj analyze`` of the
+    file (its loops linearised at rest at the start and the target, sensor exact; the
+    certified enclosure of each radius, docs/theory.md §14.7)."""
+    out: dict[str, dict] = {}
+    for lin in analysis.analyze(scenario.load(path)):
+        c = lin.certificate
+        out.setdefault(lin.variant, {})[lin.point] = {
+            "verdict": lin.verdict, "radius": lin.radius,
+            "lower": c.radius_lower if c else None,
+            "upper": c.radius_upper if c and c.radius_upper < float("inf") else None}
+    return out
+
+
+def designed_on_motor(path: Path) -> bool:
+    """out: whether the file itself selects the motor profile (its loops are certified in
+    MOTOR.md; the paper's files are certified in the report)."""
+    return scenario.read_yaml(path)[1].get("hardware") == "motor"
+
+
 def measure(files: list[Path] | None = None, duration_scale: float = 1.0,
             say=lambda s: None) -> dict:
     """out: motor.json's document: every file (default: every shipped scenario) from its
-    own start and from rest (a file whose own start is rest once)."""
+    own start and from rest (a file whose own start is rest once); a file designed on the
+    motor also with each variant's certified verdicts (:func:`certified`)."""
     cases = []
     for f in files or sorted(SCENARIOS.glob("*.yaml")):
         say(f"on the motor: {f.name}")
+        cert = certified(f) if designed_on_motor(f) else None
         for s in STARTS:
             c = run_case(f, s, duration_scale)
+            if cert is not None:
+                for r in c["variants"]:
+                    r["certified"] = cert.get(r["variant"])
             if s is None or not any(x["file"] == f.name and x["start"] == "rest"
                                     for x in cases):
                 cases.append(c)
@@ -101,16 +126,39 @@ def markdown(doc: dict) -> str:
          f"Made with {provenance.made_with(doc['versions'])}; durations × "
          f"{doc.get('duration_scale', 1.0):g} of the files'.", ""]
     for c in doc["cases"]:
+        cert = any("certified" in r for r in c["variants"])
         L += [f"## `{c['file']}` from {c['start']}", "",
               "| variant | verdict | worst RMS, rad | settled RMS, rad | settled \\|u\\|, N m "
-              "| saturated, last quarter | chatter, share of limit |",
-              "|---|---|---|---|---|---|---|"]
+              "| saturated, last quarter | chatter, share of limit |"
+              + (" certified at rest: start / target |" if cert else ""),
+              "|---|---|---|---|---|---|---|" + ("---|" if cert else "")]
         for r in c["variants"]:
             L.append(f"| `{r['variant']}` | {word(r)} | {text.cell(r['worst_rms'])} | "
                      f"{text.cell(r['settled_rms'])} | {_gs(r['u_settled'])} | "
-                     f"{_gs(r['saturated_settled'])} | {_gs(r['chatter_share'])} |")
+                     f"{_gs(r['saturated_settled'])} | {_gs(r['chatter_share'])} |"
+                     + (f" {_certified(r.get('certified'))} |" if cert else ""))
         L.append("")
+        if cert:
+            L += ["Certified: `tdo-mj analyze` on the file — the loop linearised at rest at the "
+                  "start and at the target, sensor exact; the verdict and, in brackets, the "
+                  "certified enclosure of the spectral radius where the disks give one "
+                  "(docs/theory.md §14.7). A loop can be certified stable at rest and still "
+                  "not work: saturation and quantisation are not in the linearisation.", ""]
     return "\n".join(L)
+
+
+def _certified(points: dict | None) -> str:
+    """out: ``stable [0.99938, 0.99938] / stable [0.99720, 0.99720]``."""
+    if not points:
+        return "—"
+
+    def one(p: dict | None) -> str:
+        if p is None:
+            return "—"
+        rng = f" [{p['lower']:.5f}, {p['upper']:.5f}]" if p.get("upper") is not None else ""
+        return p["verdict"] + rng
+
+    return " / ".join(one(points.get(k)) for k in ("start", "target"))
 
 
 def _gs(vs) -> str:
