@@ -4,11 +4,11 @@
 #   at the edge of the searched range in controller.pole_scale = 8 (upper end)
 #   worst spectral radius of the linearised loop 0.948129 at start, model_scale 0.7 (as shipped: 0.999962 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 0.948129 ±7.1e-11 stable  m=1: 0.930423 ±8.5e-11 stable
+#     start    y=[0, 1.571]  m=0.7: 0.948129 ±7.2e-11 stable  m=1: 0.930423 ±8.5e-11 stable
 #     path25%  y=[0.1255, 1.445]  m=0.7: 0.911870 ±1.1e-10 stable  m=1: 0.919432 ±2.4e-11 stable
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.917090 ±1.8e-11 stable  m=1: 0.910052 ±5.4e-11 stable
-#     path75%  y=[0.3757, 1.195]  m=0.7: 0.920135 ±9.9e-12 stable  m=1: 0.905293 ±4.3e-11 stable
-#     target   y=[0.5, 1.071]  m=0.7: 0.921172 ±9.2e-12 stable  m=1: 0.902767 ±3.1e-11 stable
+#     path75%  y=[0.3757, 1.195]  m=0.7: 0.920135 ±1.0e-11 stable  m=1: 0.905293 ±4.3e-11 stable
+#     target   y=[0.5, 1.071]  m=0.7: 0.921172 ±9.3e-12 stable  m=1: 0.902767 ±3.1e-11 stable
 # variant tdo, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
@@ -16,10 +16,10 @@
 #   worst spectral radius of the linearised loop 1.115728 at start, model_scale 0.7 (as shipped: 1.179635 at target, model_scale 1)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
 #     start    y=[0, 1.571]  m=0.7: 1.115728 ±2.8e-09 unstable  m=1: 1.115726 ±2.9e-09 unstable
-#     path25%  y=[0.1255, 1.445]  m=0.7: 1.115728 ±4.1e-09 unstable  m=1: 1.115726 ±7.7e-09 unstable
-#     path50%  y=[0.2508, 1.32]  m=0.7: 1.115727 ±2.9e-09 unstable  m=1: 1.115725 ±1.5e-09 unstable
-#     path75%  y=[0.3757, 1.195]  m=0.7: 1.115725 ±8.5e-10 unstable  m=1: 1.115724 ±6.5e-10 unstable
-#     target   y=[0.5, 1.071]  m=0.7: 1.115724 ±6.8e-10 unstable  m=1: 1.115722 ±6.5e-10 unstable
+#     path25%  y=[0.1255, 1.445]  m=0.7: 1.115728 ±4.2e-09 unstable  m=1: 1.115726 ±7.9e-09 unstable
+#     path50%  y=[0.2508, 1.32]  m=0.7: 1.115727 ±3.0e-09 unstable  m=1: 1.115725 ±1.5e-09 unstable
+#     path75%  y=[0.3757, 1.195]  m=0.7: 1.115725 ±8.6e-10 unstable  m=1: 1.115724 ±6.5e-10 unstable
+#     target   y=[0.5, 1.071]  m=0.7: 1.115724 ±6.9e-10 unstable  m=1: 1.115722 ±6.5e-10 unstable
 # variant tdo-ia, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 114.326, observer.pick = 0
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
@@ -27,7 +27,7 @@
 #   worst spectral radius of the linearised loop 1.228265 at start, model_scale 0.7 (as shipped: 1.308000 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
 #     start    y=[0, 1.571]  m=0.7: 1.228265 ±4.7e+01 undecided  m=1: 1.025309 ±4.8e+01 undecided
-#     path25%  y=[0.1255, 1.445]  m=0.7: 1.023455 ±1.5e-01 unstable  m=1: 1.050430 ±4.9e-02 unstable
+#     path25%  y=[0.1255, 1.445]  m=0.7: 1.023455 ±1.5e-01 unstable  m=1: 1.050430 ±3.6e-01 undecided
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.994359 ±4.0e-01 undecided  m=1: 0.990641 ±7.1e-01 undecided
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.991066 ±5.7e-01 undecided  m=1: 0.985864 ±5.4e-01 undecided
 #     target   y=[0.5, 1.071]  m=0.7: 0.987787 ±1.2e+00 undecided  m=1: 0.981651 ±1.3e+00 undecided

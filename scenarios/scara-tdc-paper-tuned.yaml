@@ -4,18 +4,18 @@
 #   at the edge of the searched range in controller.pole_scale = 8 (upper end)
 #   worst spectral radius of the linearised loop 0.926264 at start, model_scale 0.7 (as shipped: 0.987849 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
-#     start    y=[0, 0]  m=0.7: 0.926264 ±1.4e-12 stable  m=1: 0.921877 ±2.2e-12 stable
-#     path25%  y=[0.2671, 0.2671]  m=0.7: 0.926139 ±2.1e-11 stable  m=1: 0.921750 ±9.3e-12 stable
-#     path50%  y=[0.5241, 0.5241]  m=0.7: 0.925783 ±1.2e-11 stable  m=1: 0.921390 ±4.7e-12 stable
-#     path75%  y=[0.7868, 0.7868]  m=0.7: 0.925187 ±1.6e-11 stable  m=1: 0.920786 ±1.4e-11 stable
-#     target   y=[1.047, 1.047]  m=0.7: 0.924375 ±1.4e-11 stable  m=1: 0.919962 ±1.1e-11 stable
+#     start    y=[0, 0]  m=0.7: 0.926264 ±1.3e-11 stable  m=1: 0.921877 ±3.4e-12 stable
+#     path25%  y=[0.2671, 0.2671]  m=0.7: 0.926139 ±2.2e-10 stable  m=1: 0.921750 ±1.0e-11 stable
+#     path50%  y=[0.5241, 0.5241]  m=0.7: 0.925783 ±1.4e-11 stable  m=1: 0.921390 ±5.1e-12 stable
+#     path75%  y=[0.7868, 0.7868]  m=0.7: 0.925187 ±3.7e-10 stable  m=1: 0.920786 ±1.6e-11 stable
+#     target   y=[1.047, 1.047]  m=0.7: 0.924375 ±1.6e-11 stable  m=1: 0.919962 ±1.2e-11 stable
 # variant tdo-ia, by `python -m tdo_mj.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 4, observer.pole_base = 114.326, observer.pick = 0
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   at the edge of the searched range in observer.pole_ratio = 4 (upper end)
 #   worst spectral radius of the linearised loop 0.988024 at start, model_scale 0.7 (as shipped: 0.994717 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
-#     start    y=[0, 0]  m=0.7: 0.988024 ±7.4e-12 stable  m=1: 0.982408 ±1.2e-11 stable
+#     start    y=[0, 0]  m=0.7: 0.988024 ±7.5e-12 stable  m=1: 0.982408 ±1.2e-11 stable
 #     path25%  y=[0.2671, 0.2671]  m=0.7: 0.987893 ±4.1e-09 stable  m=1: 0.982210 ±3.0e-09 stable
 #     path50%  y=[0.5241, 0.5241]  m=0.7: 0.987513 ±1.5e-07 stable  m=1: 0.981633 ±2.4e-07 stable
 #     path75%  y=[0.7868, 0.7868]  m=0.7: 0.986847 ±1.5e-07 stable  m=1: 0.980619 ±2.2e-07 stable
@@ -26,7 +26,7 @@
 #   at the edge of the searched range in observer.pole_base = 5 (lower end)
 #   worst spectral radius of the linearised loop 1.110248 at start, model_scale 1 (as shipped: 1.174101 at start, model_scale 1)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
-#     start    y=[0, 0]  m=0.7: 1.099939 ±1.1e-12 unstable  m=1: 1.110248 ±2.3e-12 unstable
+#     start    y=[0, 0]  m=0.7: 1.099939 ±1.1e-12 unstable  m=1: 1.110248 ±2.5e-12 unstable
 #     path25%  y=[0.2671, 0.2671]  m=0.7: 1.099325 ±6.8e-10 unstable  m=1: 1.109570 ±8.3e-10 unstable
 #     path50%  y=[0.5241, 0.5241]  m=0.7: 1.097708 ±7.0e-10 unstable  m=1: 1.107785 ±6.4e-10 unstable
 #     path75%  y=[0.7868, 0.7868]  m=0.7: 1.095347 ±6.4e-10 unstable  m=1: 1.105179 ±7.7e-10 unstable
@@ -39,7 +39,7 @@
 #   at the edge of the searched range in observer.omega = 3000 (upper end)
 #   worst spectral radius of the linearised loop 0.960816 at start, model_scale 0.7 (as shipped: 0.976908 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
-#     start    y=[0, 0]  m=0.7: 0.960816 ±9.1e-12 stable  m=1: 0.927811 ±9.8e-12 stable
+#     start    y=[0, 0]  m=0.7: 0.960816 ±2.1e-11 stable  m=1: 0.927811 ±2.7e-11 stable
 #     path25%  y=[0.2671, 0.2671]  m=0.7: 0.960063 ±6.1e-06 stable  m=1: 0.927210 ±7.6e-06 stable
 #     path50%  y=[0.5241, 0.5241]  m=0.7: 0.957871 ±6.2e-06 stable  m=1: 0.926801 ±7.7e-06 stable
 #     path75%  y=[0.7868, 0.7868]  m=0.7: 0.954015 ±6.2e-06 stable  m=1: 0.926109 ±7.9e-06 stable

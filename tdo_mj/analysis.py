@@ -613,21 +613,23 @@ def ridders_jacobian(f, s: np.ndarray, rel: float = RIDDERS_STEP,
     return np.column_stack([c[0] for c in cols]), np.column_stack([c[1] for c in cols])
 
 
-RESOLVED = 1e-3  # a tableau whose estimate is below this share of its value claims the entry
+RESOLVED = 1e-3  # a tableau whose estimate is below this share of its value (or of the
+# disagreement, for an entry near 0) claims the entry
 
 
 def _two_tableaux(d, e, dw, ew) -> tuple[np.ndarray, np.ndarray]:
     """in: one column from the first tableau (values, estimates) and from the wide one.
     out: the column kept (docs/theory.md §14.2). Where the two agree within the sum of their
     estimates, the smaller estimate's entry. Where they do not and the wide one claims the
-    entry (estimate ≤ RESOLVED of its value), two confident tableaux disagree: the entry of
+    entry (estimate ≤ RESOLVED of its value or of the disagreement), two confident tableaux
+    disagree: the entry of
     the smaller estimate, the disagreement plus the larger estimate (the two tableaux' steps are
     not powers of two apart, so their rounding differs; within one tableau it can repeat
     from step to step, and its estimate then misses it). Where the wide one does not claim
     it (a wide step across a near-singularity of the map), the first's entry stands."""
     gap = np.abs(dw - d)
     agree = gap <= e + ew
-    claims = ew <= RESOLVED * np.abs(dw)
+    claims = ew <= RESOLVED * np.maximum(np.abs(dw), gap)
     use = (ew < e) & (agree | claims)
     return np.where(use, dw, d), np.where(~agree & claims, gap + np.maximum(e, ew),
                                           np.where(use, ew, e))

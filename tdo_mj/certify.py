@@ -36,6 +36,7 @@ RTOL = 0.5  # the distance is refined until its certified lower bound is within 
 MAX_LEVELS = 40  # halvings of an arc at most (half-width π/128 · 2⁻⁴⁰)
 MAX_EVAL = 2048  # σ_min evaluations at most; beyond, the lower bound is what is certified
 VERDICTS = ("stable", "unstable", "undecided")
+BIG = 100  # states beyond which the distance's budget shrinks as (BIG/n)²: one σ_min costs n³
 
 
 @dataclass(frozen=True)
@@ -62,9 +63,11 @@ class Certificate:
 
     @property
     def bound(self) -> float:
-        """out: an upper bound of the true radius: the disks' where they give one, else the
-        first-order ρ + radius_error (inf where that says nothing)."""
-        return min(self.radius_upper, self.radius + self.radius_error)
+        """out: the upper bound of the true radius: the disks' where they give one (a
+        bound), else the first-order ρ + radius_error (an estimate; inf where that says
+        nothing)."""
+        return self.radius_upper if np.isfinite(self.radius_upper) else (
+            self.radius + self.radius_error)
 
     def as_json(self) -> dict:
         """out: the fields as plain floats and strings (inf as None)."""
@@ -176,11 +179,12 @@ def gershgorin(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray] | 
     do not give one (not finite, or ‖WV − I‖_∞ ≥ ½).
 
     With V the computed eigenvectors (unit columns), W the computed inverse, F = WV − I
-    (exact, |F − fl(F)| ≤ γ_n|W||V|): V⁻¹(J + E)V = (I + F)⁻¹K with K = W(J + E)V, which
-    is K plus a matrix of ∞-norm at most f/(1 − f)·‖K‖_∞, f = ‖F‖_∞. K is fl(WJV) plus its
-    rounding (≤ γ_{4n}|W||J||V|, complex products counted twice) plus WEV (≤ |W|e|V|).
+    (exact, |F − fl(F)| ≤ γ_{2n+4}|W||V|, a complex product): V⁻¹(J + E)V = (I + F)⁻¹K
+    with K = W(J + E)V, which is K plus a matrix of ∞-norm at most f/(1 − f)·‖K‖_∞,
+    f = ‖F‖_∞. K is fl(WJV) plus its rounding (≤ γ_{4n}|W||J||V|, complex products counted
+    twice) plus WEV (≤ |W|e|V|).
     Each radius: the off-diagonal row sum of fl(WJV), those two row sums, the inverse's
-    term; then × (1 + γ_{2n}) for the rounding of the sums themselves."""
+    term; then × (1 + γ_{4n}) for the rounding of |W|e|V| and of the sums themselves."""
     n = len(J)
     _, V = sl.eig(J, check_finite=False)
     if not np.all(np.isfinite(V)):
@@ -189,8 +193,8 @@ def gershgorin(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray] | 
         W = np.linalg.inv(V)
     except np.linalg.LinAlgError:
         return None
-    aW, aV = np.abs(W), np.abs(V)
-    f = float(np.max(_rows(np.abs(W @ V - np.eye(n)) + _gamma(2 * n) * (aW @ aV))))
+    aW, aV = np.abs(W), np.abs(V)  # complex products: √2·γ_{n+2} ≤ γ_{2n+4}
+    f = float(np.max(_rows(np.abs(W @ V - np.eye(n)) + _gamma(2 * n + 4) * (aW @ aV))))
     if not np.isfinite(f) or f >= 0.5:
         return None
     D = W @ J @ V
@@ -200,7 +204,7 @@ def gershgorin(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray] | 
     K = float(np.max(_rows(np.abs(D)) + known))  # ‖K‖_∞ at most
     off = _rows(np.abs(D)) - np.abs(np.diag(D))
     r = off + known + f / (1 - f) * K
-    return np.diag(D), r * (1 + _gamma(2 * n))
+    return np.diag(D), r * (1 + _gamma(4 * n))  # the products |W|e|V| and the row sums
 
 
 def enclosure(c: np.ndarray, r: np.ndarray) -> tuple[float, float]:
@@ -208,11 +212,12 @@ def enclosure(c: np.ndarray, r: np.ndarray) -> tuple[float, float]:
     of any matrix whose eigenvalues they enclose: upper = max |c_i| + r_i; lower = the
     largest, over the connected unions of disks (each holds an eigenvalue), of its
     smallest |c_i| − r_i (at least 0)."""
-    touch = np.abs(c[:, None] - c[None, :]) <= r[:, None] + r[None, :]
+    slack = 1 + 8 * U  # the last roundings (|c|, the sums, the touch test) outward
+    touch = np.abs(c[:, None] - c[None, :]) <= (r[:, None] + r[None, :]) * slack
     _, label = connected_components(touch, directed=False)
-    near = np.abs(c) - r
+    near = (np.abs(c) - r * slack) / slack
     lower = max(float(near[label == k].min()) for k in np.unique(label))
-    return max(lower, 0.0), float(np.max(np.abs(c) + r))
+    return max(lower, 0.0), float(np.max((np.abs(c) + r) * slack))
 
 
 def disks(J: np.ndarray, err: np.ndarray | float) -> tuple[float, float]:
@@ -239,8 +244,9 @@ def certify(J: np.ndarray, err: np.ndarray | float) -> Certificate:
     lo, hi = disks(B, eB)  # its own rounding counted: no floor (balancing scales by 2^k)
     by_disks = "stable" if hi < 1.0 else "unstable" if lo > 1.0 else "undecided"
     # decided by the disks: the distance on the first grid only (a 650-state loop's full
-    # search is ~1700 SVDs, 200 s; its grid 66)
-    d, lower, n_eval = distance(B, eps, MAX_EVAL if by_disks == "undecided" else GRID + 2)
+    # search is ~1700 SVDs, 200 s; its grid 66); beyond BIG states its budget shrinks as 1/n²
+    budget = max(GRID + 2, int(MAX_EVAL * min(1.0, (BIG / len(B)) ** 2)))
+    d, lower, n_eval = distance(B, eps, budget if by_disks == "undecided" else GRID + 2)
     by_distance = "undecided" if lower <= eps or rho == 1.0 else (
         "stable" if rho < 1.0 else "unstable")
     decided = {by_distance, by_disks} - {"undecided"}

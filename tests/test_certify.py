@@ -263,6 +263,27 @@ def test_the_disks_certify_an_isolated_eigenvalue_outside_as_unstable():
     assert C.certify(J, 1e-6).verdict == "unstable"
 
 
+def test_the_bound_is_the_disks_not_the_first_order_estimate():
+    # a near-defective pair where the first-order ρ + κε is below the radius of a corner of
+    # the box (found by a review's search); the disks' upper end is a bound
+    J = np.array([[4.44747907764207, 3.778230350251777],
+                  [-4.507040382167677, -3.805675973146691]])
+    e = np.full((2, 2), 1.1954894940059888e-13)
+    c = C.certify(J, e)
+    corners = [np.abs(np.linalg.eigvals(J + e * np.array(sg).reshape(2, 2))).max()
+               for sg in np.array(np.meshgrid(*[[-1, 1]] * 4)).T.reshape(-1, 4)]
+    assert c.radius + c.radius_error < max(corners)  # the estimate is not a bound
+    assert c.bound == c.radius_upper >= max(corners)
+
+
+def test_two_tableaux_disagreeing_near_zero_widen_the_estimate():
+    from tdo_mj.analysis import _two_tableaux
+
+    d, e = _two_tableaux(np.array([1e-8]), np.array([1e-12]), np.array([1e-14]),
+                         np.array([1e-13]))
+    assert e[0] >= 1e-8  # the disagreement, not the first tableau's 1e-12
+
+
 def test_a_defective_matrix_gets_no_disks_from_a_full_error_box():
     lo, hi = C.disks(jordan(0.5, 3), np.full((3, 3), 1e-8))
     assert lo <= 0.5 - 1e-3 or hi == np.inf or hi >= 0.5 + 1e-3  # ε^(1/3) motion is seen
