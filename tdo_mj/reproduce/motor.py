@@ -155,7 +155,9 @@ def _certified(points: dict | None) -> str:
     def one(p: dict | None) -> str:
         if p is None:
             return "—"
-        rng = f" [{p['lower']:.5f}, {p['upper']:.5f}]" if p.get("upper") is not None else ""
+        hi = p.get("upper")
+        rng = "" if hi is None else f" [{p['lower']:.5f}, {hi:.5f}]" if hi < 10 else \
+            f" [{p['lower']:.5f}, {hi:.3g}]"
         return p["verdict"] + rng
 
     return " / ".join(one(points.get(k)) for k in ("start", "target"))
