@@ -93,13 +93,13 @@ def add_hardware_options(p: argparse.ArgumentParser) -> None:
 
 
 def _diff(args: argparse.Namespace) -> int:
-    from tdo_mj.record import compare, load
+    from tdo_mj.record import diff, load
 
     if not (args.rtol >= 0 and args.atol >= 0) or not np.isfinite([args.rtol, args.atol]).all():
         raise UserError(f"--rtol/--atol: must be finite and ≥ 0, got {args.rtol:g}, "
                         f"{args.atol:g}")
     a, b = load(args.a), load(args.b)
-    diffs = compare(a, b, args.rtol, args.atol, args.signals)
+    diffs = diff(a, b, args.rtol, args.atol, args.signals)
     if not diffs:
         n = sum(t.n_written for t in b.values())
         print(f"equal within rtol={args.rtol:g}, atol={args.atol:g}: {len(b)} variant(s), "
@@ -153,7 +153,7 @@ def _recordings(path: str) -> list:
     a .mcap (Rerun draws none of its channels: README, Recordings)."""
     from pathlib import Path
 
-    from tdo_mj.record.compare import recording_format
+    from tdo_mj.record.diff import recording_format
 
     p = Path(path)
     files = sorted(p.glob("*.rrd")) or sorted(p.glob("*.mcap")) if p.is_dir() else [p]

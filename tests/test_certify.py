@@ -279,7 +279,7 @@ def test_the_bound_is_the_disks_not_the_first_order_estimate():
 def test_two_tableaux_disagreeing_near_zero_widen_the_estimate():
     from tdo_mj.analysis import _two_tableaux
 
-    d, e = _two_tableaux(np.array([1e-8]), np.array([1e-12]), np.array([1e-14]),
+    _, e = _two_tableaux(np.array([1e-8]), np.array([1e-12]), np.array([1e-14]),
                          np.array([1e-13]))
     assert e[0] >= 1e-8  # the disagreement, not the first tableau's 1e-12
 

@@ -143,16 +143,16 @@ def test_diff_of_two_robots_is_not_comparable_exit_2():
 def test_traces_without_a_shared_variant_or_of_other_widths_are_not_comparable():
     import dataclasses
 
-    from tdo_mj.record import compare, load
+    from tdo_mj.record import diff, load
 
     a = load(GOLDEN / "scara-tdc-paper" / "oracle.mcap")
     renamed = {"other": dataclasses.replace(a["oracle"], variant="other")}
     with pytest.raises(UserError, match="no variant in common"):
-        compare(a, renamed)
+        diff(a, renamed)
     narrow = {"oracle": dataclasses.replace(a["oracle"], z_hat=a["oracle"].z_hat[:, :3])}
     with pytest.raises(UserError, match=r"oracle: z_hat is \(4,\) .* \(3,\) in expected"):
-        compare(a, narrow)
-    assert compare(a, {}) != []  # one side empty: the variant is a difference
+        diff(a, narrow)
+    assert diff(a, {}) != []  # one side empty: the variant is a difference
 
 
 # 17. sweep overrides (and axes) of every shape

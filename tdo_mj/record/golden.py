@@ -26,7 +26,7 @@ import numpy as np
 
 from tdo_mj import provenance
 from tdo_mj.errors import UserError
-from tdo_mj.record.compare import Difference, compare, load
+from tdo_mj.record.diff import Difference, diff, load
 from tdo_mj.record.layout import GROUPS, columns
 from tdo_mj.trace import Trace
 
@@ -441,11 +441,11 @@ def check(actual: dict[str, Trace], folder: str | Path, strength: str | None = N
     if strength is not None and strength != chosen:
         chosen, why = strength, f"forced ({why})"
     if chosen == "bit-identical":
-        return Verdict(str(folder), chosen, compare(actual, expected, 0.0, 0.0), why)
+        return Verdict(str(folder), chosen, diff(actual, expected, 0.0, 0.0), why)
     diffs, notes = [], []
     for v in sorted(set(actual) | set(expected)):
         if v not in actual or v not in expected or v not in doc["variants"]:
-            diffs += compare({v: actual[v]} if v in actual else {},
+            diffs += diff({v: actual[v]} if v in actual else {},
                              {v: expected[v]} if v in expected else {})
             continue
         tol = doc["variants"][v]

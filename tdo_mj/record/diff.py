@@ -165,8 +165,8 @@ def comparable(actual: dict[str, Trace], expected: dict[str, Trace]) -> None:
                                 f"in actual, {e.shape[1:]} in expected")
 
 
-def compare(actual: dict[str, Trace], expected: dict[str, Trace], rtol: float = 0.0,
-            atol: float = 0.0, signals: list[str] | None = None) -> list[Difference]:
+def diff(actual: dict[str, Trace], expected: dict[str, Trace], rtol: float = 0.0,
+         atol: float = 0.0, signals: list[str] | None = None) -> list[Difference]:
     """in: {variant: Trace} twice.  out: every variant's differences (a variant present in
     only one side is a difference); UserError when they are not :func:`comparable`."""
     comparable(actual, expected)
@@ -186,7 +186,7 @@ def assert_traces_close(actual: "Trace | dict | str | Path", expected: "Trace | 
     """in: Traces, {variant: Trace} dicts or recording paths.  Raises AssertionError naming
     the signal, the first time and both values where they part (first difference first)."""
     a, e = _as_dict(actual), _as_dict(expected)
-    diffs = compare(a, e, rtol, atol, signals)
+    diffs = diff(a, e, rtol, atol, signals)
     if diffs:
         lines = [str(d) for d in diffs[:8]]
         more = f"\n  … and {len(diffs) - 8} more" if len(diffs) > 8 else ""
