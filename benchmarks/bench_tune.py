@@ -54,7 +54,7 @@ def main() -> None:
 
 
 def goals_run(a) -> None:
-    from tdo_mj import goals
+    from tdo_mj.tune import goals
 
     t0 = time.perf_counter()
     st = goals.setup(a.scenario, a.variant, "motor", "rest", (0.7, 1.0))

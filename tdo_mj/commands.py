@@ -474,8 +474,8 @@ def _tune_goals(args: argparse.Namespace) -> int:
     import sys
     import time
 
-    from tdo_mj import goals
     from tdo_mj.schema import num
+    from tdo_mj.tune import goals
 
     if args.variant and len(args.variant) > 1:
         raise UserError("--variant: --goals designs one variant (its tracking poles with it)")

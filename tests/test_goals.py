@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from tdo_mj import goals, metrics, service
+from tdo_mj import metrics, service
+from tdo_mj.tune import goals
 from tests.conftest import ROOT, assert_one_line_error, run_cli
 
 SCARA = ROOT / "scenarios" / "scara-tdc-paper.yaml"

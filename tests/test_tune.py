@@ -251,7 +251,7 @@ def test_many_variants_share_the_poles(tmp_path):
     d = yaml.safe_load(text)
     assert d["controller"]["poles"] == pytest.approx(c.ctl["poles"])
     got = {v["name"]: v["observer"] for v in d["variants"]}
-    assert got["eso"] == T._plain(c.obs)
+    assert got["eso"] == T.plain(c.obs)
     h = T.chosen(r_hgo)
-    assert got["hgo"] == (T._plain(h.obs) if h is not None else
+    assert got["hgo"] == (T.plain(h.obs) if h is not None else
                           {"kind": "hgo", "epsilon": 0.001})

@@ -335,7 +335,7 @@ def rows(res: dict) -> list[dict]:
         out.append({"rms": e.rms, "chatter": e.chatter, "settled": e.m["torque"]["settled"],
                     "radius": e.cert.get("radius"), "floor": e.cert.get("floor"),
                     "verified": ok, "fails": fails, "design": describe(e),
-                    "observer": _plain(e.obs), "controller": _plain(e.ctl)})
+                    "observer": T.plain(e.obs), "controller": T.plain(e.ctl)})
     return out
 
 
@@ -401,15 +401,6 @@ def figure(res: dict, path) -> None:
     plt.close(fig)
 
 
-def _plain(x):
-    """out: x with numpy scalars as Python floats (for YAML and JSON)."""
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_plain(v) for v in x]
-    return float(x) if isinstance(x, np.floating) else x
-
-
 def write(res: dict, st: T.Setup, source, out, command: str) -> None:
     """Writes the tuned scenario: the source file on the hardware and start it was tuned
     for, the chosen design, the true-state variant beside it, a header with the command,
@@ -430,10 +421,10 @@ def write(res: dict, st: T.Setup, source, out, command: str) -> None:
     doc["name"] = T.tuned_name(doc.get("name", sc.name), Path(out))
     doc["plant"]["model"] = T.model_path_for(doc["plant"]["model"], Path(source),
                                           Path(out))
-    doc["controller"] = {**_plain(c.ctl), "model_scale": sc.controller.model_scale}
+    doc["controller"] = {**T.plain(c.ctl), "model_scale": sc.controller.model_scale}
     v = st.sc.variants[0].name
     doc["variants"] = ([{"name": "oracle", "observer": {"kind": "oracle"}}] if v != "oracle"
-                       else []) + [{"name": v, "observer": _plain(c.obs)}]
+                       else []) + [{"name": v, "observer": T.plain(c.obs)}]
     w = c.m["works"]
     head = [f"# Tuned with goals by `{command}` (docs/theory.md §17.4).",
             f"# {provenance.made_with(provenance.fingerprint())}",
