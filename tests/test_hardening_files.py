@@ -329,7 +329,8 @@ def test_compare_out_dot_is_refused_before_it_runs(where, tmp_path, monkeypatch,
 @pytest.fixture
 def no_capture(monkeypatch, tmp_path):
     """A view whose recording is taken as given and whose capture must not start."""
-    from tdo_mj import commands, viewer
+    from tdo_mj import viewer
+    from tdo_mj.commands import recordings as commands
 
     rec = tmp_path / "r.rrd"
     rec.write_bytes(b"")

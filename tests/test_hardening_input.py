@@ -236,8 +236,8 @@ def _cli_with(body: str) -> tuple[int, str]:
     import subprocess
     import sys
 
-    code = ("import sys\nimport numpy as np\nfrom tdo_mj import cli, commands\n"
-            "from tdo_mj.errors import UserError\n"
+    code = ("import sys\nimport numpy as np\nfrom tdo_mj import cli\n"
+            "from tdo_mj.commands import run as commands\nfrom tdo_mj.errors import UserError\n"
             f"def body(args):\n{body}\n"
             "commands._run = body\n"
             f"sys.exit(cli.main(['run', {str(VALID)!r}]))\n")

@@ -188,7 +188,7 @@ def test_analyze_prints_and_reports_the_floor(tmp_path, capsys):
 
     import yaml
 
-    from tdo_mj import commands
+    from tdo_mj.commands import analyze as commands
 
     d = _doc(SCARA, "tdo-ia", 2.0)
     d["variants"] += _doc(SCARA, "tdo", 2.0)["variants"]
