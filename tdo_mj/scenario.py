@@ -6,6 +6,7 @@ runs or is written.
 """
 
 import re
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -413,6 +414,40 @@ def load(path: str | Path, base: Path | None = None, hardware: str | None = None
     if hardware is not None or start is not None:
         data = edited(data, hardware, start)
     return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
+
+
+def derived(path: str | Path, *, hardware: str | None = None, start: str | None = None,
+            duration_scale: float = 1.0, variants: Sequence[str] | None = None,
+            edit: Callable[[dict], dict] | None = None) -> Scenario:
+    """in: a scenario file and the changes to make to it: a hardware profile and a named
+    start (:func:`edited`), a factor on the duration, the variants to keep (by name, in the
+    file's order), then ``edit(document) -> document`` for anything else.  out: the
+    validated scenario of the changed document (:func:`parse_edited`). The one way the
+    applications derive a scenario from a file: read by :func:`read_yaml` (the hardened
+    reader), each change applied to the document, then parsed as a user's file is."""
+    p = Path(path)
+    _, d = read_yaml(p)
+    if not isinstance(d, dict):
+        raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(d)}")
+    if hardware is not None or start is not None:
+        d = edited(d, hardware, start)
+    if duration_scale != 1.0 and isinstance(d.get("duration"), int | float):
+        d["duration"] = float(d["duration"]) * duration_scale
+    if variants is not None and isinstance(d.get("variants"), list):
+        d["variants"] = [v for v in d["variants"]
+                         if isinstance(v, dict) and v.get("name") in variants]
+    if edit is not None:
+        d = edit(d)
+    return parse_edited(d, p)
+
+
+def parse_edited(data: dict, path: str | Path) -> Scenario:
+    """in: a scenario document edited in code, the file it came from (its relative paths
+    and plug-ins are looked up beside it).  out: the validated scenario, its ``source`` the
+    document as YAML (what ran: a recording stores it)."""
+    p = Path(path)
+    text = yaml.safe_dump(data, allow_unicode=True, sort_keys=False)
+    return parse(data, base=p.parent, source=text, path=p)
 
 
 def parse(data: Any, base: Path | None = None, source: str = "",

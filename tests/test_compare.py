@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import assert_one_line_error, run_cli
 
-from tdo_mj import cli, registry
+from tdo_mj import cli, registry, scenario
 from tdo_mj.compare import accuracy, document, estimators, openloop, protocol, trajectories, tuning
 from tdo_mj.reproduce import shadow
 from tdo_mj.schema import Param
@@ -93,8 +93,8 @@ def test_model_error_and_the_instant_of_d_hat(scara):
     (whose d̂ is y⁽ⁿ⁾(t − L) itself) the first is 0 and the second the RMS gap between the
     two instants, computed here from the trace directly."""
     sc, r, tr = scara.base, scara.base.robot, scara.traces["eva-step"]
-    assert protocol.MODEL_ERROR == trajectories.parse(
-        *trajectories.load_doc("flexarm-iolc-error30")).controller.model_scale
+    assert protocol.MODEL_ERROR == scenario.derived(
+        trajectories.SCENARIOS / "flexarm-iolc-error30.yaml").controller.model_scale
     pts, seeds, skip = [accuracy.Point()], (1,), 0.02
     out = {}
     for kind in ("tdo", "tdo-ia", "oracle"):

@@ -399,3 +399,34 @@ def test_a_full_disk_at_a_runs_metrics_keeps_the_previous_output(tmp_path, monke
     assert cli.main(["run", str(sc), "--out", str(out), "--no-rrd"]) == 2
     one_line(capsys, 2, "metrics.json", "No space left")
     assert files() == before and hidden(out) == []
+
+
+# --- one way to derive a scenario from a file (tdo_mj.scenario.derived) -------------------
+
+def test_derived_is_the_file_with_exactly_the_changes_asked():
+    from tdo_mj import scenario
+
+    f = ROOT / "scenarios" / "flexarm-iolc-paper.yaml"
+    plain, same = scenario.load(f), scenario.derived(f)
+    assert (same.name, same.duration, [v.name for v in same.variants]) == \
+        (plain.name, plain.duration, [v.name for v in plain.variants])
+    moved = scenario.derived(f, hardware="motor", start="rest", duration_scale=0.5,
+                             variants=["tdo", "oracle"])
+    ref = scenario.load(f, hardware="motor", start="rest")
+    assert moved.name == ref.name == "flexarm-iolc-paper-motor-from-rest"
+    assert moved.control.torque_limit == ref.control.torque_limit
+    assert moved.duration == 0.5 * plain.duration
+    assert [v.name for v in moved.variants] == ["oracle", "tdo"]  # the file's order
+    assert "hardware: motor" in moved.source  # what ran, as YAML
+
+
+def test_derived_reads_through_the_hardened_reader(tmp_path):
+    from tdo_mj import scenario
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(b"\xff\xfe not utf-8")
+    with pytest.raises(UserError, match=r"bad.yaml: not UTF-8 text"):
+        scenario.derived(bad, duration_scale=0.5)
+    (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
+    with pytest.raises(UserError, match="expected a scenario"):
+        scenario.derived(tmp_path / "list.yaml")

@@ -8,8 +8,8 @@ run as lanes of one batch. The metrics are those of ``tdo-mj run``'s metrics.jso
 against the case's true states), tracking RMS, overshoot, peak and settled torque.
 """
 
-from tdo_mj import metrics, runner
-from tdo_mj.compare.trajectories import load_doc, parse
+from tdo_mj import metrics, runner, scenario
+from tdo_mj.compare.trajectories import load_doc
 from tdo_mj.reproduce.cases import CLOSED_LOOP
 
 CASES = tuple(c.stem for c in CLOSED_LOOP)
@@ -19,7 +19,7 @@ REFERENCE_VARIANT = {"name": "oracle", "observer": {"kind": "oracle"}}
 def case_robot(stem: str) -> str:
     """out: the robot a case runs (read from its model)."""
     doc, path = load_doc(stem)
-    return parse(doc, path).kind
+    return scenario.parse_edited(doc, path).kind
 
 
 def run_case(stem: str, entries: dict[str, dict], duration_scale: float,
@@ -33,7 +33,7 @@ def run_case(stem: str, entries: dict[str, dict], duration_scale: float,
     doc["duration"] = float(doc["duration"]) * duration_scale
     doc["variants"] = [REFERENCE_VARIANT] + [{"name": k, "observer": e}
                                              for k, e in entries.items()]
-    sc = parse(doc, path)
+    sc = scenario.parse_edited(doc, path)
     groups: dict = {}
     for v in sc.variants:
         groups.setdefault(runner.group_key(sc, v), []).append(v)

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from tdo_mj import registry, runner, scenario
 from tdo_mj.paths import SCENARIOS
@@ -67,15 +66,10 @@ class Trajectories:
 
 
 def load_doc(stem: str) -> tuple[dict, Path]:
-    """out: (a shipped scenario's YAML document, its path)."""
+    """out: (a shipped scenario's YAML document, by the hardened reader, and its path) — to
+    edit and parse with :func:`tdo_mj.scenario.parse_edited`."""
     path = SCENARIOS / f"{stem}.yaml"
-    return yaml.load(path.read_text(), Loader=scenario.YamlLoader), path
-
-
-def parse(doc: dict, path: Path) -> Scenario:
-    """out: the validated scenario of an edited document (paths relative to ``path``)."""
-    text = yaml.safe_dump(doc, allow_unicode=True, sort_keys=False)
-    return scenario.parse(doc, base=path.parent, source=text, path=path)
+    return scenario.read_yaml(path)[1], path
 
 
 def reference(shape: Shape, base: Scenario, y0: np.ndarray) -> dict:
@@ -94,18 +88,18 @@ def record(stem: str, duration_scale: float) -> Trajectories:
     lanes."""
     doc, path = load_doc(stem)
     doc["duration"] = float(doc["duration"]) * duration_scale
-    base = parse(doc, path)
+    base = scenario.parse_edited(doc, path)
     _, true_params = runner.make_plant(base)
     model = base.robot.scale(true_params, base.controller.model_scale)
     rest = copy.deepcopy(doc)
     rest["initial_state"] = "rest"
-    y0 = base.robot.outputs_of(runner.initial_state(parse(rest, path), true_params))
+    y0 = base.robot.outputs_of(runner.initial_state(scenario.parse_edited(rest, path), true_params))
     lanes, refs = [], {}
     for s in SHAPES:
         d = copy.deepcopy(rest)
         d["reference"] = refs[s.name] = reference(s, base, y0)
         d["variants"] = [{"name": s.name, "observer": {"kind": "oracle"}}]
-        sc = parse(d, path)
+        sc = scenario.parse_edited(d, path)
         lanes.append((sc, sc.variants[0]))
     traces = runner.run_lanes(lanes)
     for tr in traces:

@@ -112,7 +112,7 @@ def scenario_of(lp: LoopCase, rate: float | None = None) -> scenario.Scenario:
     if rate is not None:
         doc = apply(doc, {"control.rate": float(rate)}, where=f"rate {rate:g}",
                     folder=lp.path.parent)
-    return scenario.parse(doc, base=lp.path.parent, path=lp.path)
+    return scenario.parse_edited(doc, lp.path)
 
 
 def conditions(lp: LoopCase) -> dict:

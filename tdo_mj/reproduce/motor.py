@@ -35,10 +35,7 @@ def row(name: str, m: dict) -> dict:
 def run_case(path: Path, start: str | None, duration_scale: float = 1.0) -> dict:
     """out: one scenario file run on the motor from ``start`` (None: its own), for
     ``duration_scale`` × its duration: {file, start, name, variants [row]}."""
-    _, d = scenario.read_yaml(path)
-    d = scenario.edited(d, "motor", start)
-    d["duration"] = float(d["duration"]) * duration_scale
-    sc = scenario.parse(d, base=path.parent, path=path)
+    sc = scenario.derived(path, hardware="motor", start=start, duration_scale=duration_scale)
     doc = outputs.metrics_doc(sc, path, runner.run(sc))
     own = sc.initial_state if isinstance(sc.initial_state, str) else "given"
     return {"file": path.name, "start": start or own, "name": sc.name,

@@ -12,8 +12,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from tdo_mj import analysis, outputs, runner, scenario
 from tdo_mj.paths import SCENARIOS, shown
 from tdo_mj.reproduce.cases import PAPER, Case
@@ -77,26 +75,22 @@ def load_variant(case: Case, backend: str | None, init: str | None,
     added to every link angle of x(0) (0: none); the variants to keep, by name (None: all).
     out: the scenario with those changes."""
     path = SCENARIOS / f"{case.stem}.yaml" if path is None else Path(path)
-    d = yaml.load(path.read_text(), Loader=scenario.YamlLoader)
-    if backend is not None:
-        d["plant"]["backend"] = backend
-    if init is not None:
-        d["initial_state"] = init
-    d["duration"] = float(d["duration"]) * duration_scale
-    if variants is not None:
-        d["variants"] = [v for v in d["variants"] if v.get("name") in variants]
-    sc = _parse(d, path)
+
+    def edit(d: dict, x0: list | None = None) -> dict:
+        if backend is not None:
+            d["plant"]["backend"] = backend
+        if init is not None or x0 is not None:
+            d["initial_state"] = init if x0 is None else x0
+        return d
+
+    sc = scenario.derived(path, duration_scale=duration_scale, variants=variants, edit=edit)
     if perturb:
         x0 = runner.initial_state(sc, runner.make_plant(sc)[1])
         sc.robot.outputs_of(x0)[...] += perturb  # a view: the link angles
-        d["initial_state"] = [float(v) for v in x0]
-        sc = _parse(d, path)
+        x = [float(v) for v in x0]
+        sc = scenario.derived(path, duration_scale=duration_scale, variants=variants,
+                              edit=lambda d: edit(d, x))
     return sc
-
-
-def _parse(d: dict, path: Path) -> scenario.Scenario:
-    text = yaml.safe_dump(d, allow_unicode=True, sort_keys=False)
-    return scenario.parse(d, base=path.parent, source=text, path=path)
 
 
 def run_all(duration_scale: float = 1.0, progress: Callable | None = None) -> list[Run]:
@@ -263,7 +257,7 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
 
     case = PAPER[2]
     base = SCENARIOS / f"{case.stem}.yaml"
-    d0 = yaml.load(base.read_text(), Loader=scenario.YamlLoader)
+    d0 = scenario.read_yaml(base)[1]
     target = np.array(d0["reference"]["target"])
     out, verdicts = {}, {}
     for form in ("tdo", "tdo-ia"):
@@ -277,7 +271,7 @@ def stability_region(obs_scales: Sequence[float], ctl_scales: Sequence[float],
                                    folder=base.parent)
                 except UserError:  # the scaled poles admit no gains
                     break
-                sc = scenario.parse(d, base=base.parent, path=base)
+                sc = scenario.parse_edited(d, base)
                 lm = analysis.LoopMap(sc, sc.variants[0])
                 lin = lm.linearise(target, "target")
                 R[i, j] = np.nan if lin.radius is None else lin.radius  # no rest point (§14)
