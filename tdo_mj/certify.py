@@ -23,6 +23,7 @@ certain (docs/theory.md §14).
 - The verdict is decided when either test decides (both hold under the same bound).
 """
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -207,28 +208,130 @@ def gershgorin(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray] | 
     return np.diag(D), r * (1 + _gamma(4 * n))  # the products |W|e|V| and the row sums
 
 
-def enclosure(c: np.ndarray, r: np.ndarray) -> tuple[float, float]:
-    """in: Gershgorin centres and radii.  out: (lower, upper) bounds of the spectral radius
-    of any matrix whose eigenvalues they enclose: upper = max |c_i| + r_i; lower = the
-    largest, over the connected unions of disks (each holds an eigenvalue), of its
-    smallest |c_i| − r_i (at least 0)."""
+def enclosure(c: np.ndarray, r: np.ndarray,
+              owner: np.ndarray | None = None) -> tuple[float, float]:
+    """in: Gershgorin centres and radii, and the block each disk belongs to (None: each its
+    own).  out: (lower, upper) bounds of the spectral radius of any matrix whose eigenvalues
+    they enclose: upper = max |c_i| + r_i; lower = the largest, over the connected unions of
+    disks (whole blocks: each union holds an eigenvalue), of its smallest |c_i| − r_i (at
+    least 0)."""
     slack = 1 + 8 * U  # the last roundings (|c|, the sums, the touch test) outward
     touch = np.abs(c[:, None] - c[None, :]) <= (r[:, None] + r[None, :]) * slack
+    if owner is not None:
+        touch |= owner[:, None] == owner[None, :]
     _, label = connected_components(touch, directed=False)
     near = (np.abs(c) - r * slack) / slack
     lower = max(float(near[label == k].min()) for k in np.unique(label))
     return max(lower, 0.0), float(np.max((np.abs(c) + r) * slack))
 
 
+CLUSTER = 1e-3  # eigenvalues closer than this (× max(1, |λ|)) share one block
+
+
+def clusters(w: np.ndarray) -> list[np.ndarray]:
+    """in: eigenvalues.  out: index groups of eigenvalues chained by distances below
+    CLUSTER·max(1, |λ|) (single linkage), in order of their first member."""
+    near = np.abs(w[:, None] - w[None, :]) <= CLUSTER * np.maximum(1.0, np.abs(w))[:, None]
+    _, label = connected_components(near, directed=False)
+    return [np.flatnonzero(label == k) for k in dict.fromkeys(label)]
+
+
+def _basis(J: np.ndarray, w: np.ndarray, V: np.ndarray, idx: np.ndarray) -> np.ndarray | None:
+    """out: an n × k basis of the invariant subspace of the eigenvalues w[idx]: the
+    eigenvector for one, else the leading Schur vectors with those eigenvalues sorted first
+    (orthonormal: a defective cluster's eigenvectors are not a basis); None when the Schur
+    form does not put exactly k there."""
+    if len(idx) == 1:
+        return V[:, idx]
+    c, rad = w[idx], CLUSTER * max(1.0, float(np.abs(w[idx]).max())) * len(idx)
+    _, Q, k = sl.schur(J.astype(complex), output="complex",
+                       sort=lambda z: bool(np.min(np.abs(c - z)) <= rad))
+    return Q[:, :k] if k == len(idx) else None
+
+
+def _spread(r: float, nu: float, k: int) -> float:
+    """out: δ with δ / Σ_{m<k} (ν/δ)^m = r (the left side grows with δ): beyond δ from every
+    eigenvalue of a k × k triangular block Λ + N (‖N‖ ≤ ν), σ_min(Λ + N − z) exceeds r."""
+    def g(d):
+        return d / sum((nu / d) ** m for m in range(k))
+    lo, hi = r, r + nu + 1.0
+    for _ in range(200):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if g(mid) < r else (lo, mid)
+        if hi <= lo * (1 + 1e-12):
+            break
+    return hi
+
+
+def block_gershgorin(J: np.ndarray, e: np.ndarray) -> tuple | None:
+    """in: a real square J, its entrywise error bound.  out: (centres, radii, block of
+    each disk) — every eigenvalue of every J + E (|E| ≤ e) lies in the union, and a union of
+    whole blocks apart from the others holds as many eigenvalues as those blocks have
+    columns; None where the bases do not give one. The disks of :func:`gershgorin` with a
+    cluster of close eigenvalues (a near-defective block) kept as one block of the basis:
+    Feingold–Varga's theorem on W(J + E)V, block i's region {z : σ_min(D_ii − z) ≤ r_i},
+    r_i = Σ_{j≠i} ‖D_ij‖_F + Σ_j ‖P_ij‖_F with P the entrywise bound of every error term
+    of :func:`gershgorin`, contained in disks of radius :func:`_spread` about D_ii's
+    eigenvalues (docs/theory.md §14.7)."""
+    n = len(J)
+    w, V = sl.eig(J, check_finite=False)
+    if not np.all(np.isfinite(V)):
+        return None
+    groups = clusters(w)
+    parts = [_basis(J, w, V, g) for g in groups]
+    if any(b is None for b in parts):
+        return None
+    V = np.hstack(parts)
+    try:
+        W = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return None
+    aW, aV = np.abs(W), np.abs(V)
+    f = float(np.max(_rows(np.abs(W @ V - np.eye(n)) + _gamma(2 * n + 4) * (aW @ aV))))
+    if not np.isfinite(f) or f >= 0.5:
+        return None
+    D = W @ J @ V
+    WJV = aW @ np.abs(J) @ aV
+    P = _gamma(4 * n) * WJV + aW @ e @ aV
+    K = float(np.max(_rows(np.abs(D)) + _rows(P)))
+    P = P + f / (1 - f) * K
+    cuts = np.cumsum([0] + [len(g) for g in groups])
+    blocks = [slice(a, b) for a, b in itertools.pairwise(cuts)]
+    cs, rs, owner = [], [], []
+    for i, bi in enumerate(blocks):
+        r = sum(np.linalg.norm(D[bi, bj]) for j, bj in enumerate(blocks) if j != i)
+        r += sum(np.linalg.norm(P[bi, bj]) for bj in blocks)
+        Dii = D[bi, bi]
+        k = Dii.shape[0]
+        r = (r + FLOOR_C * k * U * np.linalg.norm(Dii)) * (1 + _gamma(4 * n))  # its Schur
+        if k == 1:
+            lam, delta = Dii[0], r
+        else:
+            T, _ = sl.schur(Dii, output="complex")
+            lam, delta = np.diag(T), _spread(r, float(np.linalg.norm(np.triu(T, 1))), k)
+        cs += list(np.atleast_1d(lam))
+        rs += [delta] * k
+        owner += [i] * k
+    return np.array(cs), np.array(rs), np.array(owner)
+
+
 def disks(J: np.ndarray, err: np.ndarray | float) -> tuple[float, float]:
     """in: a real square J, its entrywise error bound (a matrix, or a scalar relative bound).
-    out: (lower, upper) bounds of the spectral radius of every J + E with |E| ≤ e
-    (:func:`gershgorin`, :func:`enclosure`; docs/theory.md §14.7); (0, inf) where the
-    eigenvectors give no disks."""
+    out: (lower, upper) bounds of the spectral radius of every J + E with |E| ≤ e — the
+    tighter of :func:`gershgorin`'s and :func:`block_gershgorin`'s (:func:`enclosure`;
+    docs/theory.md §14.7); (0, inf) where neither gives disks."""
     J = np.asarray(J, float)
     e = np.abs(J) * float(err) if np.ndim(err) == 0 else np.abs(np.asarray(err, float))
+    lo, hi = 0.0, np.inf
     g = gershgorin(J, e)
-    return (0.0, np.inf) if g is None else enclosure(*g)
+    if g is not None:
+        lo, hi = enclosure(*g)
+    if lo <= 1.0 <= hi:  # undecided by the eigenvectors: try the blocks
+        b = block_gershgorin(J, e)
+        if b is not None:
+            lo_b, hi_b = enclosure(*b)
+            lo, hi = max(lo, lo_b), min(hi, hi_b)
+    return lo, hi
 
 
 def certify(J: np.ndarray, err: np.ndarray | float) -> Certificate:

@@ -263,6 +263,42 @@ def test_the_disks_certify_an_isolated_eigenvalue_outside_as_unstable():
     assert C.certify(J, 1e-6).verdict == "unstable"
 
 
+@pytest.mark.parametrize("k,seed", [(2, 0), (3, 1), (4, 2), (2, 3)])
+def test_block_disks_enclose_a_near_defective_cluster(k, seed):
+    # a Jordan block of k (repeated tracking poles, sampled) beside well-separated modes, in
+    # a random basis: the eigenvectors are no basis, the block is
+    rng = np.random.default_rng(300 + seed)
+    n = k + 3
+    A = np.zeros((n, n))
+    A[:k, :k] = jordan(0.97, k)
+    A[k:, k:] = np.diag(rng.uniform(-0.8, 0.8, 3))
+    S = rng.normal(size=(n, n))
+    J = S @ A @ np.linalg.inv(S)
+    e = np.full((n, n), 1e-13)
+    b = C.block_gershgorin(J, e)
+    assert b is not None
+    lo, hi = C.enclosure(*b)
+    assert hi < 1 and C.certify(J, e).verdict == "stable"
+    for _ in range(200):
+        E = e * (np.sign(rng.uniform(-1, 1, (n, n))) if rng.random() < 0.5
+                 else rng.uniform(-1, 1, (n, n)))
+        assert lo <= np.abs(np.linalg.eigvals(J + E)).max() <= hi
+
+
+def test_block_disks_see_a_cluster_move_by_the_kth_root():
+    # the perturbation in the Jordan block's corner moves its eigenvalue by ε^(1/k): the
+    # block's disk must reach that far
+    k, eps = 3, 1e-9
+    J = jordan(0.5, k)
+    b = C.block_gershgorin(J, np.full((k, k), eps))
+    assert b is not None
+    _, hi = C.enclosure(*b)
+    P = J.copy()
+    P[-1, 0] = eps
+    assert np.abs(np.linalg.eigvals(P)).max() <= hi
+    assert hi - 0.5 >= eps ** (1 / k) * 0.99
+
+
 def test_the_bound_is_the_disks_not_the_first_order_estimate():
     # a near-defective pair where the first-order ρ + κε is below the radius of a corner of
     # the box (found by a review's search); the disks' upper end is a bound
