@@ -27,7 +27,7 @@
 #   at the edge of the searched range in observer.pole_ratio = 2 (lower end)
 #   worst spectral radius of the linearised loop 1.228265 at start, model_scale 0.7 (as shipped: 1.308000 at start, model_scale 0.7)
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
-#     start    y=[0, 1.571]  m=0.7: 1.228265 ±4.7e+01 undecided  m=1: 1.025309 ±4.8e+01 undecided
+#     start    y=[0, 1.571]  m=0.7: 1.228265 ±4.7e+01 undecided  m=1: 1.025309 ±4.7e+01 undecided
 #     path25%  y=[0.1255, 1.445]  m=0.7: 1.023455 ±1.5e-01 unstable  m=1: 1.050430 ±3.6e-01 undecided
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.994359 ±4.0e-01 undecided  m=1: 0.990641 ±7.1e-01 undecided
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.991066 ±5.7e-01 undecided  m=1: 0.985864 ±5.4e-01 undecided

@@ -49,7 +49,7 @@
 #   radius ρ ± its uncertainty and the certified verdict (docs/theory.md §14) per pose and controller model_scale:
 #     start    y=[0, 1.571]  m=0.7: 1.001263 ±5.0e-01 undecided  m=1: 0.992214 ±5.1e-01 undecided
 #     path25%  y=[0.1255, 1.445]  m=0.7: 0.985139 ±3.0e-01 undecided  m=1: 0.970315 ±1.3e+02 undecided
-#     path50%  y=[0.2508, 1.32]  m=0.7: 0.959211 ±2.2e+00 undecided  m=1: 0.943598 ±3.5e+03 undecided
+#     path50%  y=[0.2508, 1.32]  m=0.7: 0.959211 ±2.2e+00 undecided  m=1: 0.943598 ±4.1e+02 undecided
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.969813 ±5.8e+00 undecided  m=1: 0.929494 ±2.8e+02 undecided
 #     target   y=[0.5, 1.071]  m=0.7: 0.980008 ±1.6e+01 undecided  m=1: 0.924720 ±3.8e+03 undecided
 name: flexarm-ioltdc-error30-tuned

@@ -226,6 +226,7 @@ def enclosure(c: np.ndarray, r: np.ndarray,
 
 
 CLUSTER = 1e-3  # eigenvalues closer than this (× max(1, |λ|)) share one block
+MAX_CLUSTERS = 12  # clusters of more than one eigenvalue at most (each one Schur form)
 
 
 def clusters(w: np.ndarray) -> list[np.ndarray]:
@@ -267,17 +268,22 @@ def block_gershgorin(J: np.ndarray, e: np.ndarray) -> tuple | None:
     """in: a real square J, its entrywise error bound.  out: (centres, radii, block of
     each disk) — every eigenvalue of every J + E (|E| ≤ e) lies in the union, and a union of
     whole blocks apart from the others holds as many eigenvalues as those blocks have
-    columns; None where the bases do not give one. The disks of :func:`gershgorin` with a
+    columns; None where the bases do not give one, beyond BIG states or MAX_CLUSTERS
+    clusters (each cluster costs a Schur form of J). The disks of :func:`gershgorin` with a
     cluster of close eigenvalues (a near-defective block) kept as one block of the basis:
     Feingold–Varga's theorem on W(J + E)V, block i's region {z : σ_min(D_ii − z) ≤ r_i},
     r_i = Σ_{j≠i} ‖D_ij‖_F + Σ_j ‖P_ij‖_F with P the entrywise bound of every error term
     of :func:`gershgorin`, contained in disks of radius :func:`_spread` about D_ii's
     eigenvalues (docs/theory.md §14.7)."""
     n = len(J)
+    if n > BIG:  # one n³ Schur form per cluster: a 652-state loop has hundreds
+        return None
     w, V = sl.eig(J, check_finite=False)
     if not np.all(np.isfinite(V)):
         return None
     groups = clusters(w)
+    if sum(len(g) > 1 for g in groups) > MAX_CLUSTERS:
+        return None
     parts = [_basis(J, w, V, g) for g in groups]
     if any(b is None for b in parts):
         return None

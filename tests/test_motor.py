@@ -202,6 +202,9 @@ def test_readme_motor_ekf_sentence_is_what_motor_json_certified():
     assert start["verdict"] == "undecided"
     assert _same(re.search(r"IOLTDC start its radius is ([0-9.]+)", text).group(1),
                  start["radius"])
+    assert "the true-state loop there is certified unstable" in text
+    oracle = _motor_row(doc, "flexarm-ioltdc-paper-motor.yaml", "oracle")["certified"]
+    assert oracle["start"]["verdict"] == "unstable" and oracle["start"]["lower"] > 1
     eso = _motor_row(doc, "flexarm-iolc-paper-motor.yaml", "eso-ia")
     assert eso["certified"]["target"]["verdict"] == "stable" and "saturates" in eso["problems"]
 
