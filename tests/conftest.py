@@ -18,6 +18,31 @@ SCARA = ROOT / "assets" / "scara.xml"
 MODELS = [FLEXARM, SCARA]
 
 
+def same_numerics_as_shipped() -> bool:
+    """out: whether this machine's numerics key (docs/theory.md §15.1) is the one the shipped
+    certified verdicts were computed with (motor.json's fingerprint: the tuned files'
+    comments, the README's tables and motor.json come from one machine). Elsewhere a
+    verdict decided there may be undecided here or the other way round — the Jacobian's
+    error estimate of one entry differs by up to 300× between OpenBLAS kernels (measured:
+    7 of 140 tuned-file points between Haswell and Sandybridge) — but stable and unstable
+    never swap."""
+    import json
+
+    from tdo_mj import provenance
+
+    doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
+    return provenance.numerics_key(provenance.fingerprint()) == \
+        provenance.numerics_key(doc["versions"])
+
+
+def same_verdict(got: str, want: str, strict: bool) -> bool:
+    """out: whether a recomputed verdict matches the shipped one: equal on the shipped
+    numerics (``strict``); elsewhere also decided ↔ undecided, never stable ↔ unstable."""
+    if got == want or (not strict and "undecided" in (got, want)):
+        return True
+    return False
+
+
 def run_cli(*args: str, cwd: Path | None = None,
             timeout: float = 600) -> subprocess.CompletedProcess:
     """Run ``tdo-mj`` as a user would (a fresh interpreter), capturing its output."""

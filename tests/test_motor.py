@@ -13,7 +13,14 @@ import yaml
 from tdo_mj import metrics, scenario, service
 from tdo_mj.errors import UserError
 from tdo_mj.models import ROBOTS
-from tests.conftest import ROOT, assert_one_line_error, run_cli, short_scenario
+from tests.conftest import (
+    ROOT,
+    assert_one_line_error,
+    run_cli,
+    same_numerics_as_shipped,
+    same_verdict,
+    short_scenario,
+)
 
 SCEN = ROOT / "scenarios"
 
@@ -219,11 +226,14 @@ def test_a_motor_file_certified_again_gives_motor_json_verdicts():
     want = _motor_row(doc, "flexarm-iolc-paper-motor.yaml", "ekf")["certified"]
     sc = scenario.load(SCEN / "flexarm-iolc-paper-motor.yaml")
     one = dataclasses.replace(sc, variants=[v for v in sc.variants if v.name == "ekf"])
+    same = same_numerics_as_shipped()  # elsewhere: decided ↔ undecided (measured: the
+    # start is undecided under OPENBLAS_CORETYPE=Nehalem, the target stable on 3 kernels)
     for lin in analysis.analyze(one):
         w, c = want[lin.point], lin.certificate
-        assert lin.verdict == w["verdict"]
-        assert w["lower"] - (c.radius_upper - c.radius_lower) <= lin.radius
-        assert lin.radius <= w["upper"] + (c.radius_upper - c.radius_lower)
+        assert same_verdict(lin.verdict, w["verdict"], same), (lin.point, lin.verdict)
+        if np.isfinite(c.radius_upper):
+            assert w["lower"] - (c.radius_upper - c.radius_lower) <= lin.radius
+            assert lin.radius <= w["upper"] + (c.radius_upper - c.radius_lower)
 
 
 # --- the README's statements about runs, tested against the golden runs' metrics ----------
