@@ -82,13 +82,19 @@ class Certificate:
                 "radius_upper": f(self.radius_upper)}
 
 
+def entrywise(J: np.ndarray, err: np.ndarray | float) -> np.ndarray:
+    """in: J, its error bound as a matrix or a scalar relative bound.  out: the entrywise
+    bound e (|E_ij| ≤ e_ij): |err|, or err·|J|."""
+    return np.abs(J) * float(err) if np.ndim(err) == 0 else np.abs(np.asarray(err, float))
+
+
 def balanced(J: np.ndarray, err: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     """in: a real square J, its entrywise error bound (a matrix e, or a scalar relative
     bound: e = err·|J|).  out: (B = D⁻¹ J D, D⁻¹ e D) with D the diagonal of
     ``scipy.linalg.matrix_balance`` (no permutation): same eigenvalues, the bound carried
     along entrywise."""
     J = np.asarray(J, float)
-    e = np.abs(J) * float(err) if np.ndim(err) == 0 else np.abs(np.asarray(err, float))
+    e = entrywise(J, err)
     if e.shape != J.shape:
         raise ValueError(f"error bound: expected shape {J.shape}, got {e.shape}")
     B, T = sl.matrix_balance(J, permute=False)
@@ -173,6 +179,25 @@ def _rows(M: np.ndarray) -> np.ndarray:
     return M.sum(axis=1)
 
 
+def _similar(J: np.ndarray, V: np.ndarray, e: np.ndarray) -> tuple | None:
+    """in: J, a computed basis V, the entrywise bound e.  out: (fl(W J V), |W||J||V|,
+    |W| e |V|, f = ‖WV − I‖_∞ with its own rounding) for W the computed inverse of V — the
+    pieces of both disk constructions; None when V is not finite or not invertible, or
+    f ≥ ½."""
+    n = len(J)
+    if not np.all(np.isfinite(V)):
+        return None
+    try:
+        W = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return None
+    aW, aV = np.abs(W), np.abs(V)  # complex products: √2·γ_{n+2} ≤ γ_{2n+4}
+    f = float(np.max(_rows(np.abs(W @ V - np.eye(n)) + _gamma(2 * n + 4) * (aW @ aV))))
+    if not np.isfinite(f) or f >= 0.5:
+        return None
+    return W @ J @ V, aW @ np.abs(J) @ aV, aW @ e @ aV, f
+
+
 def gershgorin(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """in: a real square J, its entrywise error bound e (|E| ≤ e).  out: (centres c_i,
     radii r_i) such that every eigenvalue of every J + E lies in ∪ disk(c_i, r_i) and a
@@ -188,19 +213,10 @@ def gershgorin(J: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray] | 
     term; then × (1 + γ_{4n}) for the rounding of |W|e|V| and of the sums themselves."""
     n = len(J)
     _, V = sl.eig(J, check_finite=False)
-    if not np.all(np.isfinite(V)):
+    t = _similar(J, V, e)
+    if t is None:
         return None
-    try:
-        W = np.linalg.inv(V)
-    except np.linalg.LinAlgError:
-        return None
-    aW, aV = np.abs(W), np.abs(V)  # complex products: √2·γ_{n+2} ≤ γ_{2n+4}
-    f = float(np.max(_rows(np.abs(W @ V - np.eye(n)) + _gamma(2 * n + 4) * (aW @ aV))))
-    if not np.isfinite(f) or f >= 0.5:
-        return None
-    D = W @ J @ V
-    WJV = aW @ np.abs(J) @ aV
-    WeV = aW @ e @ aV
+    D, WJV, WeV, f = t
     known = _gamma(4 * n) * _rows(WJV) + _rows(WeV)  # K − fl(WJV), row sums at most
     K = float(np.max(_rows(np.abs(D)) + known))  # ‖K‖_∞ at most
     off = _rows(np.abs(D)) - np.abs(np.diag(D))
@@ -279,26 +295,17 @@ def block_gershgorin(J: np.ndarray, e: np.ndarray) -> tuple | None:
     if n > BIG:  # one n³ Schur form per cluster: a 652-state loop has hundreds
         return None
     w, V = sl.eig(J, check_finite=False)
-    if not np.all(np.isfinite(V)):
-        return None
     groups = clusters(w)
     if sum(len(g) > 1 for g in groups) > MAX_CLUSTERS:
         return None
     parts = [_basis(J, w, V, g) for g in groups]
     if any(b is None for b in parts):
         return None
-    V = np.hstack(parts)
-    try:
-        W = np.linalg.inv(V)
-    except np.linalg.LinAlgError:
+    t = _similar(J, np.hstack(parts), e)
+    if t is None:
         return None
-    aW, aV = np.abs(W), np.abs(V)
-    f = float(np.max(_rows(np.abs(W @ V - np.eye(n)) + _gamma(2 * n + 4) * (aW @ aV))))
-    if not np.isfinite(f) or f >= 0.5:
-        return None
-    D = W @ J @ V
-    WJV = aW @ np.abs(J) @ aV
-    P = _gamma(4 * n) * WJV + aW @ e @ aV
+    D, WJV, WeV, f = t
+    P = _gamma(4 * n) * WJV + WeV
     K = float(np.max(_rows(np.abs(D)) + _rows(P)))
     P = P + f / (1 - f) * K
     cuts = np.cumsum([0] + [len(g) for g in groups])
@@ -327,7 +334,7 @@ def disks(J: np.ndarray, err: np.ndarray | float) -> tuple[float, float]:
     tighter of :func:`gershgorin`'s and :func:`block_gershgorin`'s (:func:`enclosure`;
     docs/theory.md §14.7); (0, inf) where neither gives disks."""
     J = np.asarray(J, float)
-    e = np.abs(J) * float(err) if np.ndim(err) == 0 else np.abs(np.asarray(err, float))
+    e = entrywise(J, err)
     lo, hi = 0.0, np.inf
     g = gershgorin(J, e)
     if g is not None:

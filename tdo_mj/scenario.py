@@ -408,12 +408,19 @@ def load(path: str | Path, base: Path | None = None, hardware: str | None = None
     Scenario (model compiled, plug-ins imported). Raises UserError for anything wrong,
     naming the key."""
     p = Path(path)
+    text, data = _document(p, hardware, start)
+    return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
+
+
+def _document(p: Path, hardware: str | None, start: str | None) -> tuple[str, dict]:
+    """out: (the file's text, its document run on ``hardware`` from ``start``: :func:`edited`
+    where either is given) — by :func:`read_yaml`, UserError unless a mapping."""
     text, data = read_yaml(p)
     if not isinstance(data, dict):
         raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(data)}")
     if hardware is not None or start is not None:
         data = edited(data, hardware, start)
-    return parse(data, base=p.parent if base is None else Path(base), source=text, path=p)
+    return text, data
 
 
 def derived(path: str | Path, *, hardware: str | None = None, start: str | None = None,
@@ -426,11 +433,7 @@ def derived(path: str | Path, *, hardware: str | None = None, start: str | None 
     applications derive a scenario from a file: read by :func:`read_yaml` (the hardened
     reader), each change applied to the document, then parsed as a user's file is."""
     p = Path(path)
-    _, d = read_yaml(p)
-    if not isinstance(d, dict):
-        raise UserError(f"{p}: expected a scenario (a YAML mapping), got {_tname(d)}")
-    if hardware is not None or start is not None:
-        d = edited(d, hardware, start)
+    _, d = _document(p, hardware, start)
     if duration_scale != 1.0 and isinstance(d.get("duration"), int | float):
         d["duration"] = float(d["duration"]) * duration_scale
     if variants is not None and isinstance(d.get("variants"), list):

@@ -4,6 +4,12 @@ one formatter, so a missing value and a significant-digit count read alike every
 MISSING = "—"
 
 
+def interval(lo: float, hi: float) -> str:
+    """in: the ends of a certified range of a spectral radius.  out: ``[0.99720, 0.99721]``
+    (five decimals; an upper end of 10 or more in three significant digits)."""
+    return f"[{lo:.5f}, {hi:.5f}]" if hi < 10 else f"[{lo:.5f}, {hi:.3g}]"
+
+
 def cell(v: float | None, fmt: str = ".3g", missing: str = MISSING, unit: str = "") -> str:
     """in: a number or None, a format spec, the text for None, a unit appended.  out: the
     number as text (``missing`` for None)."""

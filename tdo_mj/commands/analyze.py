@@ -4,11 +4,8 @@ radius over control rates (``--rates``; docs/theory.md §11, §14, §16)."""
 import argparse
 import json
 import math
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    pass
-
+from tdo_mj import text
 
 
 def _analyze(args: argparse.Namespace) -> int:
@@ -76,8 +73,7 @@ def _rho(r) -> str:
         return "—"
     c = r.certificate
     if c is not None and math.isfinite(c.radius_upper):
-        hi = f"{c.radius_upper:.5f}" if c.radius_upper < 10 else f"{c.radius_upper:.3g}"
-        return f"ρ = {r.radius:.5f} in [{c.radius_lower:.5f}, {hi}]"
+        return f"ρ = {r.radius:.5f} in {text.interval(c.radius_lower, c.radius_upper)}"
     e = r.radius_error
     err = "" if e is None else (" ± ∞" if not math.isfinite(e) else f" ± {e:.2g}")
     return f"ρ = {r.radius:.5f}{err}"

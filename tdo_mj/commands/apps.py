@@ -2,14 +2,9 @@
 
 import argparse
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from tdo_mj.commands.tables import print_compare, print_summary
 from tdo_mj.errors import UserError
-
-if TYPE_CHECKING:
-    pass
-
 
 
 def _report(args: argparse.Namespace) -> int:

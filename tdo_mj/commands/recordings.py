@@ -4,15 +4,10 @@
 import argparse
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tdo_mj.errors import UserError
-
-if TYPE_CHECKING:
-    pass
-
 
 
 def _diff(args: argparse.Namespace) -> int:

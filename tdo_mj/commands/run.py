@@ -3,13 +3,8 @@ the other commands share)."""
 
 import argparse
 import json
-from typing import TYPE_CHECKING
 
 from tdo_mj.commands.tables import print_table
-
-if TYPE_CHECKING:
-    pass
-
 
 
 def _design_gains(args: argparse.Namespace) -> int:

@@ -3,14 +3,9 @@
 import argparse
 import json
 import time
-from typing import TYPE_CHECKING
 
 from tdo_mj.commands.run import add_hardware_options
 from tdo_mj.errors import UserError
-
-if TYPE_CHECKING:
-    pass
-
 
 
 def _tune(args: argparse.Namespace) -> int:

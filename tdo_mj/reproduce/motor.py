@@ -153,9 +153,7 @@ def _certified(points: dict | None) -> str:
         if p is None:
             return "—"
         hi = p.get("upper")
-        rng = "" if hi is None else f" [{p['lower']:.5f}, {hi:.5f}]" if hi < 10 else \
-            f" [{p['lower']:.5f}, {hi:.3g}]"
-        return p["verdict"] + rng
+        return p["verdict"] + ("" if hi is None else " " + text.interval(p["lower"], hi))
 
     return " / ".join(one(points.get(k)) for k in ("start", "target"))
 
