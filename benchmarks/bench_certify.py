@@ -15,13 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
-from tdo_mj import analysis, runner, scenario
+from tdo_mj.analysis import linearise as analysis
+from tdo_mj.core import runner, scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def points(sc: scenario.Scenario, lm: analysis.LoopMap) -> list[tuple[str, np.ndarray]]:
-    """out: [(start, y0), (target, y)] as :func:`tdo_mj.analysis.analyze` takes them."""
+    """out: [(start, y0), (target, y)] as :func:`tdo_mj.analysis.linearise.analyze` takes them."""
     y0 = sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))
     r = sc.reference
     target = np.array(r.target) if r.kind == "step" else (

@@ -17,8 +17,8 @@ from pathlib import Path
 import mujoco
 import yaml
 
-from tdo_mj import runner, scenario
-from tdo_mj.models import flexarm
+from tdo_mj.core import runner, scenario
+from tdo_mj.parts.robots import flexarm
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 1.0  # the input-aware TDO + IOLTDC loop drifts unstable after ~1.5 s (measured)

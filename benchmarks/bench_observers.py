@@ -13,8 +13,8 @@ EKF < 5. Ratios, not µs, are the result: the machine's load only ever adds time
 import argparse
 import json
 
-from tdo_mj.compare import cost, protocol
-from tdo_mj.compare import trajectories as tj
+from tdo_mj.apps.compare import cost, protocol
+from tdo_mj.apps.compare import trajectories as tj
 
 BATCH = 256
 UPDATES = 2000

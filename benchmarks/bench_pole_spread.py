@@ -1,5 +1,5 @@
 """What a geometric spread of a generated pole set costs and buys (docs/theory.md §12.2,
-``tdo_mj/poles.py``): for the chain observer's own discrete error matrix (I − M e₁ᵀ) T
+``tdo_mj/parts/poles.py``): for the chain observer's own discrete error matrix (I − M e₁ᵀ) T
 (current form; N poles −ω ρ^(j − (N−1)/2): the ESO's N = n + 1, the HGO's N = n) and for its
 continuous error polynomial, per ρ:
 
@@ -19,9 +19,9 @@ import json
 import numpy as np
 from scipy.linalg import expm
 
-from tdo_mj.certify import condition_numbers
-from tdo_mj.observers import linear
-from tdo_mj.poles import geometric
+from tdo_mj.analysis.certify import condition_numbers
+from tdo_mj.parts.observers import linear
+from tdo_mj.parts.poles import geometric
 
 RHOS = (1.0, 1.01, 1.02, 1.03, 1.04, 1.05, 1.1)
 # (N, ω L): N = n + 1 for the ESO (the SCARA's n = 2: 3, the arms' n = 4: 5), N = n for the HGO

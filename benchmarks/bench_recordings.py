@@ -12,7 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdo_mj import service
+from tdo_mj.apps import service
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ROOT / "scenarios" / "flexarm-ioltdc-error30.yaml"  # two variants run all 3 s

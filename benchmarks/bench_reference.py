@@ -13,8 +13,9 @@ import time
 
 import numpy as np
 
-from tdo_mj import reference, runner, scenario
-from tdo_mj.paths import ROOT
+from tdo_mj.base.paths import ROOT
+from tdo_mj.core import runner, scenario
+from tdo_mj.parts import reference
 
 
 def best(f, r: int = 9) -> float:

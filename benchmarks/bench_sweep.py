@@ -15,9 +15,9 @@ from pathlib import Path
 
 import yaml
 
-from tdo_mj import runner
-from tdo_mj.sweep import execute, spec
-from tdo_mj.sweep.batch import BatchLoop
+from tdo_mj.apps.sweep import execute, spec
+from tdo_mj.apps.sweep.batch import BatchLoop
+from tdo_mj.core import runner
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION = 1.0

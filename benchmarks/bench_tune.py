@@ -20,7 +20,7 @@ import json
 import time
 from pathlib import Path
 
-from tdo_mj import service
+from tdo_mj.apps import service
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -54,7 +54,7 @@ def main() -> None:
 
 
 def goals_run(a) -> None:
-    from tdo_mj.tune import goals
+    from tdo_mj.apps.tune import goals
 
     t0 = time.perf_counter()
     st = goals.setup(a.scenario, a.variant, "motor", "rest", (0.7, 1.0))

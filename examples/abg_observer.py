@@ -32,7 +32,7 @@ estimate, which this filter (knowing no input) must then reflect within about a 
 (examples/scara-plugins.yaml); a PD law, with no time delay estimation, is stable from
 α = 0.5 up (examples/scara-pd.yaml, α = 0.7).
 
-Outputs (:mod:`tdo_mj.parts`, one lane): for degree n = 2 (the SCARA) ẑ = [x, v] and
+Outputs (:mod:`tdo_mj.parts.contracts`, one lane): for degree n = 2 (the SCARA) ẑ = [x, v] and
 ``d_hat`` = a, the acceleration estimate; for n = 1, ẑ = [x] and ``d_hat`` = v. The filter
 knows no derivative beyond the acceleration, so a robot with an output of degree n > 2 (the
 flexible arm, n = 4) is refused rather than handed made-up zeros. The filter ignores the
@@ -42,7 +42,7 @@ False``). ``get_state`` / ``set_state`` expose [x, v, a] so ``tdo-mj analyze`` l
 
 import numpy as np
 
-from tdo_mj.registry import Param
+from tdo_mj.parts.registry import Param
 
 
 def kalman_beta_gamma(alpha: float) -> tuple[float, float]:

@@ -16,7 +16,7 @@ The law keeps no state, so ``get_state`` / ``set_state`` are empty (``tdo-mj ana
 
 import numpy as np
 
-from tdo_mj.registry import Param
+from tdo_mj.parts.registry import Param
 
 
 class PD:

@@ -1,4 +1,4 @@
-# variant oracle, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): the controller's poles (shared by every variant)
+# variant oracle, by `python -m tdo_mj.apps.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): the controller's poles (shared by every variant)
 #   replaced by: controller.pole_scale = 8
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   at the edge of the searched range in controller.pole_scale = 8 (upper end)
@@ -9,7 +9,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.917090 ±1.8e-11 stable  m=1: 0.910052 ±5.4e-11 stable
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.920135 ±1.0e-11 stable  m=1: 0.905293 ±4.3e-11 stable
 #     target   y=[0.5, 1.071]  m=0.7: 0.921172 ±9.3e-12 stable  m=1: 0.902767 ±3.1e-11 stable
-# variant tdo, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo, by `python -m tdo_mj.apps.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.pole_ratio = 2 (lower end), observer.pole_base = 5 (lower end)
@@ -20,7 +20,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 1.115727 ±3.0e-09 unstable  m=1: 1.115725 ±1.5e-09 unstable
 #     path75%  y=[0.3757, 1.195]  m=0.7: 1.115725 ±8.6e-10 unstable  m=1: 1.115724 ±6.5e-10 unstable
 #     target   y=[0.5, 1.071]  m=0.7: 1.115724 ±6.9e-10 unstable  m=1: 1.115722 ±6.5e-10 unstable
-# variant tdo-ia, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo-ia, by `python -m tdo_mj.apps.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 114.326, observer.pick = 0
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.pole_ratio = 2 (lower end)
@@ -31,7 +31,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.994359 ±4.0e-01 undecided  m=1: 0.990641 ±7.1e-01 undecided
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.991066 ±5.7e-01 undecided  m=1: 0.985864 ±5.4e-01 undecided
 #     target   y=[0.5, 1.071]  m=0.7: 0.987787 ±1.2e+00 undecided  m=1: 0.981651 ±1.3e+00 undecided
-# variant ekf, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant ekf, by `python -m tdo_mj.apps.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 4641.59
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   worst spectral radius of the linearised loop 0.989526 at target, model_scale 0.7 (as shipped: 1.005261 at start, model_scale 0.7)
@@ -41,7 +41,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.982846 ±5.1e-02 undecided  m=1: 0.976166 ±4.1e-01 undecided
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.984649 ±4.0e-03 stable  m=1: 0.976166 ±2.6e-01 undecided
 #     target   y=[0.5, 1.071]  m=0.7: 0.989526 ±2.8e-04 stable  m=1: 0.976166 ±9.8e-01 undecided
-# variant kalman, by `python -m tdo_mj.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant kalman, by `python -m tdo_mj.apps.reproduce.tuned flexarm-iolc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 1e-10
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.q = 1e-10 (lower end)

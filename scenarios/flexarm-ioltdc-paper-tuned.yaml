@@ -1,4 +1,4 @@
-# variant oracle, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): the controller's poles (shared by every variant)
+# variant oracle, by `python -m tdo_mj.apps.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): the controller's poles (shared by every variant)
 #   replaced by: controller.pole_scale = 8
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   at the edge of the searched range in controller.pole_scale = 8 (upper end)
@@ -9,7 +9,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.926897 ±inf stable  m=1: 0.920962 ±inf stable
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.920677 ±inf stable  m=1: 0.914515 ±inf stable
 #     target   y=[0.5, 1.071]  m=0.7: 0.916978 ±1.8e+01 stable  m=1: 0.910545 ±1.8e+02 stable
-# variant tdo-ia, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo-ia, by `python -m tdo_mj.apps.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.pole_ratio = 2 (lower end), observer.pole_base = 5 (lower end)
@@ -20,7 +20,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 1.005982 ±inf no rest point  m=1: 1.009661 ±1.6e-09 unstable
 #     path75%  y=[0.3757, 1.195]  m=0.7: 1.000301 ±1.5e-09 unstable  m=1: 1.003893 ±9.6e-10 unstable
 #     target   y=[0.5, 1.071]  m=0.7: 0.999826 ±5.8e-08 stable  m=1: 0.999907 ±1.2e-09 stable
-# variant tdo, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo, by `python -m tdo_mj.apps.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 2, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.pole_ratio = 2 (lower end), observer.pole_base = 5 (lower end)
@@ -31,7 +31,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 1.183786 ±2.6e-09 unstable  m=1: 1.183786 ±2.9e-09 unstable
 #     path75%  y=[0.3757, 1.195]  m=0.7: 1.183785 ±2.9e-09 unstable  m=1: 1.183785 ±2.8e-09 unstable
 #     target   y=[0.5, 1.071]  m=0.7: 1.183783 ±2.8e-09 unstable  m=1: 1.183783 ±2.8e-09 unstable
-# variant ekf, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant ekf, by `python -m tdo_mj.apps.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.q = 2154.43
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   worst spectral radius of the linearised loop 0.989780 at target, model_scale 0.7 (as shipped: 1.007654 at start, model_scale 0.7)
@@ -41,7 +41,7 @@
 #     path50%  y=[0.2508, 1.32]  m=0.7: 0.982859 ±3.0e-03 stable  m=1: 0.976166 ±1.4e-02 stable
 #     path75%  y=[0.3757, 1.195]  m=0.7: 0.984786 ±3.6e-03 stable  m=1: 0.976166 ±1.9e-01 undecided
 #     target   y=[0.5, 1.071]  m=0.7: 0.989780 ±4.5e-02 undecided  m=1: 0.976166 ±6.2e-01 undecided
-# variant eso-ia, by `python -m tdo_mj.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant eso-ia, by `python -m tdo_mj.apps.reproduce.tuned flexarm-ioltdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.omega = 1865.07
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   worst spectral radius of the linearised loop 1.001263 at start, model_scale 0.7 (as shipped: 1.009129 at start, model_scale 1)

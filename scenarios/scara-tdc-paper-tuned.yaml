@@ -1,4 +1,4 @@
-# variant oracle, by `python -m tdo_mj.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): the controller's poles (shared by every variant)
+# variant oracle, by `python -m tdo_mj.apps.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): the controller's poles (shared by every variant)
 #   replaced by: controller.pole_scale = 8
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   at the edge of the searched range in controller.pole_scale = 8 (upper end)
@@ -9,7 +9,7 @@
 #     path50%  y=[0.5241, 0.5241]  m=0.7: 0.925783 ±1.4e-11 stable  m=1: 0.921390 ±5.1e-12 stable
 #     path75%  y=[0.7868, 0.7868]  m=0.7: 0.925187 ±3.7e-10 stable  m=1: 0.920786 ±1.6e-11 stable
 #     target   y=[1.047, 1.047]  m=0.7: 0.924375 ±1.6e-11 stable  m=1: 0.919962 ±1.2e-11 stable
-# variant tdo-ia, by `python -m tdo_mj.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo-ia, by `python -m tdo_mj.apps.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 4, observer.pole_base = 114.326, observer.pick = 0
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   at the edge of the searched range in observer.pole_ratio = 4 (upper end)
@@ -20,7 +20,7 @@
 #     path50%  y=[0.5241, 0.5241]  m=0.7: 0.987513 ±1.5e-07 stable  m=1: 0.981633 ±2.4e-07 stable
 #     path75%  y=[0.7868, 0.7868]  m=0.7: 0.986847 ±1.5e-07 stable  m=1: 0.980619 ±2.2e-07 stable
 #     target   y=[1.047, 1.047]  m=0.7: 0.985880 ±2.9e-07 stable  m=1: 0.979137 ±4.1e-07 stable
-# variant tdo, by `python -m tdo_mj.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant tdo, by `python -m tdo_mj.apps.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.pole_ratio = 3, observer.pole_base = 5, observer.pick = 1
 #   (candidate #1 by radius: NOT verified (no candidate's simulations completed within the shipped tracking RMS))
 #   at the edge of the searched range in observer.pole_base = 5 (lower end)
@@ -31,9 +31,9 @@
 #     path50%  y=[0.5241, 0.5241]  m=0.7: 1.097708 ±7.0e-10 unstable  m=1: 1.107785 ±6.4e-10 unstable
 #     path75%  y=[0.7868, 0.7868]  m=0.7: 1.095347 ±6.4e-10 unstable  m=1: 1.105179 ±7.7e-10 unstable
 #     target   y=[1.047, 1.047]  m=0.7: 1.092684 ±1.2e-09 unstable  m=1: 1.102241 ±1.2e-09 unstable
-# variant ekf, by `python -m tdo_mj.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant ekf, by `python -m tdo_mj.apps.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   left as it was: no candidate beats its worst radius 0.921877 at start, model_scale 1
-# variant eso-ia, by `python -m tdo_mj.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
+# variant eso-ia, by `python -m tdo_mj.apps.reproduce.tuned scara-tdc-paper` (docs/theory.md §13): its observer (the tracking poles kept)
 #   replaced by: observer.omega = 3000
 #   (candidate #1 by radius, the first whose simulations completed with a tracking RMS within the shipped one's)
 #   at the edge of the searched range in observer.omega = 3000 (upper end)

@@ -1,5 +1,5 @@
 import sys
 
-from tdo_mj.cli import main
+from tdo_mj.cli.main import main
 
 sys.exit(main())

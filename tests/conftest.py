@@ -28,7 +28,7 @@ def same_numerics_as_shipped() -> bool:
     never swap."""
     import json
 
-    from tdo_mj import provenance
+    from tdo_mj.base import provenance
 
     doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
     return provenance.numerics_key(provenance.fingerprint()) == \
@@ -61,7 +61,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> N
 
 @pytest.fixture
 def flexarm_plant():
-    from tdo_mj.plants import MujocoPlant
+    from tdo_mj.parts.plants import MujocoPlant
 
     return MujocoPlant(FLEXARM)
 
@@ -70,7 +70,7 @@ def short_scenario(path: Path, tmp_path: Path, duration: float = 0.3, **over) ->
     """A copy of a shipped scenario in tmp_path, shortened, with dotted-path overrides."""
     import yaml
 
-    from tdo_mj import scenario
+    from tdo_mj.core import scenario
 
     d = yaml.load(path.read_text(), Loader=scenario.YamlLoader)
     d["duration"] = duration

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from conftest import ROOT, run_cli, short_scenario
 
-from tdo_mj.errors import UserError
-from tdo_mj.models import flexarm, flexjoint
-from tdo_mj.observers import NumericalDifferentiator
-from tdo_mj.observers import algebraic as A
-from tdo_mj.registry import Where, kinds, parse_params
+from tdo_mj.base.errors import UserError
+from tdo_mj.parts.observers import NumericalDifferentiator
+from tdo_mj.parts.observers import algebraic as A
+from tdo_mj.parts.registry import Where, kinds, parse_params
+from tdo_mj.parts.robots import flexarm, flexjoint
 
 L = 1e-3
 EPS = np.finfo(float).eps

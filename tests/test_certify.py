@@ -1,4 +1,4 @@
-"""The radius certificate (tdo_mj.certify, docs/theory.md §14) against independent oracles:
+"""The radius certificate (tdo_mj.analysis.certify, docs/theory.md §14) against independent oracles:
 a Jordan block's ε^(1/k) eigenvalue motion, a normal matrix's exact distance, random
 perturbations, a brute-force grid and a badly scaled matrix."""
 
@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from tdo_mj import certify as C
+from tdo_mj.analysis import certify as C
 
 
 def jordan(lam: float, k: int) -> np.ndarray:
@@ -144,10 +144,10 @@ def test_a_certificate_is_cheap():
     assert c.evaluations < 400 and us < 0.5e6
 
 
-# --- the Jacobian's error estimate and the Linearisation's fields (tdo_mj.analysis) --------
+# --- the Jacobian's error estimate and the Linearisation's fields (tdo_mj.analysis.linearise) ---
 
 def test_ridders_jacobian_is_accurate_and_its_estimate_bounds_the_error():
-    from tdo_mj.analysis import _central_jacobian, ridders_jacobian
+    from tdo_mj.analysis.linearise import _central_jacobian, ridders_jacobian
 
     def f(x):
         return np.array([np.sin(3 * x[0]) * np.exp(x[1]), x[0] ** 3 + 1e4 * x[1] ** 2,
@@ -168,7 +168,7 @@ def test_ridders_jacobian_is_accurate_and_its_estimate_bounds_the_error():
 
 
 def test_the_wide_tableau_refines_a_noisy_entry_and_yields_to_a_near_singularity():
-    from tdo_mj.analysis import ridders_jacobian
+    from tdo_mj.analysis.linearise import ridders_jacobian
 
     def f(x):  # a small slope on 1 (the floor 4u·|f|/h), a pole pair of width 1e-3 at x₂ = 0
         return np.array([1.0 + 4.3e-5 * np.sin(x[0]), x[1] / (x[1] ** 2 + 1e-6)])
@@ -185,7 +185,7 @@ def test_the_wide_tableau_refines_a_noisy_entry_and_yields_to_a_near_singularity
 
 
 def test_two_confident_tableaux_that_disagree_widen_the_estimate():
-    from tdo_mj.analysis import ridders_jacobian
+    from tdo_mj.analysis.linearise import ridders_jacobian
 
     def f(x):  # a slope read off a cancelling sum: rounding repeats as h halves
         big = 1e3 * (1 + x[0])
@@ -198,7 +198,7 @@ def test_two_confident_tableaux_that_disagree_widen_the_estimate():
 
 
 def test_a_linearisation_without_a_rest_point_has_no_radius():
-    from tdo_mj.analysis import REST_TOL, Linearisation
+    from tdo_mj.analysis.linearise import REST_TOL, Linearisation
 
     ev = np.array([0.5 + 0j, 0.2 + 0j])
     cert = C.certify(np.diag([0.5, 0.2]), 1e-9)
@@ -313,7 +313,7 @@ def test_the_bound_is_the_disks_not_the_first_order_estimate():
 
 
 def test_two_tableaux_disagreeing_near_zero_widen_the_estimate():
-    from tdo_mj.analysis import _two_tableaux
+    from tdo_mj.analysis.linearise import _two_tableaux
 
     _, e = _two_tableaux(np.array([1e-8]), np.array([1e-12]), np.array([1e-14]),
                          np.array([1e-13]))
@@ -336,7 +336,8 @@ def _verdicts(stem: str, names: set | None = None) -> dict:
 
     from conftest import ROOT
 
-    from tdo_mj import analysis, scenario
+    from tdo_mj.analysis import linearise as analysis
+    from tdo_mj.core import scenario
 
     sc = scenario.load(ROOT / "scenarios" / f"{stem}.yaml")
     keep = [v for v in sc.variants if names is None or v.name in names]

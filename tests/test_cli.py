@@ -7,7 +7,8 @@ import sys
 import pytest
 from conftest import run_cli
 
-from tdo_mj import __version__, cli
+from tdo_mj import __version__
+from tdo_mj.cli import main as cli
 
 
 def test_no_command_prints_the_usage_once_and_exits_2():
@@ -47,7 +48,7 @@ def test_design_gains_says_what_would_be_admissible():
 
     from conftest import assert_one_line_error
 
-    from tdo_mj.observers import design
+    from tdo_mj.parts.observers import design
 
     proc = run_cli("design-gains", "--poles", "-3", "-3", "-3", "--L", "0.001")
     assert_one_line_error(proc, "no admissible solution", "admissible, e.g.:")

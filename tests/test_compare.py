@@ -15,10 +15,20 @@ import numpy as np
 import pytest
 from conftest import assert_one_line_error, run_cli
 
-from tdo_mj import cli, registry, scenario
-from tdo_mj.compare import accuracy, document, estimators, openloop, protocol, trajectories, tuning
-from tdo_mj.reproduce import shadow
-from tdo_mj.schema import Param
+from tdo_mj.apps.compare import (
+    accuracy,
+    document,
+    estimators,
+    openloop,
+    protocol,
+    trajectories,
+    tuning,
+)
+from tdo_mj.apps.reproduce import shadow
+from tdo_mj.base.schema import Param
+from tdo_mj.cli import main as cli
+from tdo_mj.core import scenario
+from tdo_mj.parts import registry
 
 SCALE = 0.05  # the SCARA's 2 s → 0.1 s
 TINY = replace(protocol.QUICK, robots=("scara",), kinds=("tdo", "numdiff"), duration_scale=SCALE,
@@ -183,7 +193,7 @@ def test_tables_are_computed_from_the_runs(tiny_doc, scara, monkeypatch):
     t = doc["tuning"]["scara"]["tdo.tuned"]
     assert t["key"] == "observer.pole_scale" and t["value"] is not None
     md = document.markdown(doc)
-    from tdo_mj import provenance
+    from tdo_mj.base import provenance
 
     assert doc["versions"] == provenance.fingerprint() and provenance.made_with() in md
     # the open-loop row of the tuned TDO is its entry's evaluation, computed here again

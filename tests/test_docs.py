@@ -3,13 +3,14 @@ registered kinds (issue 11, Deliver 5)."""
 
 from conftest import ROOT
 
-from tdo_mj import docs, registry
-from tdo_mj.scenario import docs_table
+from tdo_mj.apps import docs
+from tdo_mj.core.scenario import docs_table
+from tdo_mj.parts import registry
 
 
 def test_committed_scenario_readme_equals_the_generated_one():
     text = (ROOT / "scenarios" / "README.md").read_text()
-    assert docs.rendered(text) == text, "run: python -m tdo_mj.docs"
+    assert docs.rendered(text) == text, "run: python -m tdo_mj.apps.docs"
 
 
 def test_every_key_and_kind_parameter_is_in_the_table():

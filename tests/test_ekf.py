@@ -8,12 +8,13 @@ import pytest
 import yaml
 from conftest import ROOT, run_cli, short_scenario
 
-from tdo_mj import registry, runner, scenario
-from tdo_mj.errors import UserError
-from tdo_mj.models import ROBOTS
-from tdo_mj.models.robot import stack_params
-from tdo_mj.observers.ekf import ExtendedKalmanFilter
-from tdo_mj.parts import Context
+from tdo_mj.base.errors import UserError
+from tdo_mj.core import runner, scenario
+from tdo_mj.parts import registry
+from tdo_mj.parts.contracts import Context
+from tdo_mj.parts.observers.ekf import ExtendedKalmanFilter
+from tdo_mj.parts.robots import ROBOTS
+from tdo_mj.parts.robots.robot import stack_params
 
 SCEN = ROOT / "scenarios"
 L = 1e-3
@@ -301,7 +302,7 @@ def test_a_lane_that_breaks_does_not_stop_the_others(tmp_path):
 
 
 def test_cholesky_of_a_broken_lane_is_nan():
-    from tdo_mj.observers.ekf import cholesky
+    from tdo_mj.parts.observers.ekf import cholesky
 
     P = np.stack([np.diag([4.0, 9.0]), -np.eye(2), np.array([[2.0, 1.0], [1.0, 2.0]])])
     C = cholesky(P)
@@ -358,7 +359,7 @@ def test_rest_state_of_two_lanes_is_each_lane_s():
 def test_analyze_finds_the_rest_point_of_the_arm_on_the_motor():
     """Newton's method from the reset covariance found none here (residual ~0.5: the Riccati
     map is far from affine there); from rest_state it lands (residual ~1e-13)."""
-    from tdo_mj import analysis
+    from tdo_mj.analysis import linearise as analysis
 
     sc = scenario.load(SCEN / "flexarm-iolc-paper-motor.yaml")
     v = next(v for v in sc.variants if v.observer.kind == "ekf")

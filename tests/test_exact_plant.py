@@ -5,11 +5,12 @@ complex-safe, and the split Jacobian of a loop equals the whole-tick Ridders Jac
 import numpy as np
 import pytest
 
-from tdo_mj import analysis, runner, scenario
-from tdo_mj.models import ROBOTS
-from tdo_mj.paths import ROOT
-from tdo_mj.plants import MujocoPlant
-from tdo_mj.plants import variational as V
+from tdo_mj.analysis import linearise as analysis
+from tdo_mj.base.paths import ROOT
+from tdo_mj.core import runner, scenario
+from tdo_mj.parts.plants import MujocoPlant
+from tdo_mj.parts.plants import variational as V
+from tdo_mj.parts.robots import ROBOTS
 
 ASSETS = {"flexarm": "flexarm.xml", "scara": "scara.xml", "flexjoint": "flexjoint.xml"}
 

@@ -1,6 +1,6 @@
 """[examples] the user plug-ins of examples/: an α-β-γ observer and a PD controller, named in
 scenarios as ``{kind: plugin, class: "module:Class"}`` and run, swept, analysed and plotted
-through the CLI as a user would (tdo_mj/plugins.py)."""
+through the CLI as a user would (tdo_mj/parts/plugins.py)."""
 
 import importlib.util
 import json
@@ -130,8 +130,8 @@ def test_run_plugin_scenario_completes_with_small_errors(tmp_path):
 # --- (b) sweep ----------------------------------------------------------------------------
 
 def test_sweep_runs_the_plugin_batched(tmp_path):
-    from tdo_mj import runner
-    from tdo_mj.sweep import execute, spec
+    from tdo_mj.apps.sweep import execute, spec
+    from tdo_mj.core import runner
 
     f = tmp_path / "sweep.yaml"
     f.write_text(yaml.safe_dump({
@@ -158,7 +158,7 @@ def test_sweep_runs_the_plugin_batched(tmp_path):
     for i, m in enumerate(sw.members):
         # as in the single run (test_run_plugin_scenario_…): the oracle's tracking within 50 %
         assert abg[i]["tracking_rms"] < 1.5 * actual[i]["tracking_rms"], (m.values, abg[i])
-        # each batched lane is its single run, to the bit (tdo_mj/sweep: bit for bit on the
+        # each batched lane is its single run, to the bit (tdo_mj/apps/sweep: bit for bit on the
         # SCARA), so every lane got its own α and its own noise
         tr = runner.run_variant(m.sc, next(v for v in m.sc.variants if v.name == "abg"))
         assert abg[i] == json.loads(json.dumps(execute.row(sw, execute.Lane(i, "abg"), m.sc,

@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from tdo_mj.errors import UserError
-from tdo_mj.models import ROBOTS, flexjoint
-from tdo_mj.models.robot import lane_params, stack_params
+from tdo_mj.base.errors import UserError
+from tdo_mj.parts.robots import ROBOTS, flexjoint
+from tdo_mj.parts.robots.robot import lane_params, stack_params
 
 MODEL = ROOT / "assets" / "flexjoint.xml"
 P = flexjoint.PAPER
 R = flexjoint.ROBOT
-STRUCTURE_RTOL = 1e-9  # as tdo_mj.checks: closed form on both sides, round-off apart
-TRAJECTORY_ATOL = 1e-8  # rad, as tdo_mj.checks
+STRUCTURE_RTOL = 1e-9  # as tdo_mj.core.checks: closed form on both sides, round-off apart
+TRAJECTORY_ATOL = 1e-8  # rad, as tdo_mj.core.checks
 
 
 class _Mj:
@@ -56,7 +56,7 @@ class _Mj:
 
 
 def test_descriptor_is_registered_and_consistent():
-    from tdo_mj.plants.mujoco_plant import custom_numeric, model_kind
+    from tdo_mj.parts.plants.mujoco_plant import custom_numeric, model_kind
 
     m = mujoco.MjModel.from_xml_path(str(MODEL))
     assert model_kind(m) == "flexjoint" and ROBOTS["flexjoint"] is R
@@ -144,7 +144,7 @@ def _trajectory_error(p: flexjoint.FlexJointParams, x0: np.ndarray, duration: fl
                       control_dt: float = 1e-3) -> float:
     """out: max |Δq1| (rad) between MuJoCo's RK4 and classical RK4 of the equations with
     parameters p, both at the MJCF's step under the same zero-order-hold torques."""
-    from tdo_mj.plants.mujoco_plant import custom_numeric
+    from tdo_mj.parts.plants.mujoco_plant import custom_numeric
 
     mj = _Mj()
     h = float(mj.m.opt.timestep)
@@ -269,10 +269,10 @@ def test_lanes_equal_single_runs_to_the_bit():
 
 
 def test_package_plants_agree_with_the_equations():
-    """The same two checks through tdo_mj.plants (MujocoPlant's mj_fullM and forces,
-    AnalyticPlant's RK4), as check-model runs them — not through tdo_mj.checks, whose
+    """The same two checks through tdo_mj.parts.plants (MujocoPlant's mj_fullM and forces,
+    AnalyticPlant's RK4), as check-model runs them — not through tdo_mj.core.checks, whose
     compare_structure and initial_states still switch on the two shipped robots."""
-    from tdo_mj.plants import AnalyticPlant, MujocoPlant
+    from tdo_mj.parts.plants import AnalyticPlant, MujocoPlant
 
     plant = MujocoPlant(MODEL)
     assert plant.kind == "flexjoint" and plant.n_state == 4 and plant.n_inputs == 1
@@ -310,7 +310,8 @@ def test_check_model_passes_on_the_single_flexible_joint():
 
 @pytest.mark.slow
 def test_its_scenario_runs_every_built_in_observer_kind():
-    from tdo_mj import registry, runner, scenario
+    from tdo_mj.core import runner, scenario
+    from tdo_mj.parts import registry
 
     sc = scenario.load(ROOT / "scenarios" / "flexjoint-iolc.yaml")
     builtin = {k for k in registry.kinds("observer") if k != "plugin"}

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from tdo_mj import metrics, service
-from tdo_mj.tune import goals
+from tdo_mj.apps import service
+from tdo_mj.apps.tune import goals
+from tdo_mj.core import metrics
 from tests.conftest import ROOT, assert_one_line_error, run_cli
 
 SCARA = ROOT / "scenarios" / "scara-tdc-paper.yaml"

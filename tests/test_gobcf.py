@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tdo_mj.models import flexarm, gobcf
-from tdo_mj.plants import AnalyticPlant
+from tdo_mj.parts.plants import AnalyticPlant
+from tdo_mj.parts.robots import flexarm, gobcf
 
 P = flexarm.PAPER
 

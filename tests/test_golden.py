@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 from conftest import GOLDEN_STRENGTHS, ROOT, short_scenario
 
-from tdo_mj import provenance, runner, scenario
-from tdo_mj.record import golden as G
-from tdo_mj.record import load
+from tdo_mj.base import provenance
+from tdo_mj.core import runner, scenario
+from tdo_mj.core.record import golden as G
+from tdo_mj.core.record import load
 
 GOLDEN = ROOT / "tests" / "golden"
 SHIPPED = sorted((ROOT / "scenarios").glob("*.yaml"))
@@ -117,7 +118,7 @@ def _probe(core: str) -> dict | None:
     """out: the fingerprint a fresh interpreter reports under OPENBLAS_CORETYPE=core after a
     small matrix product, or None when that kernel cannot run on this CPU (SIGILL)."""
     code = ("import numpy as np, json; np.ones((2, 2)) @ np.ones((2, 2)); "
-            "from tdo_mj import provenance; print(json.dumps(provenance.fingerprint()))")
+            "from tdo_mj.base import provenance; print(json.dumps(provenance.fingerprint()))")
     env = {**os.environ, "OPENBLAS_CORETYPE": core, "PYTHONPATH": str(ROOT)}
     p = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True,
                        text=True)
@@ -140,8 +141,8 @@ def test_tolerance_mode_passes_under_another_blas_kernel():
     core, fp = other_kernel()
     assert fp["env OPENBLAS_CORETYPE"] == core  # the variable took effect
     code = (
-        "import json, sys\nfrom tdo_mj import runner, scenario\n"
-        "from tdo_mj.record import golden as G\nout = {}\n"
+        "import json, sys\nfrom tdo_mj.core import runner, scenario\n"
+        "from tdo_mj.core.record import golden as G\nout = {}\n"
         "for name in sys.argv[1:]:\n"
         "    tr = runner.run(scenario.load(f'scenarios/{name}.yaml'))\n"
         "    v = G.check(tr, f'tests/golden/{name}')\n"
@@ -160,7 +161,7 @@ def test_tolerance_mode_passes_under_another_blas_kernel():
 
 @pytest.mark.slow
 def test_golden_writes_a_tolerance_its_own_run_passes_and_no_tolerance_removes_it(tmp_path):
-    from tdo_mj import service
+    from tdo_mj.apps import service
 
     p = short_scenario(ROOT / "scenarios" / "scara-tdc-paper.yaml", tmp_path, 0.3)
     out = tmp_path / "golden"

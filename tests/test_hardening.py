@@ -6,8 +6,9 @@ import textwrap
 import pytest
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import interrupt, service
-from tdo_mj.record import load
+from tdo_mj.apps import service
+from tdo_mj.base import interrupt
+from tdo_mj.core.record import load
 
 SCEN = ROOT / "scenarios"
 
@@ -15,7 +16,7 @@ SCEN = ROOT / "scenarios"
 def test_a_stop_between_two_variants_leaves_whole_marked_files(tmp_path, monkeypatch):
     """Defect 2: a stop landing after one variant ended and before the next ticked crashed
     the metrics (a 0-tick trace: 'zero-size array to reduction operation fmax')."""
-    from tdo_mj.record.session import Recorder
+    from tdo_mj.core.record.session import Recorder
 
     end = Recorder.end
 
@@ -136,7 +137,7 @@ def test_a_plugin_module_with_postponed_annotations_and_a_dataclass_loads(tmp_pa
 def test_a_scalar_axis_value_fills_every_output_of_a_one_output_robot(tmp_path):
     import yaml
 
-    from tdo_mj.sweep import spec
+    from tdo_mj.apps.sweep import spec
 
     f = tmp_path / "s.yaml"
     f.write_text(yaml.safe_dump({"name": "q1", "base": str(SCEN / "flexjoint-iolc.yaml"),
@@ -160,7 +161,7 @@ def test_a_derived_axis_value_that_is_not_a_number_is_one_line(tmp_path):
 def test_the_single_state_fast_path_overflows_like_the_lane_path():
     import numpy as np
 
-    from tdo_mj.models import flexarm, gobcf
+    from tdo_mj.parts.robots import flexarm, gobcf
 
     x = np.array([0, 1e110, 0.3, 1, 0, 0, 0, 0.0])
     with np.errstate(all="ignore"):

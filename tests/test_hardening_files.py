@@ -1,6 +1,6 @@
 """[hardening] writing files (issue 21): every result — a tuned scenario, the report's
 folder, the comparison's folder, a screenshot — is written whole or the previous one kept
-(:mod:`tdo_mj.atomic`), its destination is checked before any work starts, and a failure
+(:mod:`tdo_mj.base.atomic`), its destination is checked before any work starts, and a failure
 is one line with exit 2."""
 
 import errno
@@ -13,9 +13,11 @@ from pathlib import Path
 import pytest
 from conftest import ROOT, short_scenario
 
-from tdo_mj import atomic, cli, scenario
-from tdo_mj import tune as T
-from tdo_mj.errors import UserError
+from tdo_mj.apps import tune as T
+from tdo_mj.base import atomic
+from tdo_mj.base.errors import UserError
+from tdo_mj.cli import main as cli
+from tdo_mj.core import scenario
 
 FLEXJOINT = ROOT / "scenarios" / "flexjoint-iolc.yaml"
 OPTIONS = dict(budget=25, poses=("start", "target"), verify=1, keep_poles=False)
@@ -227,7 +229,7 @@ def test_report_is_the_new_folder_or_the_old_one(failure, tmp_path, monkeypatch,
     """Defect 4: a Ctrl-C while the figures were written left new figures beside the old
     REPORT.md; a full disk gave a traceback and a partial figure."""
     pytest.importorskip("matplotlib")
-    from tdo_mj.reproduce import document
+    from tdo_mj.apps.reproduce import document
 
     out = previous_report(tmp_path)
     before = snapshot(out)
@@ -271,7 +273,7 @@ def test_report_is_the_new_folder_or_the_old_one(failure, tmp_path, monkeypatch,
 def test_report_out_is_checked_first(where, needle, tmp_path, monkeypatch, capsys):
     """Defect 12: --out onto a file, /proc/x or /sys/x ran, then failed with a traceback."""
     pytest.importorskip("matplotlib")
-    from tdo_mj.reproduce import document
+    from tdo_mj.apps.reproduce import document
 
     monkeypatch.setattr(document, "_build", refuse)
     monkeypatch.chdir(tmp_path)
@@ -288,7 +290,7 @@ def test_compare_on_a_full_disk_is_one_line_and_keeps_the_old_folder(tmp_path, m
     no temporary left."""
     import importlib.util
 
-    from tdo_mj.compare import document, protocol
+    from tdo_mj.apps.compare import document, protocol
 
     out = tmp_path / "cmp"
     out.mkdir()
@@ -315,7 +317,7 @@ def test_compare_on_a_full_disk_is_one_line_and_keeps_the_old_folder(tmp_path, m
 def test_compare_out_dot_is_refused_before_it_runs(where, tmp_path, monkeypatch, capsys):
     """Defect 13: ``compare --out .`` ran the whole comparison, then crashed, leaving a
     ``..partial-<pid>`` folder (a folder is replaced whole: the current one cannot be)."""
-    from tdo_mj.compare import protocol
+    from tdo_mj.apps.compare import protocol
 
     monkeypatch.setattr(protocol, "build", refuse)
     (tmp_path / "sub").mkdir()
@@ -329,8 +331,8 @@ def test_compare_out_dot_is_refused_before_it_runs(where, tmp_path, monkeypatch,
 @pytest.fixture
 def no_capture(monkeypatch, tmp_path):
     """A view whose recording is taken as given and whose capture must not start."""
-    from tdo_mj import viewer
-    from tdo_mj.commands import recordings as commands
+    from tdo_mj.apps import viewer
+    from tdo_mj.cli.commands import recordings as commands
 
     rec = tmp_path / "r.rrd"
     rec.write_bytes(b"")
@@ -361,7 +363,7 @@ def test_chromium_that_cannot_start_is_one_line(monkeypatch):
     pytest.importorskip("playwright")
     from playwright.sync_api import Error
 
-    from tdo_mj import viewer
+    from tdo_mj.apps import viewer
 
     log = ("BrowserType.launch: Target page, context or browser has been closed\n"
            "Browser logs:\n\n<launched> pid=1\nCall log:\n  - <launched> pid=1\n"
@@ -401,10 +403,10 @@ def test_a_full_disk_at_a_runs_metrics_keeps_the_previous_output(tmp_path, monke
     assert files() == before and hidden(out) == []
 
 
-# --- one way to derive a scenario from a file (tdo_mj.scenario.derived) -------------------
+# --- one way to derive a scenario from a file (tdo_mj.core.scenario.derived) -------------------
 
 def test_derived_is_the_file_with_exactly_the_changes_asked():
-    from tdo_mj import scenario
+    from tdo_mj.core import scenario
 
     f = ROOT / "scenarios" / "flexarm-iolc-paper.yaml"
     plain, same = scenario.load(f), scenario.derived(f)
@@ -421,7 +423,7 @@ def test_derived_is_the_file_with_exactly_the_changes_asked():
 
 
 def test_derived_reads_through_the_hardened_reader(tmp_path):
-    from tdo_mj import scenario
+    from tdo_mj.core import scenario
 
     bad = tmp_path / "bad.yaml"
     bad.write_bytes(b"\xff\xfe not utf-8")

@@ -10,9 +10,9 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli
 
-from tdo_mj import scenario
-from tdo_mj.errors import UserError
-from tdo_mj.observers import design
+from tdo_mj.base.errors import UserError
+from tdo_mj.core import scenario
+from tdo_mj.parts.observers import design
 
 VALID = ROOT / "tests" / "hostile" / "valid.yaml"  # the SCARA's TDC, 0.05 s
 
@@ -143,7 +143,7 @@ def test_diff_of_two_robots_is_not_comparable_exit_2():
 def test_traces_without_a_shared_variant_or_of_other_widths_are_not_comparable():
     import dataclasses
 
-    from tdo_mj.record import diff, load
+    from tdo_mj.core.record import diff, load
 
     a = load(GOLDEN / "scara-tdc-paper" / "oracle.mcap")
     renamed = {"other": dataclasses.replace(a["oracle"], variant="other")}
@@ -181,7 +181,7 @@ def _sweep(tmp_path, overrides, axes=None) -> Path:
     ("plant", "overrides: expected a mapping"),
 ])
 def test_every_override_shape_is_one_line(tmp_path, overrides, needle):
-    from tdo_mj.sweep import spec
+    from tdo_mj.apps.sweep import spec
 
     with pytest.raises(UserError) as e:
         spec.load(_sweep(tmp_path, overrides))
@@ -191,7 +191,7 @@ def test_every_override_shape_is_one_line(tmp_path, overrides, needle):
 def test_a_bad_override_with_a_duration_scale_or_variant_selection_is_one_line(tmp_path):
     """The report scales a sweep's duration and a sweep may select variants: both read the
     overridden base before it was validated (float('long'), 3['name'])."""
-    from tdo_mj.sweep import spec
+    from tdo_mj.apps.sweep import spec
 
     with pytest.raises(UserError, match="duration: expected a number"):
         spec.load(_sweep(tmp_path, {"duration": "long"}), duration_scale=0.5)
@@ -204,7 +204,7 @@ def test_a_bad_override_with_a_duration_scale_or_variant_selection_is_one_line(t
 
 
 def test_an_axis_that_replaces_a_section_before_a_derived_axis_is_one_line(tmp_path):
-    from tdo_mj.sweep import spec
+    from tdo_mj.apps.sweep import spec
 
     axes = [{"path": "control", "values": [3]},
             {"path": "controller.pole_scale", "values": [1.0]}]
@@ -236,8 +236,9 @@ def _cli_with(body: str) -> tuple[int, str]:
     import subprocess
     import sys
 
-    code = ("import sys\nimport numpy as np\nfrom tdo_mj import cli\n"
-            "from tdo_mj.commands import run as commands\nfrom tdo_mj.errors import UserError\n"
+    code = ("import sys\nimport numpy as np\nfrom tdo_mj.cli import main as cli\n"
+            "from tdo_mj.cli.commands import run as commands\n"
+            "from tdo_mj.base.errors import UserError\n"
             f"def body(args):\n{body}\n"
             "commands._run = body\n"
             f"sys.exit(cli.main(['run', {str(VALID)!r}]))\n")

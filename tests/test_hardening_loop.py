@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import runner, scenario
-from tdo_mj.errors import UserError
+from tdo_mj.base.errors import UserError
+from tdo_mj.core import runner, scenario
 
 SCEN = ROOT / "scenarios"
 HOSTILE = ROOT / "tests" / "hostile"
@@ -99,7 +99,7 @@ def test_batched_lanes_stop_on_mujoco_warnings_each_at_its_own_tick(tmp_path):
 
 def test_the_reason_is_recorded_in_metrics_and_the_mcap(tmp_path):
     """Defects 1–2: the status says why — metrics.json, the MCAP's status record, the table."""
-    from tdo_mj.record import load
+    from tdo_mj.core.record import load
 
     p = _short(tmp_path, "flexjoint-iolc.yaml", 0.05, **FIRST_STEP_RESET)
     proc = run_cli("run", str(p), "--out", str(tmp_path / "o"))
@@ -187,7 +187,7 @@ def test_a_lane_shaped_plugin_to_the_readme_s_contract_runs(tmp_path):
 
 
 def test_the_defaults_are_the_contract_s_own():
-    from tdo_mj import plugins
+    from tdo_mj.parts import plugins
 
     class Bare:
         z_hat, d_hat = np.zeros((1, 2)), np.ones((1, 1))
@@ -231,9 +231,9 @@ def test_open_loop_replays_keep_non_finite_estimates_as_results(tmp_path):
     non-finite estimate is a result (compare scores it +inf), not a stop: the one replay
     (``shadow.replay``, which compare's open loop runs through) keeps every tick of it, while
     the same estimate in a closed loop ends the variant (the test above)."""
-    from tdo_mj.compare import openloop
-    from tdo_mj.loop import Parts
-    from tdo_mj.reproduce import shadow
+    from tdo_mj.apps.compare import openloop
+    from tdo_mj.apps.reproduce import shadow
+    from tdo_mj.core.loop import Parts
 
     assert Parts.__dataclass_fields__["closed"].default is True
     sc = scenario.load(short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.05,

@@ -16,8 +16,8 @@ from contextlib import contextmanager
 import pytest
 from conftest import assert_one_line_error, run_cli
 
-from tdo_mj import viewer
-from tdo_mj.record.diff import MCAP_MAGIC, RRD_MAGIC
+from tdo_mj.apps import viewer
+from tdo_mj.core.record.diff import MCAP_MAGIC, RRD_MAGIC
 
 GUARD_S = 60  # a bound on waits that must end long before it (a hang guard, not a measure)
 

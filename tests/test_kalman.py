@@ -13,8 +13,9 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import registry, runner, scenario
-from tdo_mj.observers import kalman as KF
+from tdo_mj.core import runner, scenario
+from tdo_mj.parts import registry
+from tdo_mj.parts.observers import kalman as KF
 
 L = 1e-3
 FLEXJOINT = ROOT / "scenarios" / "flexjoint-iolc.yaml"
@@ -409,7 +410,7 @@ def test_runs_through_the_cli_and_analyze_gives_a_spectral_radius(tmp_path):
                                                                           "rank one"]),
 ])
 def test_bad_parameters_are_refused_with_one_line(tmp_path, obs, needles):
-    from tdo_mj.errors import UserError
+    from tdo_mj.base.errors import UserError
 
     with pytest.raises(UserError) as e:
         sc, _ = _scenario(tmp_path, [{"name": "k", "observer": obs}])

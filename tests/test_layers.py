@@ -34,12 +34,14 @@ def graph():
 
 
 def _lint(config: dict, layers: list[str], tmp_path) -> subprocess.CompletedProcess:
-    """out: ``lint-imports`` (import-linter's own command) run on the contract with
-    ``layers``, from a config file of its own, on this checkout's package."""
-    contract = {**config["contracts"][0], "layers": layers}
+    """out: ``lint-imports`` (import-linter's own command) run on the contracts, the first
+    with ``layers``, from a config file of its own, on this checkout's package."""
+    contracts = [{**config["contracts"][0], "layers": layers}, *config["contracts"][1:]]
     lines = ["[tool.importlinter]", f'root_package = "{config["root_package"]}"',
-             "exclude_type_checking_imports = true", "", "[[tool.importlinter.contracts]]"]
-    lines += [f"{k} = {json.dumps(v)}" for k, v in contract.items()]
+             "exclude_type_checking_imports = true"]
+    for contract in contracts:
+        lines += ["", "[[tool.importlinter.contracts]]"]
+        lines += [f"{k} = {json.dumps(v)}" for k, v in contract.items()]
     cfg = tmp_path / "contract.toml"
     cfg.write_text("\n".join(lines) + "\n")
     exe = Path(sys.executable).parent / "lint-imports"
@@ -50,23 +52,38 @@ def _lint(config: dict, layers: list[str], tmp_path) -> subprocess.CompletedProc
 
 def test_the_layer_contract_holds(config, tmp_path):
     proc = _lint(config, config["contracts"][0]["layers"], tmp_path)
-    assert proc.returncode == 0 and "1 kept, 0 broken" in proc.stdout, proc.stdout[-3000:]
+    n = len(config["contracts"])
+    assert proc.returncode == 0 and f"{n} kept, 0 broken" in proc.stdout, proc.stdout[-3000:]
 
 
 def test_the_contract_is_live_swapped_layers_are_broken(config, tmp_path):
-    """The analysis (linearising a loop) imports the core; put the core above it and the
-    same check must fail — so a kept contract is a checked one."""
+    """The parts import the base; put the base above them and the same check must fail —
+    so a kept contract is a checked one."""
     layers = list(config["contracts"][0]["layers"])
     layers[-2], layers[-1] = layers[-1], layers[-2]
     proc = _lint(config, layers, tmp_path)
-    assert proc.returncode == 1 and "0 kept, 1 broken" in proc.stdout, proc.stdout[-3000:]
+    n = len(config["contracts"])
+    assert proc.returncode == 1 and f"{n - 1} kept, 1 broken" in proc.stdout, proc.stdout[-3000:]
+
+
+def _named(contract: dict) -> list[str]:
+    return [m.strip() for layer in contract["layers"] for m in layer.split(":")]
 
 
 def test_every_module_is_in_one_layer(config, graph):
-    named = [m.strip() for layer in config["contracts"][0]["layers"] for m in layer.split(":")]
-    assert len(named) == len(set(named)), "a module in two layers"
-    top = {m for m in graph.modules if m.count(".") == 1}
-    assert top == set(named), (sorted(top - set(named)), sorted(set(named) - top))
+    """The first contract names the package's top-level folders; each further contract
+    orders the modules of one folder and names every one of them."""
+    for contract in config["contracts"]:
+        named = _named(contract)
+        assert len(named) == len(set(named)), "a module in two layers"
+        parent = min(n.rsplit(".", 1)[0] for n in named)  # the folder the contract orders
+        depth = parent.count(".") + 1
+        below = {m for m in graph.modules
+                 if m.startswith(parent + ".") and m.count(".") == depth}
+        assert below == set(named), (contract["id"], sorted(below - set(named)),
+                                     sorted(set(named) - below))
+    folders = {m for m in graph.modules if m.count(".") == 1}
+    assert folders == {"tdo_mj.__main__"} | {m for m in folders if (PACKAGE / m[7:]).is_dir()}
 
 
 def test_no_import_circle(graph):
@@ -105,17 +122,15 @@ def test_no_module_takes_another_s_private_name():
 
 def test_the_private_name_check_sees_one(tmp_path):
     f = tmp_path / "m.py"
-    f.write_text("from tdo_mj import scenario\nfrom tdo_mj.schema import _x\n"
+    f.write_text("from tdo_mj.core import scenario\nfrom tdo_mj.base.schema import _x\n"
                  "scenario._hidden\nscenario.public\n")
     assert _private_uses(f) == ["m.py:2 _x", "m.py:3 scenario._hidden"]
 
 
 def test_the_readme_table_is_the_contract(config):
-    """The README's table of layers names the contract's modules, in its order."""
+    """The README's table of layers names the contract's folders, in its order."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     table = text.split("| layer | modules |", 1)[1].split("\n\n", 1)[0]
     shown = [m.strip().removesuffix(".py").removesuffix("/") for row in table.splitlines()[2:]
-             for m in row.split("|")[2].replace("`", "").replace(", then ", ", ").split(", ")]
-    named = [m.strip().removeprefix("tdo_mj.") for layer in config["contracts"][0]["layers"]
-             for m in layer.split(":")]
-    assert shown == named
+             for m in row.split("|")[2].replace("`", "").split(", ")]
+    assert shown == [m.removeprefix("tdo_mj.") for m in _named(config["contracts"][0])]

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from conftest import ROOT, run_cli, short_scenario
 
-from tdo_mj import registry
-from tdo_mj.errors import UserError
-from tdo_mj.models import ROBOTS
-from tdo_mj.models.robot import stack_params
-from tdo_mj.observers.hgo import hgo_poles
-from tdo_mj.observers.linear import LinearChainObserver, binomial_poles, current_basis
-from tdo_mj.parts import Context
+from tdo_mj.base.errors import UserError
+from tdo_mj.parts import registry
+from tdo_mj.parts.contracts import Context
+from tdo_mj.parts.observers.hgo import hgo_poles
+from tdo_mj.parts.observers.linear import LinearChainObserver, binomial_poles, current_basis
+from tdo_mj.parts.robots import ROBOTS
+from tdo_mj.parts.robots.robot import stack_params
 
 L = 1e-3
 

@@ -7,8 +7,8 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import runner, scenario
-from tdo_mj.sensors import Sensor, quantum
+from tdo_mj.core import runner, scenario
+from tdo_mj.parts.sensors import Sensor, quantum
 
 SCEN = ROOT / "scenarios"
 SHIPPED = sorted(SCEN.glob("*.yaml"))
@@ -79,9 +79,9 @@ def test_another_seed_gives_different_noise(tmp_path):
 # --- Show 3: true states, no model error → the plant follows the reference model -------------
 
 def _arm_rest(x2: float) -> list[float]:
-    from tdo_mj.models import flexarm
+    from tdo_mj.parts.robots import flexarm
 
-    p = flexarm.identify(__import__("tdo_mj.plants", fromlist=["MujocoPlant"]).MujocoPlant(
+    p = flexarm.identify(__import__("tdo_mj.parts.plants", fromlist=["MujocoPlant"]).MujocoPlant(
         ROOT / "assets" / "flexarm.xml").model)
     return [float(v) for v in flexarm.static_rest_state(x2, p)]
 
@@ -212,7 +212,7 @@ def test_missing_scenario_file(tmp_path):
 
 
 def test_fast_arm_input_gain_equals_gobcf():
-    from tdo_mj.models import flexarm, gobcf
+    from tdo_mj.parts.robots import flexarm, gobcf
 
     p = flexarm.PAPER.scaled_h(0.7)
     b = lambda y: flexarm.input_gain(p)(y[None])[0]  # noqa: E731

@@ -11,10 +11,11 @@ import pytest
 import yaml
 from conftest import ROOT
 
-from tdo_mj import analysis, runner, scenario
-from tdo_mj.errors import UserError
-from tdo_mj.reproduce import mechanisms as M
-from tdo_mj.reproduce import mechanisms_doc as MD
+from tdo_mj.analysis import linearise as analysis
+from tdo_mj.apps.reproduce import mechanisms as M
+from tdo_mj.apps.reproduce import mechanisms_doc as MD
+from tdo_mj.base.errors import UserError
+from tdo_mj.core import runner, scenario
 
 # --- participation factors -------------------------------------------------------------------
 

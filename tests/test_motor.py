@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 import yaml
 
-from tdo_mj import metrics, scenario, service
-from tdo_mj.errors import UserError
-from tdo_mj.models import ROBOTS
+from tdo_mj.apps import service
+from tdo_mj.base.errors import UserError
+from tdo_mj.core import metrics, scenario
+from tdo_mj.parts.robots import ROBOTS
 from tests.conftest import (
     ROOT,
     assert_one_line_error,
@@ -145,7 +146,7 @@ def test_scara_on_its_motor(tmp_path):
 
 def test_compare_counts_loops_that_work_not_runs_that_complete():
     """A run that completes without tracking is not counted (it was, as "closed loop 1/1")."""
-    from tdo_mj.compare import document
+    from tdo_mj.apps.compare import document
 
     ests = {"numdiff": {"entry": {"kind": "numdiff"}}}
     doc = {"robots": {"scara": {"estimators": ests}},
@@ -161,11 +162,11 @@ def test_compare_counts_loops_that_work_not_runs_that_complete():
 
 def test_readme_says_what_motor_json_measured():
     """The README's "on the motor" block is the rendering of docs/reproduction/motor.json."""
-    from tdo_mj.reproduce import motor
+    from tdo_mj.apps.reproduce import motor
 
     doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
     text = (ROOT / "README.md").read_text()
-    assert motor.rendered_readme(text, doc) == text, "run: python -m tdo_mj.reproduce.motor"
+    assert motor.rendered_readme(text, doc) == text, "run: python -m tdo_mj.apps.reproduce.motor"
     assert (ROOT / "docs" / "reproduction" / "MOTOR.md").read_text() == motor.markdown(doc)
 
 
@@ -173,7 +174,7 @@ def test_motor_json_holds_when_a_case_is_run_again():
     """One case of motor.json rerun here: the same verdicts, the figures within 1e-6
     (measured with OPENBLAS_CORETYPE=Sandybridge against the Haswell file: the worst RMS
     moved by at most 1.3e-12 relative on this case, 3.8e-10 on the arm's IOLC from rest)."""
-    from tdo_mj.reproduce import motor
+    from tdo_mj.apps.reproduce import motor
 
     doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
     want = next(c for c in doc["cases"]
@@ -220,7 +221,7 @@ def test_a_motor_file_certified_again_gives_motor_json_verdicts():
     """The certified column recomputed for the IOLC motor file's EKF: the same verdicts, the
     radius inside motor.json's enclosure widened by the new one's (both enclose the true
     radius)."""
-    from tdo_mj import analysis
+    from tdo_mj.analysis import linearise as analysis
 
     doc = json.loads((ROOT / "docs" / "reproduction" / "motor.json").read_text())
     want = _motor_row(doc, "flexarm-iolc-paper-motor.yaml", "ekf")["certified"]
@@ -303,7 +304,7 @@ def test_readme_flexjoint_figures_are_the_golden_runs():
 
 def test_readme_compare_sentence_is_what_compare_json_counts():
     """"of the four arm cases the EKF works in two, the next three … none": from compare.json."""
-    from tdo_mj.compare import document
+    from tdo_mj.apps.compare import document
 
     doc = json.loads((ROOT / "docs" / "reproduction" / "compare" / "compare.json").read_text())
     S = {x["label"]: x for x in document.summary(doc)["flexarm"]}

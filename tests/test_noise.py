@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from tdo_mj import analysis, noise, runner, scenario
+from tdo_mj.analysis import linearise as analysis
+from tdo_mj.analysis import noise
+from tdo_mj.core import runner, scenario
 
 SCARA = ROOT / "scenarios" / "scara-tdc-paper-tuned.yaml"
 FLEXJOINT = ROOT / "scenarios" / "flexjoint-iolc.yaml"
@@ -188,7 +190,7 @@ def test_analyze_prints_and_reports_the_floor(tmp_path, capsys):
 
     import yaml
 
-    from tdo_mj.commands import analyze as commands
+    from tdo_mj.cli.commands import analyze as commands
 
     d = _doc(SCARA, "tdo-ia", 2.0)
     d["variants"] += _doc(SCARA, "tdo", 2.0)["variants"]

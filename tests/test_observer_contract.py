@@ -1,5 +1,5 @@
 """[layers] One contract test over every registered observer kind, on every robot it is for
-(docs/theory.md §1: the observer contract) — a new module in ``tdo_mj/observers`` is checked
+(docs/theory.md §1: the observer contract) — a new module in ``tdo_mj/parts/observers`` is checked
 here by registering, with no test of its own needed for the contract:
 
 - it builds from its shipped entry (else its defaults) and says what it is: ``degrees`` are
@@ -10,18 +10,18 @@ here by registering, with no test of its own needed for the contract:
 - lanes are independent: two lanes with different sensor noise, batched, give each lane's
   single-lane estimates (1e-12 relative: a batch may take another BLAS kernel path).
 
-The trajectories are compare's (:mod:`tdo_mj.compare.trajectories`): each robot's first
+The trajectories are compare's (:mod:`tdo_mj.apps.compare.trajectories`): each robot's first
 paper case on its true states, 0.1–0.2 s of it.
 """
 
 import numpy as np
 import pytest
 
-from tdo_mj import registry
-from tdo_mj.compare import estimators as est
-from tdo_mj.compare import openloop as ol
-from tdo_mj.compare import protocol, trajectories
-from tdo_mj.parts import observer_attr
+from tdo_mj.apps.compare import estimators as est
+from tdo_mj.apps.compare import openloop as ol
+from tdo_mj.apps.compare import protocol, trajectories
+from tdo_mj.parts import registry
+from tdo_mj.parts.contracts import observer_attr
 
 SCALE = {"flexarm": 0.05, "scara": 0.05, "flexjoint": 0.05}  # of 4, 2 and 3 s
 TICKS, MORE = 60, 20  # ticks before the state is read, ticks repeated after it

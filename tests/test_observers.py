@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from conftest import assert_one_line_error, run_cli
 
-from tdo_mj.errors import UserError
-from tdo_mj.models import flexarm, gobcf
-from tdo_mj.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
-from tdo_mj.observers import design as D
-from tdo_mj.observers import gains as G
-from tdo_mj.plants import AnalyticPlant
+from tdo_mj.base.errors import UserError
+from tdo_mj.parts.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
+from tdo_mj.parts.observers import design as D
+from tdo_mj.parts.observers import gains as G
+from tdo_mj.parts.plants import AnalyticPlant
+from tdo_mj.parts.robots import flexarm, gobcf
 
 L = 1e-3
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from conftest import FLEXARM, MODELS, SCARA, assert_one_line_error, run_cli
 
-from tdo_mj import checks
-from tdo_mj.models import flexarm, scara
-from tdo_mj.plants import AnalyticPlant, MujocoPlant
-from tdo_mj.plants.mujoco_plant import custom_numeric
+from tdo_mj.core import checks
+from tdo_mj.parts.plants import AnalyticPlant, MujocoPlant
+from tdo_mj.parts.plants.mujoco_plant import custom_numeric
+from tdo_mj.parts.robots import flexarm, scara
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)

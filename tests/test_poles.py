@@ -1,4 +1,4 @@
-"""Generated pole sets are distinct unless asked (docs/theory.md §12.2, tdo_mj/poles.py):
+"""Generated pole sets are distinct unless asked (docs/theory.md §12.2, tdo_mj/parts/poles.py):
 the spread keeps the geometric mean, removes the defective block (the eigenvalue condition
 number of the ESO's error matrix drops by orders of magnitude) and leaves the bandwidth
 unchanged within 1 % (benchmarks/bench_pole_spread.py measures more)."""
@@ -6,10 +6,11 @@ unchanged within 1 % (benchmarks/bench_pole_spread.py measures more)."""
 import numpy as np
 import pytest
 
-from tdo_mj import poles, tune
-from tdo_mj.certify import condition_numbers
-from tdo_mj.observers import linear
-from tdo_mj.observers.hgo import hgo_poles
+from tdo_mj.analysis.certify import condition_numbers
+from tdo_mj.apps import tune
+from tdo_mj.parts import poles
+from tdo_mj.parts.observers import linear
+from tdo_mj.parts.observers.hgo import hgo_poles
 
 L = 1e-3
 

@@ -1,5 +1,5 @@
 """[portable] Every artefact records the versions and the machine it was made on
-(tdo_mj.provenance), and the lock file holds one version per package within pyproject's
+(tdo_mj.base.provenance), and the lock file holds one version per package within pyproject's
 ranges (issue portable, item 1)."""
 
 import json
@@ -9,8 +9,9 @@ import tomllib
 import pytest
 from conftest import ROOT, short_scenario
 
-from tdo_mj import provenance, service
-from tdo_mj.record import load, mcapio
+from tdo_mj.apps import service
+from tdo_mj.base import provenance
+from tdo_mj.core.record import load, mcapio
 
 LOCK = ROOT / "requirements" / "lock.txt"
 
@@ -60,7 +61,7 @@ def test_a_figure_carries_the_fingerprint(tmp_path):
     pytest.importorskip("matplotlib")
     from PIL import Image
 
-    from tdo_mj.reproduce.figures import plt, save
+    from tdo_mj.apps.reproduce.figures import plt, save
 
     fig, ax = plt.subplots()
     ax.plot([0, 1], [0, 1])

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import service
-from tdo_mj.record import assert_traces_close, load, mcapio, protoschema
-from tdo_mj.record.layout import GROUPS, columns
+from tdo_mj.apps import service
+from tdo_mj.core.record import assert_traces_close, load, mcapio, protoschema
+from tdo_mj.core.record.layout import GROUPS, columns
 
 SCEN = ROOT / "scenarios"
 
@@ -51,7 +51,7 @@ def test_round_trip_is_bit_exact(arm_run, fmt):
 
 
 def test_recordings_do_not_change_the_trace(arm_run, tmp_path):
-    from tdo_mj import runner, scenario
+    from tdo_mj.core import runner, scenario
 
     sc, traces, _ = arm_run
     bare = runner.run(scenario.load(sc.path))
@@ -295,7 +295,7 @@ def test_long_run_buffers_are_memory_mapped(tmp_path, monkeypatch):
     does not grow with duration): same values, and the files go with the trace."""
     import gc
 
-    from tdo_mj import runner, scenario, trace
+    from tdo_mj.core import runner, scenario, trace
 
     p = short_scenario(SCEN / "scara-tdc-paper.yaml", tmp_path, 0.3)
     ram = runner.run(scenario.load(p))
@@ -313,7 +313,7 @@ def test_long_run_buffers_are_memory_mapped(tmp_path, monkeypatch):
 
 
 def test_visible_ranges_follow_the_variants_that_did_not_diverge():
-    from tdo_mj.record.rrdio import MARGIN, visible_ranges
+    from tdo_mj.core.record.rrdio import MARGIN, visible_ranges
 
     ext = {"outputs/link1": {"desired": np.array([0.0, 0.5]), "a": np.array([-0.1, 0.6]),
                              "b": np.array([-300.0, 1e3])},

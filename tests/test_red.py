@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from conftest import ROOT, run_cli, short_scenario
 
-from tdo_mj.errors import UserError
-from tdo_mj.observers import red as R
-from tdo_mj.observers.numdiff import difference_matrix
+from tdo_mj.base.errors import UserError
+from tdo_mj.parts.observers import red as R
+from tdo_mj.parts.observers.numdiff import difference_matrix
 
 TAU = 1e-3
 EPS = np.finfo(float).eps
@@ -274,7 +274,7 @@ def test_runs_in_the_closed_loop_and_is_numdiff_exactly_on_the_sliding_set(tmp_p
     derivatives of the last five measurements and d_hat = ∇⁴y/τ⁴, to round-off, all run
     long. Measured over 0.5 s: tracking RMS 0.091 rad vs numdiff's 0.145 (its derivatives
     lag jτ/2; these do not); L_f = 1e8 (the sliding-mode regime at the quantum) diverges."""
-    from tdo_mj import runner, scenario
+    from tdo_mj.core import runner, scenario
 
     variants = [{"name": "numdiff", "observer": {"kind": "numdiff"}},
                 {"name": "red", "observer": {"kind": "red", "lipschitz": 1.0e14}}]
@@ -317,8 +317,8 @@ def test_analyze_linearises_it_on_the_sliding_set(tmp_path):
 # --- the kind's parameters --------------------------------------------------------------------
 
 def test_kind_parameters_and_robots():
-    from tdo_mj import registry
-    from tdo_mj.models import ROBOTS
+    from tdo_mj.parts import registry
+    from tdo_mj.parts.robots import ROBOTS
 
     kind = registry.kinds("observer")["red"]
     where = registry.Where(ROBOTS["scara"], TAU)

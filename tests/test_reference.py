@@ -6,7 +6,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from tdo_mj import reference
+from tdo_mj.parts import reference
 
 L, N = 1e-3, 6000
 ULP = np.finfo(float).eps

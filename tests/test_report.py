@@ -11,10 +11,10 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli
 
-from tdo_mj import runner, scenario
-from tdo_mj.analysis import analyze
-from tdo_mj.reproduce import cases, verdicts
-from tdo_mj.reproduce import runs as R
+from tdo_mj.analysis.linearise import analyze
+from tdo_mj.apps.reproduce import cases, verdicts
+from tdo_mj.apps.reproduce import runs as R
+from tdo_mj.core import runner, scenario
 
 FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",
            "arm_flexarm-ioltdc-paper.png", "arm_flexarm-ioltdc-error30.png", "scara.png",
@@ -46,7 +46,7 @@ def quick_report(tmp_path_factory):
     """The report at durations × 0.1, its tuned column from a folder holding one tuned file:
     the SCARA case, a copy of the shipped scenario (the other four cases have none)."""
     pytest.importorskip("matplotlib")
-    from tdo_mj.reproduce import document
+    from tdo_mj.apps.reproduce import document
 
     out = tmp_path_factory.mktemp("report")
     tuned = tuned_copy(tmp_path_factory.mktemp("tuned"), tdo_ia_poles=SCARA_TDO_IA)
@@ -76,7 +76,7 @@ def test_report_writes_every_figure_and_a_verdict_per_claim(quick_report):
     assert "2^10" in text and "2^20" in text  # resolution sweep from 2^10 to 2^20
     for f in FIGURES:
         assert f"]({f})" in text, f"REPORT.md does not show {f}"
-    from tdo_mj import provenance  # the machine the figures were made on, from its fingerprint
+    from tdo_mj.base import provenance  # the machine the figures were made on, from its fingerprint
 
     assert f"Made with {provenance.made_with()};" in text.splitlines()[4]
     # the stability map is computed: the paper's point has a finite radius, the grid points
@@ -118,7 +118,7 @@ def test_report_cli_needs_the_report_extra(tmp_path):
             "sys.meta_path.insert(0, Block())\n"
             "import importlib.util\n"
             "importlib.util.find_spec = lambda n, *a: None if n == 'matplotlib' else 1\n"
-            "from tdo_mj.cli import main\n"
+            "from tdo_mj.cli.main import main\n"
             f"sys.exit(main(['report', '--out', {str(tmp_path / 'r')!r}]))\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           cwd=ROOT)
@@ -172,7 +172,7 @@ def test_report_has_where_the_tdo_stands_from_the_comparison(quick_report):
 
 def test_where_the_tdo_stands_is_computed_from_the_comparison():
     """The section ranks by the comparison's numbers: changing one score reorders it."""
-    from tdo_mj.reproduce.document import standing_section
+    from tdo_mj.apps.reproduce.document import standing_section
 
     def doc(tdo_score):
         ests = {lb: {"entry": {"kind": lb.split(".")[0]}} for lb in ("tdo.tuned", "numdiff")}

@@ -3,8 +3,8 @@ TimeDelayObserver and TDE classes) on the chain of integrators y⁽⁴⁾ = b u.
 
 import pytest
 
-from tdo_mj import analysis as A
-from tdo_mj.observers import gains as G
+from tdo_mj.analysis import linearise as A
+from tdo_mj.parts.observers import gains as G
 
 THEORY_TABLE = {  # (z from true?, ŷ⁽⁴⁾ from true?): largest |eig| at λ = 1, 5, 20
     (True, True): (0.9991, 0.9959, 0.9952),

@@ -7,9 +7,10 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli
 
-from tdo_mj import runner, service, trace
-from tdo_mj.sweep import spec
-from tdo_mj.sweep.batch import BatchLoop
+from tdo_mj.apps import service
+from tdo_mj.apps.sweep import spec
+from tdo_mj.apps.sweep.batch import BatchLoop
+from tdo_mj.core import runner, trace
 
 SCEN = ROOT / "scenarios"
 
@@ -152,7 +153,7 @@ def test_interrupted_sweep_resumes(tmp_path):
 
 def test_sweep_section_in_a_scenario_and_cli_outputs(tmp_path):
     d = yaml.load((SCEN / "scara-tdc-paper.yaml").read_text(), Loader=__import__(
-        "tdo_mj.scenario", fromlist=["YamlLoader"]).YamlLoader)
+        "tdo_mj.core.scenario", fromlist=["YamlLoader"]).YamlLoader)
     d["duration"] = 0.3
     d["plant"]["model"] = str(ROOT / "assets" / "scara.xml")
     d["sweep"] = {"variants": ["tdo-ia"], "axes": [{"path": "controller.pole_scale",
@@ -200,7 +201,7 @@ def test_sigint_keeps_finished_rows_and_the_rerun_resumes(tmp_path):
 
 
 def test_long_members_make_smaller_batches(tmp_path, monkeypatch):
-    from tdo_mj.sweep import execute
+    from tdo_mj.apps.sweep import execute
 
     sw = spec.load(_sweep(tmp_path, variants=["oracle"]))
     assert [len(s) for s in execute.shards(sw)] == [4]

@@ -9,9 +9,12 @@ import pytest
 import yaml
 from conftest import ROOT, assert_one_line_error, run_cli, short_scenario
 
-from tdo_mj import analysis, registry, runner, scenario, service
-from tdo_mj import tune as T
-from tdo_mj.observers import design
+from tdo_mj.analysis import linearise as analysis
+from tdo_mj.apps import service
+from tdo_mj.apps import tune as T
+from tdo_mj.core import runner, scenario
+from tdo_mj.parts import registry
+from tdo_mj.parts.observers import design
 
 FLEXJOINT = ROOT / "scenarios" / "flexjoint-iolc.yaml"
 STEP = 0.5  # rad: the flexjoint scenario's step (1.5708 → 2.0708)

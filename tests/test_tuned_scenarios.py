@@ -18,8 +18,9 @@ import pytest
 import yaml
 from conftest import ROOT, same_numerics_as_shipped, same_verdict
 
-from tdo_mj import runner, scenario, service
-from tdo_mj.reproduce import tuned
+from tdo_mj.apps import service
+from tdo_mj.apps.reproduce import tuned
+from tdo_mj.core import runner, scenario
 
 TUNED = sorted((ROOT / "scenarios").glob("*-tuned.yaml"))
 SLACK = 1e-9  # beside the stated uncertainty: the last printed digit (%.6f) is 5e-7 at most
@@ -126,7 +127,7 @@ def test_scara_tuned_input_aware_tdo_tracks():
 
 def test_readme_verdict_table_is_the_tuned_files():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert tuned.rendered_readme(text) == text  # python -m tdo_mj.reproduce.tuned --readme
+    assert tuned.rendered_readme(text) == text  # python -m tdo_mj.apps.reproduce.tuned --readme
     everywhere = {  # the README's sentences after the table
         ("scara-tdc-paper", "tdo-ia"): "stable", ("scara-tdc-paper", "eso-ia"): "stable",
         ("scara-tdc-paper", "tdo"): "unstable", ("scara-tdc-paper", "oracle"): "stable",

@@ -1,6 +1,6 @@
 """[daily-use] `tdo-mj view --web` in a real browser: a short recording of the Fig. 2 case
 (true states complete; the TDO, input-aware TDO and numerical differentiation diverge) is
-served by tdo_mj.viewer to Rerun's web viewer, loaded in headless Chromium (the system's,
+served by tdo_mj.apps.viewer to Rerun's web viewer, loaded in headless Chromium (the system's,
 driven by Playwright) and checked from screenshots: the stored views rendered (the robots'
 links in the 3D views) and the plots' y ranges follow the true and desired signals rather
 than the diverged traces. A control run with the ranges removed shows the check can fail."""
@@ -17,8 +17,8 @@ VIEW = (1400, 900)
 
 
 def _need_browser():
-    from tdo_mj.errors import UserError
-    from tdo_mj.viewer import chromium
+    from tdo_mj.apps.viewer import chromium
+    from tdo_mj.base.errors import UserError
 
     try:
         chromium()
@@ -52,7 +52,7 @@ def _metrics(png: bytes, link_rgb) -> tuple[int, int]:
 
 def _look(w, link_rgb) -> tuple[int, int, bytes]:
     """out: the metrics and the screenshot once the viewer settled (the 3D views drawn)."""
-    from tdo_mj.viewer import capture
+    from tdo_mj.apps.viewer import capture
 
     png, seen = capture(w, VIEW, measure=lambda png: _metrics(png, link_rgb),
                         ready=lambda m: m[1] > 200)
@@ -62,7 +62,7 @@ def _look(w, link_rgb) -> tuple[int, int, bytes]:
 def _link_rgb():
     import mujoco
 
-    from tdo_mj.record.geometry import shapes
+    from tdo_mj.core.record.geometry import shapes
 
     m = mujoco.MjModel.from_xml_path(str(ROOT / "assets" / "flexarm.xml"))
     s = next(s for s in shapes(m) if s.body == "link1")
@@ -70,7 +70,7 @@ def _link_rgb():
 
 
 def _record(tmp_path, name: str):
-    from tdo_mj import service
+    from tdo_mj.apps import service
 
     d = tmp_path / name
     d.mkdir()
@@ -82,8 +82,8 @@ def _record(tmp_path, name: str):
 def test_web_viewer_shows_the_stored_views_with_ranges_from_true_and_desired(tmp_path,
                                                                                monkeypatch):
     _need_browser()
-    from tdo_mj.record import rrdio
-    from tdo_mj.viewer import WebViewer
+    from tdo_mj.apps.viewer import WebViewer
+    from tdo_mj.core.record import rrdio
 
     rrd = _record(tmp_path, "ranged")
     t = rrdio.read(rrd)

@@ -1,0 +1,4 @@
+"""Analysis on the core: a loop linearised about a pose (``linearise``: the exact one-tick
+map and its Jacobian with Ridders' error), the noise it passes through (``noise``), and the
+certificate that decides stable / unstable / undecided (``certify``).  Imports the core,
+the parts and the base; nothing below imports it."""

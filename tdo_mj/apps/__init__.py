@@ -1,0 +1,4 @@
+"""The applications on the library: running and sweeping scenarios for the CLI
+(``service``, ``sweep/``), the tuner (``tune/``), the estimator comparison (``compare/``),
+the paper's reproduction (``reproduce/``), the viewer, the model check, the generated
+scenario docs and the output files.  ``service`` sits above the others."""
