@@ -1,7 +1,7 @@
 """[compare] tdo-mj compare: one protocol for every estimator (docs/theory.md §12.7).
 
 At a small scale (the SCARA, 0.1 s trajectories, a 2 × 2 sensor grid): the tuner finds the
-minimum of a known criterion; the batched replay is shadow.run_observer lane by lane; the
+minimum of a known criterion; the batched replay is replay.run_observer lane by lane; the
 score is the mean log of the normalised errors; a tune key goes through a derived axis or
 a parameter; the tables follow the runs (a changed tuning result changes them); the folder
 is replaced whole; the command runs end to end and refuses bad input in one line.
@@ -27,7 +27,7 @@ from tdo_mj.apps.compare import (
 from tdo_mj.apps.reproduce import shadow
 from tdo_mj.base.schema import Param
 from tdo_mj.cli import main as cli
-from tdo_mj.core import scenario
+from tdo_mj.core import replay, scenario
 from tdo_mj.parts import registry
 
 SCALE = 0.05  # the SCARA's 2 s → 0.1 s
@@ -84,7 +84,7 @@ def test_batched_replay_is_run_observer_lane_by_lane(scara):
     E = openloop.errors(r, tr, Z, D, 0.02)
     for i, c in enumerate(conds):
         q_step = None if c.quantum is None else c.quantum[0]
-        z1, d1 = shadow.run_observer(shadow.observer_for(sc, "tdo"), tr, q_step, c.noise[0],
+        z1, d1 = replay.run_observer(replay.observer_for(sc, "tdo"), tr, q_step, c.noise[0],
                                      seed=c.seed)
         # batched lane vs single run, measured under OpenBLAS Haswell and Sandybridge: Z and D
         # bit-identical (0) in both; the pooled errors 7.1e-15 abs (2.1e-16 rel) in both.
@@ -155,17 +155,17 @@ def test_every_kind_with_tune_joins_and_a_tune_key_sets_a_parameter(fake_kind, s
     tuned = estimators.resolve(ests["fake-bw.tuned"], [], scara.where)
     assert tuned.entry["bandwidth"] == [pytest.approx(100.0)] * 2  # the range's middle
     base = tuned.base
-    assert estimators.with_value(base, 123.0, scara.where)["bandwidth"] == [123.0, 123.0]
+    assert registry.with_tune_value(base, 123.0, scara.where)["bandwidth"] == [123.0, 123.0]
     fake_kind.tune = registry.Tune("order", 1, 5, integer=True)
-    assert estimators.with_value(base, 2.6, scara.where)["order"] == 3
+    assert registry.with_tune_value(base, 2.6, scara.where)["order"] == 3
     fake_kind.tune = registry.Tune("nosuch", 1, 5)
     with pytest.raises(ValueError, match="neither a parameter nor a derived axis"):
-        estimators.with_value(base, 2.0, scara.where)
+        registry.with_tune_value(base, 2.0, scara.where)
 
 
 def test_the_tdo_tunes_its_pole_scale_and_scale_1_is_the_shipped_gains(scara):
     kind = registry.kinds("observer")["tdo"]
-    assert estimators.tune_key(kind) == "observer.pole_scale"
+    assert registry.tune_key(kind) == "observer.pole_scale"
     entry = next(v.observer.entry for v in scara.base.variants if v.observer.kind == "tdo")
     res = estimators.Resolved(estimators.Estimator("tdo.tuned", "tdo", "tuned"), entry,
                               base=entry)

@@ -229,10 +229,10 @@ def test_a_plugin_s_nan_d_hat_ends_the_variant(lanes, tmp_path):
 def test_open_loop_replays_keep_non_finite_estimates_as_results(tmp_path):
     """Defect 22's boundary: an observer replayed on a recorded plant drives nothing — its
     non-finite estimate is a result (compare scores it +inf), not a stop: the one replay
-    (``shadow.replay``, which compare's open loop runs through) keeps every tick of it, while
+    (``replay.replay``, which compare's open loop runs through) keeps every tick of it, while
     the same estimate in a closed loop ends the variant (the test above)."""
     from tdo_mj.apps.compare import openloop
-    from tdo_mj.apps.reproduce import shadow
+    from tdo_mj.core import replay
     from tdo_mj.core.loop import Parts
 
     assert Parts.__dataclass_fields__["closed"].default is True
@@ -260,7 +260,7 @@ def test_open_loop_replays_keep_non_finite_estimates_as_results(tmp_path):
     Z, D = openloop.replay(Obs(2), tr, r, conds)
     assert Z.shape[:2] == D.shape[:2] == (2, tr.n_written)
     assert np.isinf(D[:, 5:]).all() and np.isfinite(Z).all()
-    _, D1 = shadow.run_observer(Obs(1), tr, None, 0.0)
+    _, D1 = replay.run_observer(Obs(1), tr, None, 0.0)
     assert len(D1) == tr.n_written and np.isinf(D1[5:]).all()
 
 

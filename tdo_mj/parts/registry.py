@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tdo_mj.base.errors import UserError
-from tdo_mj.base.schema import REQUIRED, Param, short, unknown_key, value
+from tdo_mj.base.schema import REQUIRED, Param, resolve_length, short, unknown_key, value
 from tdo_mj.parts.contracts import Context
 from tdo_mj.parts.robots.robot import Robot
 
@@ -146,5 +146,34 @@ def parse_params(kind: Kind, data: dict, path: str, where: Where) -> dict:
     return kind.check(out, path, where) if kind.check else out
 
 
+def tune_key(kind: Kind) -> str:
+    """out: the kind's tune key as a sweep path (``observer.<name>``): a derived axis of
+    the kind or one of its parameters; ValueError when it is neither."""
+    t = kind.tune
+    path = t.key if t.key.startswith("observer.") else f"observer.{t.key}"
+    name = path.removeprefix("observer.")
+    if path not in kind.axes and name not in {p.name for p in kind.params}:
+        raise ValueError(f"{kind.name}: tune key {t.key!r} is neither a parameter nor a "
+                         f"derived axis of the kind")
+    return path
+
+
+def with_tune_value(entry: dict, value: float, where: Where) -> dict:
+    """in: an entry of a kind with ``tune``, a value of its tune key.  out: the entry with
+    that value set — through the kind's derived axis (``observer.pole_scale``: gains
+    redesigned) or as its parameter (a per-output list gets the value for every output);
+    whole numbers when the key is ``integer``. UserError when the value admits no entry."""
+    kind = kinds("observer")[entry["kind"]]
+    path = tune_key(kind)
+    v = round(value) if kind.tune.integer else float(value)
+    if path in kind.axes:
+        return kind.axes[path](dict(entry), v, where)
+    name = path.removeprefix("observer.")
+    p = next(p for p in kind.params if p.name == name)
+    if p.type == "numbers":
+        return {**entry, name: [v] * (resolve_length(p.length, where) or where.q)}
+    return {**entry, name: v}
+
+
 __all__ = ["CONTROLLERS", "OBSERVERS", "REQUIRED", "Kind", "Param", "Tune", "Where", "kinds",
-           "lookup", "parse_params", "register"]
+           "lookup", "parse_params", "register", "tune_key", "with_tune_value"]

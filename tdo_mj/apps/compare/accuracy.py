@@ -17,6 +17,7 @@ from tdo_mj.apps.compare import openloop as ol
 from tdo_mj.apps.compare.trajectories import Trajectories
 from tdo_mj.base.errors import UserError
 from tdo_mj.core.trace import Trace
+from tdo_mj.parts import registry
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ def criterion(P: Trajectories, res: est.Resolved, seeds: tuple[int, ...], skip: 
 
     def at(v: float) -> dict | None:
         try:
-            return params_or_none(est.with_value(res.base, v, where), where)
+            return params_or_none(registry.with_tune_value(res.base, v, where), where)
         except (UserError, ValueError):
             return None
 

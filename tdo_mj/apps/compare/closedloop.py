@@ -8,8 +8,8 @@ run as lanes of one batch. The metrics are those of ``tdo-mj run``'s metrics.jso
 against the case's true states), tracking RMS, overshoot, peak and settled torque.
 """
 
+from tdo_mj.apps.cases import CLOSED_LOOP
 from tdo_mj.apps.compare.trajectories import load_doc
-from tdo_mj.apps.reproduce.cases import CLOSED_LOOP
 from tdo_mj.core import metrics, runner, scenario
 
 CASES = tuple(c.stem for c in CLOSED_LOOP)

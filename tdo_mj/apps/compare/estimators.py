@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from tdo_mj.base.errors import UserError
-from tdo_mj.base.schema import resolve_length
 from tdo_mj.parts import registry
 from tdo_mj.parts.contracts import Context, observer_attr
 from tdo_mj.parts.robots.robot import Params, Robot, stack_params
@@ -101,7 +100,7 @@ def resolve(est: Estimator, shipped: list[dict], where: registry.Where) -> Resol
             params_of(base, where)
             return Resolved(est, base)
         t = kind.tune
-        entry = with_value(base, float(np.sqrt(t.lo * t.hi)), where)
+        entry = registry.with_tune_value(base, float(np.sqrt(t.lo * t.hi)), where)
         params_of(entry, where)
     except (UserError, ValueError) as e:
         return Resolved(est, None, f"cannot be built from its defaults ({e})")
@@ -113,7 +112,7 @@ def tuned(res: Resolved, value: float | None, where: registry.Where) -> Resolved
     of the range gave a finite score)."""
     if value is None:
         return Resolved(res.est, None, "no finite calibration score in its range", res.base)
-    return Resolved(res.est, with_value(res.base, value, where), base=res.base)
+    return Resolved(res.est, registry.with_tune_value(res.base, value, where), base=res.base)
 
 
 def probe(res: Resolved, ctx: Context) -> Resolved:
@@ -142,35 +141,6 @@ def params_of(entry: dict, where: registry.Where) -> dict:
     kind = registry.kinds("observer")[entry["kind"]]
     return registry.parse_params(kind, {k: v for k, v in entry.items() if k != "kind"},
                                  "observer", where)
-
-
-def tune_key(kind: registry.Kind) -> str:
-    """out: the kind's tune key as a sweep path (``observer.<name>``): a derived axis of
-    the kind or one of its parameters; ValueError when it is neither."""
-    t = kind.tune
-    path = t.key if t.key.startswith("observer.") else f"observer.{t.key}"
-    name = path.removeprefix("observer.")
-    if path not in kind.axes and name not in {p.name for p in kind.params}:
-        raise ValueError(f"{kind.name}: tune key {t.key!r} is neither a parameter nor a "
-                         f"derived axis of the kind")
-    return path
-
-
-def with_value(entry: dict, value: float, where: registry.Where) -> dict:
-    """in: an entry of a kind with ``tune``, a value of its tune key.  out: the entry with
-    that value set — through the kind's derived axis (``observer.pole_scale``: gains
-    redesigned) or as its parameter (a per-output list gets the value for every output);
-    whole numbers when the key is ``integer``. UserError when the value admits no entry."""
-    kind = registry.kinds("observer")[entry["kind"]]
-    path = tune_key(kind)
-    v = round(value) if kind.tune.integer else float(value)
-    if path in kind.axes:
-        return kind.axes[path](dict(entry), v, where)
-    name = path.removeprefix("observer.")
-    p = next(p for p in kind.params if p.name == name)
-    if p.type == "numbers":
-        return {**entry, name: [v] * (resolve_length(p.length, where) or where.q)}
-    return {**entry, name: v}
 
 
 def context(robot: Robot, L: float, true_params: Params, model: Params, lanes: int,

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tdo_mj.apps.reproduce.figures import save
+from tdo_mj.base.figure import save
 
 STYLES = ("-", "--", ":", "-.")  # after the 10 colours of the cycle, the next line style
 

@@ -1,7 +1,7 @@
 """Open-loop accuracy on recorded trajectories (docs/theory.md §12.7, steps 2-3): an
 observer fed a recorded plant's output through a sensor, its estimates driving nothing.
 
-:func:`replay` is :func:`tdo_mj.apps.reproduce.shadow.run_observer` for B lanes at once — the
+:func:`replay` is :func:`tdo_mj.core.replay.run_observer` for B lanes at once — the
 loop's own tick on the recorded plant, the recorded torques replayed, each lane with its
 own sensor condition (quantum, noise, seed: the same noise stream as ``run_observer`` with
 that seed). :func:`errors` gives the RMS error of every derivative y⁽ʲ⁾, j = 1 … n, per
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tdo_mj.apps.reproduce import shadow
+from tdo_mj.core import replay as recorded
 from tdo_mj.core.trace import Trace
 from tdo_mj.parts.observers.base import offsets
 from tdo_mj.parts.robots.robot import Robot
@@ -54,7 +54,7 @@ def grid(q: int, counts: int, noise: float, seed: int) -> Condition:
 
 def sensor(conds: list[Condition], q: int) -> Sensor:
     """out: the lanes' sensor, lane i at ``conds[i]`` (noise stream SeedSequence([seed, 1]),
-    as :func:`tdo_mj.apps.reproduce.shadow.run_observer`)."""
+    as :func:`tdo_mj.core.replay.run_observer`)."""
     Q = np.array([np.full(q, np.nan) if c.quantum is None else c.quantum for c in conds])
     rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence([c.seed, 1])))
             for c in conds]
@@ -66,12 +66,13 @@ def replay(obs: object, tr: Trace, robot: Robot, conds: list[Condition]
            ) -> tuple[np.ndarray, np.ndarray]:
     """in: a lane-shaped observer of B = len(conds) lanes, a recorded true-state trace, the
     lanes' sensor conditions.  out: (Z (B, N, nz), D (B, N, q)) — its z_hat and d_hat
-    (:func:`tdo_mj.apps.reproduce.shadow.replay` with the conditions' sensor)."""
-    return shadow.replay(obs, tr, sensor(conds, robot.q), len(conds))
+    (:func:`tdo_mj.core.replay.replay` with the conditions' sensor)."""
+    return recorded.replay(obs, tr, sensor(conds, robot.q), len(conds))
 
 
 def first_row(tr: Trace, skip: float) -> int:
-    """out: the first tick the errors count from (``skip`` s in, as ``shadow.rms_errors``)."""
+    """out: the first tick the errors count from (``skip`` s in, as the report's
+    ``shadow.rms_errors``)."""
     n = tr.n_written
     return min(round(skip / (tr.t[1] - tr.t[0])), n - 2) if n > 2 else 0
 
@@ -137,5 +138,5 @@ def score(E: np.ndarray, R: np.ndarray) -> np.ndarray:
 
 def pooled(E: np.ndarray) -> np.ndarray:
     """in: E (…, q, n).  out: (…, n) the RMS over the outputs of each derivative's error
-    (what ``shadow.rms_errors`` reports: every output's samples pooled)."""
+    (what the report's ``shadow.rms_errors`` reports: every output's samples pooled)."""
     return np.sqrt(np.mean(E ** 2, axis=-2))

@@ -184,7 +184,7 @@ def _tune_one(P: tj.Trajectories, res: est.Resolved, cfg: Config, skip: float,
     f = acc.criterion(P, res, cfg.calibration_seeds, skip, notes)
     found = tuning.search(f, t.lo, t.hi, t.integer, cfg.tune_points, cfg.tune_rounds,
                           cfg.tune_refine)
-    return {**found, "key": est.tune_key(kind), "lo": t.lo, "hi": t.hi,
+    return {**found, "key": registry.tune_key(kind), "lo": t.lo, "hi": t.hi,
             "integer": t.integer, "base_entry": res.base}
 
 

@@ -5,10 +5,12 @@ from pathlib import Path
 
 import numpy as np
 
-from tdo_mj.apps.reproduce import cases, shadow, verdicts
+from tdo_mj.apps import cases
 from tdo_mj.apps.reproduce import runs as R
+from tdo_mj.apps.reproduce import shadow, verdicts
 from tdo_mj.base import provenance, text
 from tdo_mj.base.paths import SCENARIOS, shown
+from tdo_mj.core import replay
 from tdo_mj.parts.observers import design
 from tdo_mj.parts.observers import gains as G
 
@@ -64,7 +66,7 @@ def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | N
         figs.append(F.arm_case(mine, out, case.stem, f"{case.title} ({case.figure})"))
     scara_run = R.find(runs, "scara-tdc-paper", ("mujoco", "rest-scara"))
     a = scara_run.traces["oracle"]
-    est = {k: shadow.run_observer(shadow.observer_for(scara_run.sc, k), a,
+    est = {k: replay.run_observer(replay.observer_for(scara_run.sc, k), a,
                                   _scenario_quantum(scara_run.sc), 0.0)
            for k in ("tdo", "numdiff")}
     figs.append(F.scara(scara_run, est, out))
@@ -72,7 +74,7 @@ def _build(out: Path, duration_scale: float, grid: tuple, progress: Callable | N
     say("Theorem 1 bound")
     arm = R.find(runs, "flexarm-ioltdc-paper", ("mujoco", "rest"))
     tr = arm.traces["oracle"]
-    Z, _ = shadow.run_observer(shadow.observer_for(arm.sc, "tdo"), tr, None, 0.0)
+    Z, _ = replay.run_observer(replay.observer_for(arm.sc, "tdo"), tr, None, 0.0)
     n = tr.n_written
     errs, bounds = [], []
     for i, K in enumerate((G.K1_PAPER, G.K2_PAPER)):

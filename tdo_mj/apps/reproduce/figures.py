@@ -10,21 +10,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from tdo_mj.base.figure import save
+
 STYLE = {"oracle": ("true states", "C0", "-"), "tdo": ("TDO (paper)", "C3", "-"),
          "tdo-ia": ("TDO (input-aware)", "C2", "-"), "numdiff": ("numerical diff.", "C1", "--")}
-DPI = 110
-
-
-def save(fig, path: Path, title: str) -> Path:
-    """Titles, lays out, writes (at :data:`DPI`, the machine's fingerprint in the PNG's text
-    chunks: :func:`tdo_mj.base.provenance.figure_metadata`) and closes a figure.  out: the path."""
-    from tdo_mj.base import provenance
-
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI, metadata=provenance.figure_metadata())
-    plt.close(fig)
-    return path
 
 
 def _curve(ax, tr, y, key):

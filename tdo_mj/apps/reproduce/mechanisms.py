@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from tdo_mj.analysis import linearise as analysis
-from tdo_mj.apps.reproduce.cases import by_stem
+from tdo_mj.apps.cases import by_stem
 from tdo_mj.base.errors import UserError
 from tdo_mj.base.jsonable import finite, plain
 from tdo_mj.base.paths import SCENARIOS, shown

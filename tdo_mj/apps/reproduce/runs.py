@@ -14,7 +14,7 @@ from pathlib import Path
 
 from tdo_mj.analysis import linearise as analysis
 from tdo_mj.apps import outputs
-from tdo_mj.apps.reproduce.cases import PAPER, Case
+from tdo_mj.apps.cases import PAPER, Case
 from tdo_mj.base.paths import SCENARIOS, shown
 from tdo_mj.core import runner, scenario
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import yaml
 
 from tdo_mj.apps import tune as T
-from tdo_mj.apps.reproduce.cases import TWINS
+from tdo_mj.apps.cases import TWINS
 from tdo_mj.base.errors import UserError
 from tdo_mj.base.paths import SCENARIOS
 from tdo_mj.core import scenario
@@ -41,7 +41,7 @@ PLAN = {"flexarm-iolc-paper": _IOLC, "flexarm-ioltdc-paper": _TDE,
 # A case with modelling error is its twin's tuned file with the twin's controller model scale
 # changed: the search over MODEL_SCALES does not depend on the scenario's own model scale
 # (every candidate is scored at each of MODEL_SCALES), so tuning it again finds the same
-# (the pairs: tdo_mj.apps.reproduce.cases.TWINS).
+# (the pairs: tdo_mj.apps.cases.TWINS).
 
 
 def path_of(case: str) -> Path:

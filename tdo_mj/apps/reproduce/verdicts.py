@@ -23,7 +23,7 @@ divergence times — never as one time.
 
 from dataclasses import dataclass, field
 
-from tdo_mj.apps.reproduce.cases import PAPER
+from tdo_mj.apps.cases import PAPER
 from tdo_mj.apps.reproduce.runs import PERTURB, Outcome, Run
 from tdo_mj.base.paths import shown
 

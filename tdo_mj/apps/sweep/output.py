@@ -16,7 +16,7 @@ import numpy as np
 
 from tdo_mj.apps.sweep.columns import unit
 from tdo_mj.apps.sweep.execute import Lane
-from tdo_mj.base import atomic, provenance
+from tdo_mj.base import atomic, figure, provenance
 from tdo_mj.base.errors import UserError
 from tdo_mj.base.leftovers import alive
 
@@ -214,10 +214,7 @@ def heatmap(rows: list[dict], x: str, y: str, metric: str, variant: str, path: P
     u = unit(metric)
     fig.colorbar(im, ax=ax, label=f"log10 {metric}" + (f" / {u}" if u else ""))
     ax.set_title(_title(rows, metric, variant, baseline), fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, metadata=provenance.figure_metadata())
-    plt.close(fig)
-    return path
+    return figure.save(fig, path)
 
 
 def _title(rows: list[dict], metric: str, variant: str, baseline: str | None) -> str:

@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from tdo_mj.analysis import linearise as analysis
-from tdo_mj.apps.compare.estimators import tune_key, with_value
 from tdo_mj.base import schema
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import metrics, runner, scenario
@@ -164,7 +163,7 @@ def axes_of(kind: registry.Kind, entry: dict, where: registry.Where, coarse: int
     t = kind.tune
     if t is None:  # nothing to tune in the observer (true states): the tracking poles only
         return ctl, {CTL_SCALE}, set()
-    key = tune_key(kind)
+    key = registry.tune_key(kind)
     n_obs = int(np.clip(coarse // n_ctl, 3, 25))
     g = np.geomspace(t.lo, t.hi, n_obs)
     ax = {key: sorted({round(v) for v in g}) if t.integer else [float(v) for v in g], **ctl}
@@ -217,7 +216,7 @@ def candidate(st: Setup, values: dict) -> Candidate:
     — then α set with K kept); an entry the design admits none of (a pole set without an
     admissible solution, an α outside (0, 1)) is marked with the error: it scores +inf."""
     kind = registry.kinds("observer")[st.entry["kind"]]
-    key = tune_key(kind) if kind.tune is not None else None
+    key = registry.tune_key(kind) if kind.tune is not None else None
     ctl = {"kind": st.sc.controller.kind, **st.sc.controller.params}
     if CTL_SCALE in values:
         ctl = distinct_poles(registry.kinds("controller")[ctl["kind"]].axes[CTL_SCALE](
@@ -227,7 +226,7 @@ def candidate(st: Setup, values: dict) -> Candidate:
         for a in st.axes:
             if a == CTL_SCALE or a not in values:
                 continue
-            e = with_value(e, values[a], st.where) if a == key else kind.axes[a](
+            e = registry.with_tune_value(e, values[a], st.where) if a == key else kind.axes[a](
                 e, values[a], st.where)
         registry.parse_params(kind, {k: x for k, x in e.items() if k != "kind"}, "observer",
                               st.where)

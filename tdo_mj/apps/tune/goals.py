@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 from tdo_mj.apps import tune as T
-from tdo_mj.apps.compare.estimators import tune_key, with_value
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import metrics, runner
 from tdo_mj.parts import registry
@@ -88,7 +87,7 @@ def dims(st: T.Setup) -> list[Dim]:
         out += [Dim(f"observer.p{i + 1}", *TDO_RANGE) for i in range(n + 1)]
     elif kind.tune is not None:
         t = kind.tune
-        out.append(Dim(tune_key(kind), t.lo, t.hi, t.integer))
+        out.append(Dim(registry.tune_key(kind), t.lo, t.hi, t.integer))
     return out
 
 
@@ -112,7 +111,7 @@ def entries(st: T.Setup, ds: list[Dim], theta: np.ndarray) -> tuple[dict | None,
             e = {"kind": e["kind"], "gains": {"poles": [sorted(-x for x in rest)]
                                               * st.sc.robot.q, "pick": 0}}
         elif rest:
-            e = with_value(e, rest[0], st.where)
+            e = registry.with_tune_value(e, rest[0], st.where)
         kind = registry.kinds("observer")[e["kind"]]
         registry.parse_params(kind, {k: x for k, x in e.items() if k != "kind"}, "observer",
                               st.where)
@@ -377,7 +376,7 @@ def figure(res: dict, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from tdo_mj.base import atomic, provenance
+    from tdo_mj.base import figure
 
     evs = [e for e in res["evaluations"] if math.isfinite(e.rms) and math.isfinite(e.chatter)]
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
@@ -397,10 +396,7 @@ def figure(res: dict, path) -> None:
     ax.set(xscale="log", yscale="log", xlabel="worst output's RMS tracking error, rad",
            ylabel="chatter, share of the torque limit")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    with atomic.file(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png", metadata=provenance.figure_metadata())
-    plt.close(fig)
+    figure.save(fig, path)
 
 
 def write(res: dict, st: T.Setup, source, out, command: str) -> None:

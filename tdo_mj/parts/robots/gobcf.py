@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from tdo_mj.parts.robots.robot import Params  # p: the arm's FlexArmParams (models/flexarm.py)
+from tdo_mj.parts.robots.robot import Params  # p: the arm's FlexArmParams (robots/flexarm.py)
 
 
 def _split(x: np.ndarray):
