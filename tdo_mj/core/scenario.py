@@ -612,6 +612,7 @@ def docs_table() -> str:
                   "| kind | robots | parameters | what it is |", "|---|---|---|---|"]
         for k in registry.kinds(role).values():
             robots = ", ".join(r for r, rb in ROBOTS.items() if k.for_robot(rb))
+            robots += f" (needs {_cell(k.needs)})" if k.needs else ""
             ps = "<br>".join(f"`{p.name}`: {p.describe_type()}, {p.describe_default()} — "
                              f"{_cell(p.doc)}" for p in k.params) or "—"
             lines.append(f"| `{k.name}` | {robots} | {ps} | {_cell(k.doc)} |")

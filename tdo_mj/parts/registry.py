@@ -3,8 +3,9 @@
 Each kind registers its name, its YAML parameters (:class:`Param`: types, bounds,
 defaults — the source of the validation errors and of ``scenarios/README.md``), its
 builder (lane-shaped part for B lanes) and the sweep axes it derives. Built-in kinds
-register from their own modules (``tdo_mj/parts/observers/*.py``, ``tdo_mj/parts/controllers.py``)
-exactly the way a user's do; a user's class is named in a scenario as
+register from their own modules (``tdo_mj/parts/observers/*.py``,
+``tdo_mj/parts/controllers/*.py``) exactly the way a user's do; a user's class is named in a
+scenario as
 ``{kind: plugin, class: "module:Class", params: {…}}`` (:mod:`tdo_mj.parts.plugins`).
 """
 
@@ -60,7 +61,10 @@ class Kind:
     returns one lane-shaped part. ``axes`` maps a derived sweep axis (``observer.alpha``)
     to ``f(entry, value, where) -> entry`` on the YAML entry. ``check(params, path,
     where)`` validates across parameters and may normalise them (e.g. gains → K, α).
-    ``tune`` names the parameter a comparison tunes (None: nothing to tune)."""
+    ``tune`` names the parameter a comparison tunes (None: nothing to tune).
+    ``for_robot`` is the kind's declared capability: whether it can run on a robot, from
+    what the robot's descriptor offers (``Robot.a_b``, ``input_gain_constant``, its
+    degrees), with ``needs`` saying it in words — no robot lists the kinds it accepts."""
 
     role: str  # "observer" | "controller"
     name: str
@@ -72,12 +76,14 @@ class Kind:
     label: Callable[[dict], str] = lambda p: ""
     batch_key: Callable[[dict], tuple] = lambda p: ()
     for_robot: Callable[[Robot], bool] = lambda r: True
+    needs: str = ""  # what ``for_robot`` asks of a robot, in words (the refusal says it)
     tune: Tune | None = None
 
 
 OBSERVERS: dict[str, Kind] = {}
 CONTROLLERS: dict[str, Kind] = {}
 _TABLES = {"observer": OBSERVERS, "controller": CONTROLLERS}
+BUILT_IN = ("tdo_mj.parts.observers", "tdo_mj.parts.controllers")  # one module per kind
 _loaded = False
 _ORIGIN: dict[tuple[str, str], str] = {}
 
@@ -99,9 +105,11 @@ def kinds(role: str) -> dict[str, Kind]:
     global _loaded
     if not _loaded:
         _loaded = True
-        pkg = importlib.import_module("tdo_mj.parts.observers")  # by name, as plug-ins are
-        mods = [f"{pkg.__name__}.{m.name}" for m in pkgutil.iter_modules(pkg.__path__)]
-        mods += ["tdo_mj.parts.controllers", "tdo_mj.parts.plugins"]
+        mods = []
+        for name in BUILT_IN:  # by name, as plug-ins are: every module of each package
+            pkg = importlib.import_module(name)
+            mods += [f"{pkg.__name__}.{m.name}" for m in pkgutil.iter_modules(pkg.__path__)]
+        mods.append("tdo_mj.parts.plugins")
         for m in mods:
             importlib.import_module(m)
         # one order whatever was imported first: the built-ins by module, then the others
@@ -122,7 +130,8 @@ def lookup(role: str, name: Any, path: str, robot: Robot) -> Kind:
     if not isinstance(name, str) or name not in table:
         raise UserError(f"{path}: expected one of {', '.join(usable)}, got {short(name)}")
     if name not in usable:
-        raise UserError(f"{path}: {name} is not for the {robot.name}; expected one of "
+        why = f" (it needs {table[name].needs})" if table[name].needs else ""
+        raise UserError(f"{path}: {name} is not for the {robot.name}{why}; expected one of "
                         f"{', '.join(usable)}")
     return table[name]
 

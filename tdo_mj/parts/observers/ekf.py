@@ -136,7 +136,7 @@ class ExtendedKalmanFilter:
         self.a_hat = np.zeros((B, q))
         self._ab: tuple | None = None
         self._x_prev = np.zeros((B, nx))
-        self._has_ab = _has_a_b(robot, self._plist[0])
+        self._has_ab = robot.a_b is not None  # else y⁽ⁿ⁾ from highest_derivative
         self._buffers()
 
     def _buffers(self) -> None:
@@ -325,16 +325,6 @@ class ExtendedKalmanFilter:
             self._ab = r.a_b(x, p) if self._has_ab else None
         self.z_hat[:] = z
         self._x_prev[:] = self.x_hat
-
-
-def _has_a_b(robot: Robot, p: Params) -> bool:
-    """out: whether the robot writes y⁽ⁿ⁾ = a(x) + b(x) u with a diagonal b (its ``a_b``
-    works); otherwise y⁽ⁿ⁾ comes from ``highest_derivative``."""
-    try:
-        robot.a_b(np.zeros(robot.n_state), p)
-    except NotImplementedError:
-        return False
-    return True
 
 
 # --- The scenario kind 'ekf' -----------------------------------------------------------------

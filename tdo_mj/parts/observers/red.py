@@ -344,6 +344,7 @@ def _register() -> None:
                   _build, label=lambda p: f"L_f {p['lipschitz']}, {p['discretisation']}",
                   batch_key=lambda p: (p["discretisation"],),
                   for_robot=lambda r: max(r.degrees) <= MAX_ORDER,
+                  needs=f"outputs of relative degree ≤ {MAX_ORDER}",
                   tune=Tune("lipschitz", 1.0, 1.0e16)))
 
 

@@ -240,7 +240,7 @@ def _robot():
         rest_state=_rest, rest_torque=lambda y, p: static_torque(float(y[1]), p),
         initial_states={"paper": lambda p: PAPER_INITIAL_STATE.copy(),
                         "rest": lambda p: static_rest_state(np.pi / 2, p)},
-        controllers=("iolc", "ioltdc"), structure=_structure, random_states=_random_states,
+        structure=_structure, random_states=_random_states,
         check_states=lambda p: {"paper": PAPER_INITIAL_STATE.copy(),
                                 "rest": static_rest_state(0.0, p)},
         observability=_observability, decoupled_rotors=True, canonical_a_b=gobcf.v_a_b,

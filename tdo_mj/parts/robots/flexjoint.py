@@ -262,10 +262,11 @@ def _robot():
         rest_state=lambda y, p: static_rest_state(float(np.asarray(y).reshape(-1)[0]), p),
         rest_torque=lambda y, p: static_torque(float(np.asarray(y).reshape(-1)[0]), p),
         initial_states={"rest": lambda p: static_rest_state(REST_ANGLE, p)},
-        controllers=("iolc", "ioltdc"), structure=_structure, random_states=_random_states,
+        structure=_structure, random_states=_random_states,
         check_states=lambda p: {"hanging": static_rest_state(0.0, p),
                                 "horizontal": static_rest_state(REST_ANGLE, p)},
-        observability=observability, decoupled_rotors=True, hardware=hardware)
+        observability=observability, decoupled_rotors=True, hardware=hardware,
+        input_gain_constant=True)
 
 
 ROBOT = _robot()

@@ -72,14 +72,13 @@ class Robot:
     dynamics: Callable[[np.ndarray, np.ndarray, Params], np.ndarray]  # (x, u, p) → ẋ
     canonical: Callable[[np.ndarray, Params], np.ndarray]  # v: x → z
     canonical_inv: Callable[[np.ndarray, Params], np.ndarray]  # v⁻¹: z → x
-    a_b: Callable[[np.ndarray, Params], tuple[np.ndarray, np.ndarray]]  # y⁽ⁿ⁾ = a(x) + b(x)·u
+    a_b: Callable[[np.ndarray, Params], tuple[np.ndarray, np.ndarray]] | None  # y⁽ⁿ⁾ = a + b·u
     highest_derivative: Callable[[np.ndarray, np.ndarray, Params], np.ndarray]  # true y⁽ⁿ⁾
     input_gain: Callable[[Params], Callable[[np.ndarray], np.ndarray]]  # p → (y → b̄(y))
     scale: Callable[[Params, float], Params]  # the modelling error: p ↦ p scaled by s
     rest_state: Callable[[np.ndarray, Params], np.ndarray]  # static rest at output y
     rest_torque: Callable[[np.ndarray, Params], np.ndarray]  # the torque that holds it
     initial_states: dict[str, Callable[[Params], np.ndarray]]  # named x(0): "rest", …
-    controllers: tuple[str, ...]  # controller kinds that make sense for this robot
     structure: Callable[[np.ndarray, Params], tuple[np.ndarray, np.ndarray]]  # (M, c)
     random_states: Callable[[int, np.random.Generator], np.ndarray]  # for check-model
     check_states: Callable[[Params], dict[str, np.ndarray]]  # open-loop check starts
@@ -88,6 +87,7 @@ class Robot:
     canonical_a_b: Callable[[np.ndarray, Params], tuple] | None = None  # (v, a, b) at once
     paper_gains: dict | None = None  # printed TDO gains {K: per output, alpha, L}, if any
     hardware: tuple[Hardware, ...] = ()  # the robot as built, selectable by name
+    input_gain_constant: bool = False  # b̄ does not depend on y (TDC's fixed M̄ applies)
 
     @property
     def q(self) -> int:

@@ -171,24 +171,22 @@ def _robot():
     def ident(x, c):
         return np.asarray(x)
 
-    def no_a_b(x, c):
-        raise NotImplementedError("the SCARA's inputs couple through M⁻¹: no a(x) + b u form")
-
     return Robot(
         name="scara", title="two-link SCARA (paper section IV)",
         links=LINKS, motors=MOTORS, actuators=ACTUATORS, outputs=OUTPUTS,
         z_names=("q1", "q1_dot", "q2", "q2_dot"), state_names=STATE_NAMES, degrees=(2, 2),
         paper=PAPER.coefficients(), identify=identify, dynamics=dynamics, canonical=ident,
-        canonical_inv=ident, a_b=no_a_b,
+        canonical_inv=ident,
+        a_b=None,  # the SCARA's inputs couple through M⁻¹: no a(x) + b·u with b diagonal
         highest_derivative=lambda x, u, c: dynamics(x, u, c)[..., [1, 3]],
         input_gain=input_gain, scale=lambda c, s: c.scaled(s),
         rest_state=lambda y, c: np.array([y[0], 0.0, y[1], 0.0]),
         rest_torque=lambda y, c: np.zeros(2),
-        initial_states={"rest": lambda c: np.zeros(4)}, controllers=("tdc",),
+        initial_states={"rest": lambda c: np.zeros(4)},
         structure=_structure,
         random_states=lambda n, rng: rng.uniform(-1, 1, (n, 4)) * np.array([np.pi, 5, np.pi, 5]),
         check_states=lambda c: {"rest": np.zeros(4), "moving": np.array([0.2, 1.0, -0.4, -1.5])},
-        hardware=hardware)
+        hardware=hardware, input_gain_constant=True)
 
 
 ROBOT = _robot()
