@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from tdo_mj.analysis import linearise as analysis
+from tdo_mj.analysis.search import Archive, spread
 from tdo_mj.base import schema
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import metrics, runner, scenario
@@ -316,41 +317,43 @@ def _kth(done: list, k: int) -> float:
 
 def search(st: Setup, budget: Budget, k: int) -> tuple[Candidate, list, dict]:
     """out: (the baseline, every complete candidate best first, search statistics): the
-    baseline, the coarse grid, then the refinement around the best at half the step."""
+    baseline, the coarse grid in the spread order, then the refinement around the best at
+    half the step — on the search core (:class:`tdo_mj.analysis.search.Archive`), one
+    candidate per batch, since each prunes against the complete ones before it."""
     order = [(i, s) for s in st.scales for i in range(len(st.poses))]
     base = Candidate({}, st.entry, {"kind": st.sc.controller.kind, **st.sc.controller.params})
     evaluate(st, base, order, math.inf, budget)
-    seen = {()}
     done = [base]
     stats = {"coarse": 0, "refined": 0, "pruned": 0, "invalid": 0, "unevaluated": 0}
+    stage = "coarse"
 
-    def run(values_list, stage):
-        for values in values_list:
-            key = tuple(sorted(values.items()))
-            if key in seen:
-                continue
-            seen.add(key)
-            c = candidate(st, values)
-            if budget.left <= 0:
-                stats["unevaluated"] += 1
-                continue
-            evaluate(st, c, order, _kth(done, k), budget)
-            stats[stage] += 1
-            stats["invalid"] += c.obs is None
-            if c.complete and c.obs is not None:
-                done.append(c)
-            elif c.obs is not None and budget.left > 0:
-                stats["pruned"] += 1
+    def score(batch: list[dict]) -> list[float]:
+        (values,) = batch
+        c = candidate(st, values)
+        if budget.left <= 0:
+            stats["unevaluated"] += 1
+            return [math.inf]
+        evaluate(st, c, order, _kth(done, k), budget)
+        stats[stage] += 1
+        stats["invalid"] += c.obs is None
+        if c.complete and c.obs is not None:
+            done.append(c)
+        elif c.obs is not None and budget.left > 0:
+            stats["pruned"] += 1
+        return [c.worst if c.complete and c.obs is not None else math.inf]
+
+    arc = Archive(score, key=lambda values: tuple(sorted(values.items())))
+    arc.tell({}, base.worst)  # the baseline, scored above: never again
 
     names = list(st.axes)
     grid = [dict(zip(names, p, strict=True)) for p in itertools.product(*st.axes.values())]
-    # a spread order (golden-ratio permutation): a budget spent early has still covered the
-    # whole grid coarsely, not one corner of it
-    phi = (math.sqrt(5) - 1) / 2
-    run([grid[i] for i in sorted(range(len(grid)), key=lambda i: (i * phi) % 1.0)], "coarse")
+    for i in spread(len(grid)):  # a budget spent early has still covered the whole grid
+        arc.ask([grid[i]])
     best = min((c for c in done if c.values), key=lambda c: c.worst, default=None)
     if best is not None:
-        run(_neighbours(st, best.values), "refined")
+        stage = "refined"
+        for values in _neighbours(st, best.values):
+            arc.ask([values])
     # the candidates proper: complete, and not the scenario as it is (the baseline)
     ranked = sorted((c for c in done if c.obs is not None and c.values and c.complete),
                     key=lambda c: c.worst)

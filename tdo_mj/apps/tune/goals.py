@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tdo_mj.analysis.search import Archive
 from tdo_mj.apps import tune as T
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import metrics, runner
@@ -194,18 +195,25 @@ def search(st: T.Setup, ds: list[Dim], seed: int, population: int = POPULATION,
            on_generation=None) -> list[Evaluation]:
     """in: a setup, its coordinates, the random seed, the population per dimension, the
     generations.  out: every evaluation made, in order — SciPy's differential evolution
-    (vectorised: one batch per generation; its first member the file's own design)."""
+    (vectorised: one batch per generation; its first member the file's own design) on the
+    search core (:class:`tdo_mj.analysis.search.Archive`: a point asked twice is simulated
+    once)."""
     from scipy.optimize import differential_evolution
 
     archive: list[Evaluation] = []
     bounds = [(math.log10(d.lo), math.log10(d.hi)) for d in ds]
 
-    def f(X: np.ndarray) -> np.ndarray:
-        evs = simulate(st, ds, X.T, nthread)
+    def score(thetas: list[np.ndarray]) -> list[float]:
+        evs = simulate(st, ds, np.array(thetas), nthread)
         archive.extend(evs)
         if on_generation is not None:
             on_generation(len(archive))
-        return np.array([e.score for e in evs])
+        return [e.score for e in evs]
+
+    arc = Archive(score, key=lambda th: th.tobytes())
+
+    def f(X: np.ndarray) -> np.ndarray:
+        return np.array(arc.ask([np.array(x) for x in X.T]))
 
     x0 = np.clip(initial(st, ds), [b[0] for b in bounds], [b[1] for b in bounds])
     differential_evolution(f, bounds, popsize=max(population, -(-16 // len(ds))),
