@@ -134,3 +134,31 @@ def test_the_readme_table_is_the_contract(config):
     shown = [m.strip().removesuffix(".py").removesuffix("/") for row in table.splitlines()[2:]
              for m in row.split("|")[2].replace("`", "").split(", ")]
     assert shown == [m.removeprefix("tdo_mj.") for m in _named(config["contracts"][0])]
+
+
+LAZY_OK = ("cli", "apps")  # the CLI's start: a command imports what it runs when it runs
+
+
+def _function_level_own_imports(path) -> list[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = []
+    for fn in ast.walk(tree):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                mod = (node.module if isinstance(node, ast.ImportFrom) else
+                       node.names[0].name if isinstance(node, ast.Import) else None)
+                if mod and mod.startswith("tdo_mj"):
+                    out.append(f"{path.relative_to(PACKAGE)}:{node.lineno} {mod}")
+    return out
+
+
+def test_the_library_layers_import_their_own_modules_at_the_top():
+    """Below the applications (base, parts, core, analysis) a module imports the package's
+    modules at its top: nothing there is optional or slow to import that a caller would
+    not load anyway, so a function-level import would only hide an arrow. Only cli/ and
+    apps/ defer them, so that ``tdo-mj --help`` and each command load what they run. (A
+    function may still import an optional third-party package — matplotlib, scipy's
+    optimisers — where it uses it.)"""
+    lower = [f for f in sorted(PACKAGE.rglob("*.py"))
+             if f.relative_to(PACKAGE).parts[0] not in LAZY_OK]
+    assert [u for f in lower for u in _function_level_own_imports(f)] == []

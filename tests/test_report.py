@@ -12,8 +12,9 @@ import yaml
 from conftest import ROOT, assert_one_line_error, run_cli
 
 from tdo_mj.analysis.linearise import analyze
-from tdo_mj.apps.reproduce import cases, verdicts
+from tdo_mj.apps import cases
 from tdo_mj.apps.reproduce import runs as R
+from tdo_mj.apps.reproduce import verdicts
 from tdo_mj.core import runner, scenario
 
 FIGURES = ["arm_flexarm-iolc-paper.png", "arm_flexarm-iolc-error30.png",

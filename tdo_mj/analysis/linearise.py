@@ -25,10 +25,15 @@ from scipy.linalg import expm
 
 from tdo_mj.analysis.certify import Certificate, certify
 from tdo_mj.base.errors import UserError
+from tdo_mj.core import runner
+from tdo_mj.core.loop import Loop
 from tdo_mj.core.scenario import Scenario, Variant
 from tdo_mj.parts import controllers
 from tdo_mj.parts.contracts import Linearisable
 from tdo_mj.parts.observers import TimeDelayObserver
+from tdo_mj.parts.plants import AnalyticPlant, MujocoPlant
+from tdo_mj.parts.plants.variational import operations, period_jacobian, period_map
+from tdo_mj.parts.sensors import ExactSensor
 
 
 def zoh(A: np.ndarray, B: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
@@ -268,10 +273,6 @@ class LoopMap:
     model with a parameter changed; the controller's model is built from those parameters)."""
 
     def __init__(self, sc: Scenario, v: Variant, *, shared: tuple | None = None):
-        from tdo_mj.core import runner
-        from tdo_mj.core.loop import Loop
-        from tdo_mj.parts.sensors import ExactSensor
-
         p = runner.build([(sc, v)], shared=shared)
         for part, what in ((p.observer, "observer"), (p.controller, "controller")):
             if not isinstance(part, Linearisable):
@@ -392,8 +393,6 @@ class LoopMap:
         another integrator: no split; docs/theory.md §14.6)."""
         import mujoco
 
-        from tdo_mj.parts.plants import AnalyticPlant, MujocoPlant
-
         plant = getattr(self.parts.plant, "plant", None)
         if isinstance(plant, MujocoPlant):
             m = plant.model
@@ -419,7 +418,6 @@ class LoopMap:
         """in: the twin f, a loop state, the reference row, the twin's Φ there if known.
         out: whether the plant's own period map (one tick) equals the twin's RK4 there to
         TWIN_TOL (relative)."""
-        from tdo_mj.parts.plants.variational import period_map
 
         nx, q = self.nx, self.robot.q
         if x1 is None:
@@ -437,7 +435,6 @@ class LoopMap:
         plus γ_K times the absolute-value recursion composed the same way. None without an analytic
         twin, or when the twin's Φ(x, u) differs from the plant's by more than
         :data:`TWIN_TOL` at s or at s moved off rest (:meth:`_probe`; docs/theory.md §14.6)."""
-        from tdo_mj.parts.plants.variational import operations, period_jacobian
 
         f = self.twin()
         if f is None:
@@ -687,7 +684,6 @@ def analyze_each(sc: Scenario) -> tuple[list[Linearisation], dict[str, str]]:
 
 def _points(sc: Scenario, v: Variant) -> list[Linearisation]:
     """out: the variant's loop linearised at its start output and at its target."""
-    from tdo_mj.core import runner
 
     lm = LoopMap(sc, v)
     y0 = sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))

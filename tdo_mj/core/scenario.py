@@ -22,6 +22,7 @@ from tdo_mj.base.schema import num as _num
 from tdo_mj.base.schema import nums as _nums
 from tdo_mj.base.schema import tname as _tname
 from tdo_mj.parts import registry
+from tdo_mj.parts.plants.mujoco_plant import custom_numeric, load_model, model_kind
 from tdo_mj.parts.robots import ROBOTS, Robot
 
 
@@ -488,7 +489,6 @@ def parse(data: Any, base: Path | None = None, source: str = "",
 
 def _u_nominal(model, q: int) -> list[float] | None:
     """out: the MJCF's ``tdo_mj.u_max`` (q positive numbers), or None."""
-    from tdo_mj.parts.plants.mujoco_plant import custom_numeric
 
     u = custom_numeric(model, "tdo_mj.u_max")
     ok = u is not None and len(u) == q and bool(np.all(np.isfinite(u) & (u > 0)))
@@ -537,7 +537,6 @@ def edited(data: dict, hardware: str | None = None, start: str | None = None) ->
 
 def _model(v: Any, base: Path | None):
     """out: (the MJCF's path, the compiled model, its robot)."""
-    from tdo_mj.parts.plants.mujoco_plant import load_model, model_kind
 
     if v is ...:
         raise UserError("plant.model: required")

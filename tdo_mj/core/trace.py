@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tdo_mj.base.leftovers import remove_dead
+
 MEMMAP_BYTES = 512 * 2**20  # a trace above this (~25 simulated minutes of the arm at 1 kHz)
 # lives in memory-mapped files
 
@@ -66,8 +68,7 @@ def allocate_lanes(variants: list[str], N: int, L: float, n_state: int, q: int, 
     total = 8 * sum(int(np.prod(s)) for s in full.values())
     folder = None
     if total > MEMMAP_BYTES:
-        from tdo_mj.base.leftovers import remove_dead  # those of processes killed outright
-
+        # the trace folders of processes killed outright
         remove_dead(Path(tempfile.gettempdir()), r"tdo_mj-trace-(?P<pid>\d+)-.*")
         folder = tempfile.mkdtemp(prefix=f"tdo_mj-trace-{os.getpid()}-")
     if folder is None:

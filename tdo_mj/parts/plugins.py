@@ -1,5 +1,4 @@
 """A user's own observer or controller, named in a scenario:
-
     observer:   {kind: plugin, class: "my_observer:AlphaBetaGamma", params: {…}}
     controller: {kind: plugin, class: "my_law:PD", params: {…}}
     controller: {kind: callback, callback: "my_law:law", poles: […]}   (a plain function)
@@ -33,7 +32,7 @@ import numpy as np
 from tdo_mj.base.errors import UserError
 from tdo_mj.base.schema import short
 from tdo_mj.parts.contracts import Context, observer_attr, read_only
-from tdo_mj.parts.registry import Kind, Param, Where, register
+from tdo_mj.parts.registry import Kind, Param, Where, parse_params, register
 
 _LOADED: dict[tuple, Any] = {}
 
@@ -259,8 +258,6 @@ def _check_plugin(role: str):
             raise UserError(f"{path}.class: {cls.__name__}.PARAMS must be a tuple of "
                             f"tdo_mj.parts.registry.Param")
         if declared is not None:
-            from tdo_mj.parts.registry import parse_params
-
             given = parse_params(Kind(role, "plugin", "", tuple(declared), None), given,
                                  f"{path}.params", where)
         r = where.robot  # built once for one lane now: bad params stop the run before it starts

@@ -14,6 +14,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from tdo_mj.parts.registry import Param
+
 SPREAD = 0.04  # ρ = 1 + SPREAD between neighbours (benchmarks/bench_pole_spread.py)
 
 
@@ -43,6 +45,5 @@ def spread_repeats(poles: Sequence[float], spread: float = SPREAD) -> list[float
 def spread_param(doc: str):
     """in: the docs line.  out: the ``spread`` Param (a number in [0, 1], default
     :data:`SPREAD`) of a kind whose poles are generated from one rate."""
-    from tdo_mj.parts.registry import Param
 
     return Param("spread", doc, lo=0, hi=1, default=SPREAD)

@@ -26,6 +26,8 @@ import numpy as np
 
 from tdo_mj.base import provenance
 from tdo_mj.base.errors import UserError
+from tdo_mj.core import runner, scenario
+from tdo_mj.core.loop import Loop
 from tdo_mj.core.record.diff import Difference, diff, load
 from tdo_mj.core.record.layout import GROUPS, columns
 from tdo_mj.core.trace import Trace
@@ -227,8 +229,6 @@ def run_perturbed(sc, variant_name: str, perturbation: tuple[str, int] | None) -
     """in: a scenario, a variant's name, a perturbation from :data:`PERTURBATIONS` (None:
     none).  out: the variant's full trace, run from that start by the loop of
     :func:`tdo_mj.core.runner.run_lanes` (one lane)."""
-    from tdo_mj.core import runner
-    from tdo_mj.core.loop import Loop
 
     v = next(v for v in sc.variants if v.name == variant_name)
     parts = runner.build([(sc, v)])
@@ -249,7 +249,6 @@ def run_perturbed(sc, variant_name: str, perturbation: tuple[str, int] | None) -
 def _rerun_job(job: tuple) -> tuple:
     """in: (scenario path, variant, perturbation).  out: (variant, the rerun reduced to
     :class:`_Light`) — one job of a process pool."""
-    from tdo_mj.core import scenario
 
     path, name, pert = job
     return name, _Light.of(run_perturbed(scenario.load(path), name, pert))
@@ -297,7 +296,6 @@ def document(traces: dict[str, Trace], reruns: dict[str, list], decimate: int) -
 class Reruns:
     """A pool of ``workers`` spawned processes running the perturbed reruns of many
     scenarios at once (1 worker: in this process)::
-
         with Reruns(2) as rr:
             pending = rr.submit(path, traces, 20)   # returns at once
             doc = pending()                          # the tolerance document

@@ -14,13 +14,14 @@ import shutil
 from pathlib import Path
 
 from tdo_mj.base import provenance
-from tdo_mj.base.atomic import MIN_FREE_BYTES
+from tdo_mj.base.atomic import MIN_FREE_BYTES, Folder
 from tdo_mj.base.errors import UserError
 from tdo_mj.core.record.geometry import shapes
 from tdo_mj.core.record.mcapio import McapTraceWriter
 from tdo_mj.core.record.rrdio import RrdScenarioWriter
 from tdo_mj.core.scenario import Scenario
 from tdo_mj.core.trace import Trace
+from tdo_mj.parts.plants.mujoco_plant import MujocoPlant
 
 
 def header(sc: Scenario) -> dict[str, str]:
@@ -44,8 +45,6 @@ class Recorder:
 
     def __init__(self, sc: Scenario, out: str | Path, rrd: bool = True, mcap: bool = True,
                  pose_rate: float = 50.0, decimate: int = 1):
-        from tdo_mj.base.atomic import Folder
-        from tdo_mj.parts.plants.mujoco_plant import MujocoPlant
 
         self.folder = Folder(Path(out) / sc.name)  # sweeps dead runs' leftovers too
         self.final, self.tmp = self.folder.final, self.folder.tmp

@@ -20,6 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
+from tdo_mj.base.errors import UserError
+from tdo_mj.base.schema import num, short
+from tdo_mj.parts.registry import Kind, Param, Tune, register
+
 MAX_DEGREE = 20
 MAX_WINDOW = 5000
 
@@ -189,9 +193,6 @@ class AlgebraicDifferentiator:
 # --- the scenario kind -------------------------------------------------------------------
 
 def _parse_delay(v, path: str, where) -> float | str:
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.base.schema import num, short
-
     if v == "exact":
         return v
     if isinstance(v, str):
@@ -202,7 +203,6 @@ def _parse_delay(v, path: str, where) -> float | str:
 def _check(p: dict, path: str, where) -> dict:
     """in: one lane's parameters.  out: them with the defaults filled (degree n, window
     2 (degree + 1)); UserError unless degree ≥ n, window ≥ degree + 1, delay ≤ window − 1."""
-    from tdo_mj.base.errors import UserError
 
     n = max(where.robot.degrees)
     N = n if p["degree"] is None else p["degree"]
@@ -237,8 +237,6 @@ def _label(p: dict) -> str:
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, Param, Tune, register
-
     params = (
         Param("window", "window length W in control periods (samples); W ≥ degree + 1 "
               "(W = degree + 1: interpolation, the top derivative is the backward difference)",

@@ -2,7 +2,6 @@
 
 Pure functions. Sign convention: K multiplies ``ẑ1 − y`` (eq. 13), gains are negative.
 Error characteristic polynomial with ``c = (1 − α)/(αL)``::
-
     s (s + c) (s^(n-1) − K1 s^(n-2) − … − K_(n-1)) − K_n/(αL) = 0
 """
 
@@ -12,6 +11,7 @@ import numpy as np
 from numpy.polynomial import polynomial as P
 
 from tdo_mj.base.errors import UserError
+from tdo_mj.base.schema import POLE_LIMIT, num
 
 
 @dataclass(frozen=True)
@@ -179,7 +179,6 @@ def _check_poles(poles: list[complex], L: float) -> None:
     """The poles and L as ``tdo-mj design-gains`` takes them: L the period of an accepted
     ``control.rate``, each |pole| ≤ POLE_LIMIT, in the open left half-plane, in conjugate
     pairs; UserError naming the first that is not."""
-    from tdo_mj.base.schema import POLE_LIMIT, num
 
     num(L, "--L", lo=1e-6, hi=1e3)  # 1/control.rate (tdo_mj/core/scenario.py)
     if len(poles) < 2:

@@ -4,7 +4,6 @@ The state is the plant state x (links' (angle, rate), then motors'), the model t
 controller's (``ctx.model_params``: the scenario's ``controller.model_scale`` applies), the
 measurement the link angles y = H x. One update per sample, with u(k−1) held over the
 period L:
-
     predict   x⁻ = F(x̂(k−1), u(k−1))      m classical RK4 sub-steps of L/m on ẋ = f(x, u)
               P⁻ = Φ P Φᵀ + Q_d            Φ = ∂F/∂x by complex step (or forward
                                            differences), every column in one batched call
@@ -28,7 +27,10 @@ from dataclasses import fields, replace
 
 import numpy as np
 
+from tdo_mj.base.errors import UserError
+from tdo_mj.base.schema import short
 from tdo_mj.parts.observers.base import MEAS_STD_FLOOR as R_FLOOR
+from tdo_mj.parts.registry import Kind, Param, Tune, register
 from tdo_mj.parts.robots.robot import Params, Robot, rows, stack_params
 
 EPS_FD = float(np.sqrt(np.finfo(float).eps))  # forward-difference step, relative (≈ 1.5e-8)
@@ -345,8 +347,6 @@ def build(params: list[dict], ctx) -> ExtendedKalmanFilter:
 def _jacobian_choice(v, path: str, where) -> str:
     """out: v, checked to be ``complex`` or ``forward`` (a kind's Param is checked by
     :func:`tdo_mj.base.schema.check_value`, which has no ``choice`` type)."""
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.base.schema import short
 
     if v not in JACOBIANS:
         raise UserError(f"{path}: expected one of {', '.join(JACOBIANS)}, got {short(v)}")
@@ -354,8 +354,6 @@ def _jacobian_choice(v, path: str, where) -> str:
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, Param, Tune, register
-
     register(Kind(
         "observer", "ekf", "extended Kalman filter on the controller's model, measuring the "
         "link angles (docs/theory.md §12.6)",

@@ -12,8 +12,10 @@ handed on are saturated (Khalil's remedy for peaking); the observer's own state 
 
 import numpy as np
 
+from tdo_mj.base.errors import UserError
 from tdo_mj.parts.observers.linear import LinearChainObserver, form_param, parse_rates
 from tdo_mj.parts.poles import SPREAD, geometric, spread_param
+from tdo_mj.parts.registry import Kind, Param, Tune, register
 
 
 def hgo_poles(alpha: list[float] | None, eps: float, n: int,
@@ -29,7 +31,6 @@ def hgo_poles(alpha: list[float] | None, eps: float, n: int,
 
 def _check(p: dict, path: str, where) -> dict:
     """α must make the polynomial Hurwitz; the euler form needs |1 + λ L / ε| < 1."""
-    from tdo_mj.base.errors import UserError
 
     n = where.n
     if p["alpha"] is not None:
@@ -60,8 +61,6 @@ def build(params: list[dict], ctx) -> LinearChainObserver:
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, Param, Tune, register
-
     eps = Param("epsilon", "ε > 0: the gains are α_i / εⁱ, the continuous error poles the "
                 "α-polynomial's roots / ε (a number, or one per output)", type="custom",
                 parse=parse_rates, type_doc="number > 0 \\| q numbers > 0")

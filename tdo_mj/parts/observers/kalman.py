@@ -7,7 +7,6 @@ measured as ``y(k) = x₀(k) + v(k)``, ``v`` white of variance ``R`` (the sensor
 period L (the closed form of Van Loan's integral for the chain, :func:`chain_model`), and
 every sample does the current-estimate (predictor–corrector) step with the steady-state gain
 K of the discrete algebraic Riccati equation (DARE)::
-
     x⁻ = F x(k−1),    x(k) = x⁻ + K (y(k) − x⁻₀)
 
 so ẑ(k) already uses y(k). ẑ = [x₀ … x_(n−1)], ``d_hat`` = x_n (the y⁽ⁿ⁾ estimate), ``a_hat``
@@ -37,7 +36,10 @@ from math import comb, factorial
 
 import numpy as np
 
+from tdo_mj.base.errors import UserError
+from tdo_mj.base.schema import num, nums, short
 from tdo_mj.parts.observers.base import MEAS_STD_FLOOR, offsets
+from tdo_mj.parts.registry import Kind, Param, Tune, register
 
 PROCESSES = ("continuous", "held", "increment")
 
@@ -328,7 +330,6 @@ R_STD_RANGE = (1e-150, 1e150)  # r's range: R = r² a normal float, neither 0 no
 def _positive(name: str, lo: float = 0, hi: float | None = None):
     """out: a parser of ``name``: a number > 0 (in [lo, hi] when lo > 0) for every output,
     or a list of q of them."""
-    from tdo_mj.base.schema import num, nums
 
     kw = {"lo": lo, "lo_open": lo == 0, "hi": hi}
 
@@ -345,8 +346,6 @@ def _positive(name: str, lo: float = 0, hi: float | None = None):
 def _process(v, path: str, where) -> str:
     """out: v, one of :data:`PROCESSES` (kind parameters are checked by
     ``schema.check_value``, which knows no ``choice``)."""
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.base.schema import short
 
     if v not in PROCESSES:
         raise UserError(f"{path}: expected one of {', '.join(PROCESSES)}, got {short(v)}")
@@ -371,7 +370,6 @@ def measurement_variance(params: dict, meas_std: np.ndarray | None, q: int) -> n
 def build(params: list[dict], ctx) -> ChainKalman:
     """in: one parameter dict per lane, the context.  out: the lanes' filter, each lane's
     gains from its q, process and measurement variance."""
-    from tdo_mj.base.errors import UserError
 
     q, B = ctx.q, ctx.lanes
     gains, R = [], np.zeros((B, q))
@@ -393,8 +391,6 @@ def _label(p: dict) -> str:
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, Param, Tune, register
-
     params = (
         Param("q", "process-noise spectral density of y⁽ⁿ⁺¹⁾ (the white noise driving the "
               "chain's top state), one for every output or one per output; the filter's "

@@ -28,8 +28,11 @@ from math import factorial
 
 import numpy as np
 
+from tdo_mj.base.errors import UserError
+from tdo_mj.base.schema import num, nums, short
 from tdo_mj.parts.observers.base import offsets
 from tdo_mj.parts.poles import geometric, spread_param
+from tdo_mj.parts.registry import Kind, Param, Tune, register
 
 FORMS = ("current", "euler")
 
@@ -371,7 +374,6 @@ class LinearChainObserver:
 
 def parse_rates(v, path: str, where) -> list[float]:
     """in: a positive number or one per output.  out: q floats (a Param parser)."""
-    from tdo_mj.base.schema import num, nums
 
     if isinstance(v, list):
         return nums(v, path, length=where.q, lo=0, lo_open=True)
@@ -381,7 +383,6 @@ def parse_rates(v, path: str, where) -> list[float]:
 def _check_eso(p: dict, path: str, where) -> dict:
     """The Euler form is stable only while its fastest error pole 1 + λ L stays inside the
     unit circle: |λ| L < 2, |λ| = ω (1 + spread)^(n/2)."""
-    from tdo_mj.base.errors import UserError
 
     if p["discretisation"] == "euler":
         for i, w in enumerate(p["omega"]):
@@ -409,8 +410,6 @@ def _build_eso(input_aware: bool):
 
 def _parse_form(v, path: str, where) -> str:
     """out: v, one of :data:`FORMS` (a Param parser)."""
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.base.schema import short
 
     if v not in FORMS:
         raise UserError(f"{path}: expected one of {', '.join(FORMS)}, got {short(v)}")
@@ -420,7 +419,6 @@ def _parse_form(v, path: str, where) -> str:
 def form_param():
     """out: the ``discretisation`` Param, shared with the HGO (:mod:`tdo_mj.parts.observers.hgo`).
     (A ``custom`` type: :func:`tdo_mj.parts.registry.parse_params` does not take ``choice``.)"""
-    from tdo_mj.parts.registry import Param
 
     return Param("discretisation", "`current`: the chain's exact transition corrected with "
                  "y(k) in the same update, discrete error poles at exp(λ L); `euler`: forward "
@@ -430,8 +428,6 @@ def form_param():
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, Param, Tune, register
-
     omega = Param("omega", "observer bandwidth ω_o (rad/s): the n + 1 continuous error poles "
                   "about −ω_o, their geometric mean (a number, or one per output)",
                   type="custom", parse=parse_rates, type_doc="number > 0 \\| q numbers > 0")

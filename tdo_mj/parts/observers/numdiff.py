@@ -9,6 +9,8 @@ from math import comb
 
 import numpy as np
 
+from tdo_mj.parts.registry import Kind, register
+
 
 def difference_matrix(n: int, L: float) -> np.ndarray:
     """out: D (n+1 × n+1) with ``D @ [y(k), y(k−1), …, y(k−n)] = [y, ∇y/L, …, ∇ⁿy/Lⁿ]``."""
@@ -77,8 +79,6 @@ class NumericalDifferentiator:
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, register
-
     register(Kind("observer", "numdiff", "backward differences of the measured output "
                   "(docs/theory.md §5)", (),
                   lambda params, ctx: NumericalDifferentiator(ctx.degrees, ctx.L, ctx.lanes)))

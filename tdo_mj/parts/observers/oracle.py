@@ -7,6 +7,7 @@ parameters (identified from the MJCF, or the analytic set). ``x_hat`` is the tru
 
 import numpy as np
 
+from tdo_mj.parts.registry import Kind, register
 from tdo_mj.parts.robots.robot import Params, Robot, rows
 
 
@@ -70,8 +71,6 @@ class Oracle:
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, register
-
     register(Kind("observer", "oracle", "the true canonical state and y⁽ⁿ⁾ from the plant's "
                   "own state and parameters (a reference, not an estimator)", (),
                   lambda params, ctx: Oracle(ctx.robot, ctx.true_params, ctx.lanes)))

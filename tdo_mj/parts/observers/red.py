@@ -5,7 +5,6 @@ Per output of degree n, a differentiator of order n: states z_0 … z_n estimate
 for signals whose y⁽ⁿ⁾ is Lipschitz with constant ``lipschitz`` (|y⁽ⁿ⁺¹⁾| ≤ L_f). The
 continuous law (non-recursive form, Levant 2003/2005), with ⌊a⌉ᵖ = |a|ᵖ sign a and
 σ = z_0 − y:
-
     ż_j = z_(j+1) − λ̃_(n−j) L_f^((j+1)/(n+1)) ⌊σ⌉^((n−j)/(n+1))      j = 0 … n−1
     ż_n = − λ̃_0 L_f sign σ
 
@@ -29,7 +28,10 @@ from math import factorial
 
 import numpy as np
 
+from tdo_mj.base.errors import UserError
+from tdo_mj.base.schema import num, nums, short
 from tdo_mj.parts.observers.base import offsets
+from tdo_mj.parts.registry import Kind, Param, Tune, register
 
 # Recursive-form λ_0 … λ_12 (Levant & Livne 2020, "Robust exact filtering differentiators",
 # Eur. J. Control 55; the same sequence as Levant & Livne 2018): any order n ≤ 12.
@@ -304,7 +306,6 @@ class RobustExactDifferentiator:
 
 def parse_lipschitz(v, path: str, where) -> list[float]:
     """in: a number > 0 (every output) or a list of q numbers > 0.  out: q floats."""
-    from tdo_mj.base.schema import num, nums
 
     if isinstance(v, list):
         return nums(v, path, length=where.q, lo=0.0, lo_open=True)
@@ -314,8 +315,6 @@ def parse_lipschitz(v, path: str, where) -> list[float]:
 def parse_discretisation(v, path: str, where) -> str:
     """in: one of :data:`DISCRETISATIONS`.  out: it (a ``choice`` parameter, checked here:
     the registry's parameter reader takes no ``choice`` type)."""
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.base.schema import short
 
     if v not in DISCRETISATIONS:
         raise UserError(f"{path}: expected one of {', '.join(DISCRETISATIONS)}, got {short(v)}")
@@ -329,8 +328,6 @@ def _build(params: list[dict], ctx) -> RobustExactDifferentiator:
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, Param, Tune, register
-
     lip = Param("lipschitz", "L_f, the bound of |y⁽ⁿ⁺¹⁾| (the Lipschitz constant of the "
                 "highest derivative): one number for every output, or one per output",
                 type="custom", parse=parse_lipschitz, type_doc="number > 0 \\| q numbers > 0")

@@ -1,7 +1,6 @@
 """The time delay observer for MIMO plants (paper eqs. 13-14, docs/theory.md §4 and §9).
 
 One update per sample ``update(y(k), u(k−1))``, per subsystem i (degree n, gains K, α):
-
     e(k−1) = ẑ1(k−1) − y(k−1)
     d_j    = ẑ_(j+1)(k−1) + K_j e(k−1)                       j = 1 .. n−1
     d_n    = α â(k−2) + b̄_i u_i(k−1) + K_n e(k−1)
@@ -16,7 +15,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from tdo_mj.base.errors import UserError
+from tdo_mj.base.schema import POLE_LIMIT, nums, tname, unknown_key
+from tdo_mj.parts.observers import design
 from tdo_mj.parts.observers.base import lane_gains, offsets
+from tdo_mj.parts.registry import Kind, Param, Tune, register
 
 
 def tdo_matrix(Ks: list[np.ndarray], alphas: list[float], L: float,
@@ -169,8 +172,6 @@ def parse_gains(v, path: str, where) -> dict:
     """in: a ``gains`` entry — ``paper``, ``{K, alpha}`` or ``{poles, pick}`` (through the
     gain design, docs/theory.md §4.3).  out: ``{"K": [[…] per output], "alpha": [… per
     output], "label": …}``."""
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.base.schema import POLE_LIMIT, nums, tname, unknown_key
 
     q, n = where.q, where.n
     if v == "paper":
@@ -214,8 +215,6 @@ def _designed(poles: list, pick: int, L: float, path: str) -> dict:
     errors.  out: ``{"K": [[…] per output], "alpha": [… per output]}`` of solution ``pick``
     of each output's gain design (docs/theory.md §4.3); UserError naming the output's poles
     or the pick when there is none."""
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.parts.observers import design
 
     K, alpha = [], []
     for i, pp in enumerate(poles):
@@ -240,8 +239,6 @@ def _alpha_axis(entry: dict, value, where) -> dict:
 def _pole_scale_axis(entry: dict, value, where) -> dict:
     """``observer.pole_scale``: every error pole × s, gains redesigned; of several
     solutions, the one whose α is nearest the current."""
-    from tdo_mj.base.errors import UserError
-    from tdo_mj.parts.observers import design
 
     g = parse_gains(entry.get("gains"), "observer.gains", where)
     K2, A2 = [], []
@@ -260,7 +257,6 @@ def _pole_scale_axis(entry: dict, value, where) -> dict:
 def _poles_of(entry: dict, where) -> tuple[list, int]:
     """out: (the error poles per output — as given, or recomputed from K and α — and the
     solution index ``pick``) of a TDO entry."""
-    from tdo_mj.parts.observers import design
 
     v = entry.get("gains")
     if isinstance(v, dict) and "poles" in v:
@@ -320,8 +316,6 @@ def _build(input_aware: bool):
 
 
 def _register() -> None:
-    from tdo_mj.parts.registry import Kind, Param, Tune, register
-
     gains = Param("gains", "`paper` (the two-link arm's printed gains), `{K: [[…] per output], "
                   "alpha: [… per output]}`, or `{poles: [[n + 1 poles] per output], pick: i}` "
                   "(each pole a number in [−1e9, 0)) "

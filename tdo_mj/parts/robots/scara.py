@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from tdo_mj.parts.robots.inertia import first_moment, inertia_about_axis, subtree
+from tdo_mj.parts.robots.robot import NOISE_LSB, Hardware, Robot, lane_params
 
 # Names in assets/scara.xml.
 LINKS = ("joint1", "joint2")
@@ -146,7 +147,6 @@ def tdc_mbar(coeffs: ScaraCoefficients) -> tuple[np.ndarray, float]:
 def input_gain(c: ScaraCoefficients):
     """in: the controller's model (floats, or (B,) arrays for B lanes).  out: y (B, 2) ↦
     b̄ = N / diag(M̄) (B, 2), constant (see :func:`tdc_mbar`)."""
-    from tdo_mj.parts.robots.robot import lane_params
 
     B = np.atleast_1d(np.asarray(c.p1)).shape[0]
     lanes = [lane_params(c, i) for i in range(B)] if np.ndim(c.p1) else [c]
@@ -160,8 +160,6 @@ def _structure(x: np.ndarray, c: ScaraCoefficients) -> tuple[np.ndarray, np.ndar
 
 
 def _robot():
-    from tdo_mj.parts.robots.robot import NOISE_LSB, Hardware, Robot
-
     hardware = (Hardware("motor", "3 / 2 N m motor torque (the MJCF's u_max: peak torque of "
                                   "200-400 W AC servos), 4096-count motor-side resolvers "
                                   "through the 100 / 80 harmonic drives, noise 1/sqrt(12) "
