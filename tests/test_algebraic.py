@@ -13,8 +13,8 @@ import pytest
 from conftest import ROOT, run_cli, short_scenario
 
 from tdo_mj.base.errors import UserError
-from tdo_mj.parts.observers import NumericalDifferentiator
 from tdo_mj.parts.observers import algebraic as A
+from tdo_mj.parts.observers.numdiff import NumericalDifferentiator
 from tdo_mj.parts.registry import Where, kinds, parse_params
 from tdo_mj.parts.robots import flexarm, flexjoint
 

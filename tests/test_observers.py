@@ -7,9 +7,11 @@ import pytest
 from conftest import assert_one_line_error, run_cli
 
 from tdo_mj.base.errors import UserError
-from tdo_mj.parts.observers import NumericalDifferentiator, Oracle, TimeDelayObserver
 from tdo_mj.parts.observers import design as D
 from tdo_mj.parts.observers import gains as G
+from tdo_mj.parts.observers.numdiff import NumericalDifferentiator
+from tdo_mj.parts.observers.oracle import Oracle
+from tdo_mj.parts.observers.tdo import TimeDelayObserver
 from tdo_mj.parts.plants import AnalyticPlant
 from tdo_mj.parts.robots import flexarm, gobcf
 

@@ -30,7 +30,7 @@ from tdo_mj.core.loop import Loop
 from tdo_mj.core.scenario import Scenario, Variant
 from tdo_mj.parts import controllers
 from tdo_mj.parts.contracts import Linearisable
-from tdo_mj.parts.observers import TimeDelayObserver
+from tdo_mj.parts.observers.tdo import TimeDelayObserver
 from tdo_mj.parts.plants import AnalyticPlant, MujocoPlant
 from tdo_mj.parts.plants.variational import operations, period_jacobian, period_map
 from tdo_mj.parts.sensors import ExactSensor

@@ -1,11 +1,7 @@
-"""Observers behind one lane-shaped contract (:class:`tdo_mj.parts.contracts.Observer`): the time
-delay observer (paper's and input-aware forms), numerical differentiation and the
-true-state oracle; gain design and error analysis in :mod:`tdo_mj.parts.observers.design`.
-Each module registers its scenario kind (:mod:`tdo_mj.parts.registry`)."""
-
-from tdo_mj.parts.observers.base import Observer
-from tdo_mj.parts.observers.numdiff import NumericalDifferentiator
-from tdo_mj.parts.observers.oracle import Oracle
-from tdo_mj.parts.observers.tdo import TimeDelayObserver
-
-__all__ = ["NumericalDifferentiator", "Observer", "Oracle", "TimeDelayObserver"]
+"""Observers behind one lane-shaped contract (:class:`tdo_mj.parts.contracts.Observer`), one
+module per kind, each registering it (:mod:`tdo_mj.parts.registry`, which loads every module
+here by name): the time delay observer in the paper's and the input-aware form (``tdo``),
+numerical differentiation (``numdiff``), the true-state oracle (``oracle``), and the family
+of docs/theory.md §12 — ``red``, ``linear`` (the ESO), ``hgo``, ``kalman``, ``algebraic``,
+``ekf``. ``design`` holds the TDO's gain design and error analysis, ``base`` and ``gains``
+what several share. This face imports none of them: import a kind from its module."""
