@@ -127,3 +127,35 @@ def test_times_in_metrics_json_read_as_decimals(tmp_path):
     text = (tmp_path / "o" / "flexarm-ioltdc-paper" / "metrics.json").read_text()
     assert json.loads(text)["variants"]["numdiff"]["diverged_at"] == 0.026
     assert "0.026000000000000002" not in text
+
+
+def test_a_default_is_written_once_and_every_face_reads_it():
+    """The CLI's option, the service's keyword and the application's parameter have one
+    default, tdo_mj/base/defaults.py's: change it there and all three follow."""
+    import inspect
+
+    from tdo_mj.apps import outputs, service
+    from tdo_mj.apps.tune import goals
+    from tdo_mj.apps.tune import run as tune_run
+    from tdo_mj.base import defaults as D
+
+    p = cli.build_parser()
+    tune = p.parse_args(["tune", "x.yaml"])
+    assert (tune.budget, tuple(tune.model_scales), tune.verify, tuple(tune.poses)) == (
+        D.TUNE_BUDGET, D.TUNE_MODEL_SCALES, D.TUNE_VERIFY, D.TUNE_POSES)
+    assert (tune.seed, tune.population, tune.generations, tune.margin) == (
+        D.GOALS_SEED, D.GOALS_POPULATION, D.GOALS_GENERATIONS, D.GOALS_MARGIN)
+    run = p.parse_args(["run", "x.yaml"])
+    assert (run.out, run.pose_rate) == (D.OUT, D.POSE_RATE)
+    for fn in (service.tune, tune_run.tune):
+        kw = inspect.signature(fn).parameters
+        assert kw["budget"].default == D.TUNE_BUDGET and kw["verify"].default == D.TUNE_VERIFY
+        assert tuple(kw["model_scales"].default) == D.TUNE_MODEL_SCALES
+    kw = inspect.signature(goals.design).parameters
+    assert (kw["seed"].default, kw["margin"].default, kw["population"].default) == (
+        D.GOALS_SEED, D.GOALS_MARGIN, D.GOALS_POPULATION)
+    kw = inspect.signature(outputs.run_scenario).parameters
+    assert (kw["out"].default, kw["pose_rate"].default) == (D.OUT, D.POSE_RATE)
+    assert inspect.signature(service.compare).parameters["out"].default == D.COMPARE_OUT
+    assert p.parse_args(["compare"]).out == D.COMPARE_OUT
+    assert p.parse_args(["report"]).out == D.REPORT_OUT

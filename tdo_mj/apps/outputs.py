@@ -5,6 +5,7 @@ commands' face), the sweep and the reproduction all run scenarios through.
 
 from pathlib import Path
 
+from tdo_mj.base import defaults as D
 from tdo_mj.base import interrupt, provenance
 from tdo_mj.base.atomic import check_destination
 from tdo_mj.base.errors import UserError
@@ -25,8 +26,8 @@ def metrics_doc(sc: scenario.Scenario, path: str | Path, traces: dict,
             "variants": metrics.with_baseline(ms, oracle)}
 
 
-def run_scenario(path: str | Path, out: str | Path | None = "logs", progress: bool = True,
-                 rrd: bool = True, mcap: bool = True, pose_rate: float = 50.0,
+def run_scenario(path: str | Path, out: str | Path | None = D.OUT, progress: bool = True,
+                 rrd: bool = True, mcap: bool = True, pose_rate: float = D.POSE_RATE,
                  decimate: int = 1, base: str | Path | None = None, large: bool = False,
                  hardware: str | None = None, start: str | None = None
                  ) -> tuple[scenario.Scenario, dict, dict]:

@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from tdo_mj.apps.outputs import metrics_doc, run_scenario  # the face re-exports them
+from tdo_mj.base import defaults as D
 from tdo_mj.base import interrupt
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import scenario
@@ -38,9 +39,9 @@ def analyze_each(path: str | Path) -> tuple[scenario.Scenario, list, dict[str, s
     return (sc, *analysis.analyze_each(sc))
 
 
-def tune(path: str | Path, variant: str | None = None, budget: int = 800,
-         model_scales: tuple = (0.7, 1.0, 1.3), verify: int = 3, out: str | Path | None = None,
-         progress: bool = False, poses: tuple = ("start", "path", "target"),
+def tune(path: str | Path, variant: str | None = None, budget: int = D.TUNE_BUDGET,
+         model_scales: tuple = D.TUNE_MODEL_SCALES, verify: int = D.TUNE_VERIFY,
+         out: str | Path | None = None, progress: bool = False, poses: tuple = D.TUNE_POSES,
          keep_poles: bool = False) -> dict:
     """in: a scenario path, the variant to tune (None: the first with a tune key), the cap
     on linearisations, the controller model scales, how many candidates to simulate, a
@@ -60,10 +61,10 @@ def tune(path: str | Path, variant: str | None = None, budget: int = 800,
     return res
 
 
-def tune_many(path: str | Path, variants: list[str], budget: int = 800,
-              model_scales: tuple = (0.7, 1.0, 1.3), verify: int = 3,
+def tune_many(path: str | Path, variants: list[str], budget: int = D.TUNE_BUDGET,
+              model_scales: tuple = D.TUNE_MODEL_SCALES, verify: int = D.TUNE_VERIFY,
               out: str | Path | None = None, progress: bool = False,
-              poses: tuple = ("start", "path", "target"), keep_poles: bool = False) -> dict:
+              poses: tuple = D.TUNE_POSES, keep_poles: bool = False) -> dict:
     """in: as :func:`tune`, with several variants (the first tuned with the tracking poles,
     the others with the poles it chose kept; docs/theory.md §13).  out: {"results": one
     :func:`tdo_mj.apps.tune.tune` result per variant, "written": the tuned scenario's path or
@@ -103,7 +104,7 @@ def analyze_rates(path: str | Path,
     return sc0, out, cannot
 
 
-def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
+def run_sweep(path: str | Path, out: str | Path = D.OUT, executor: str = "local",
               address: str | None = None, fresh: bool = False, nthread: int = 0,
               quiet: bool = False, duration_scale: float = 1.0, record: bool = True,
               large: bool = False) -> dict:
@@ -126,7 +127,7 @@ def report(out: str | Path, duration_scale: float = 1.0, grid: tuple | None = No
     return document.build(Path(out), duration_scale, grid, progress=progress)
 
 
-def compare(out: str | Path = "logs/compare", quick: bool = False,
+def compare(out: str | Path = D.COMPARE_OUT, quick: bool = False,
             duration_scale: float | None = None, robots: list[str] | None = None,
             kinds: list[str] | None = None, progress=None) -> dict:
     """in: an output folder, the protocol's size (``quick``: a small grid), a factor on the
@@ -144,7 +145,7 @@ def compare(out: str | Path = "logs/compare", quick: bool = False,
 
 
 def golden(paths: list[str | Path], out: str | Path, decimate: int, tolerance: bool = True,
-           workers: int = 2) -> Iterator[tuple]:
+           workers: int = D.GOLDEN_WORKERS) -> Iterator[tuple]:
     """in: scenario paths, a folder, keep every decimate-th tick, whether to measure the
     tolerance, processes for its reruns.  out: yields (scenario, metrics document, tolerance
     document or None) as each is written — decimated MCAP golden traces in ``out/<name>/``

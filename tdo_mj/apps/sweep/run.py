@@ -11,11 +11,12 @@ import yaml
 
 from tdo_mj.apps.outputs import run_scenario
 from tdo_mj.apps.sweep import execute, output, spec
+from tdo_mj.base import defaults as D
 from tdo_mj.base import interrupt
 from tdo_mj.base.atomic import check_destination
 
 
-def run_sweep(path: str | Path, out: str | Path = "logs", executor: str = "local",
+def run_sweep(path: str | Path, out: str | Path = D.OUT, executor: str = "local",
               address: str | None = None, fresh: bool = False, nthread: int = 0,
               quiet: bool = False, duration_scale: float = 1.0, record: bool = True,
               large: bool = False) -> dict:

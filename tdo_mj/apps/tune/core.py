@@ -23,6 +23,7 @@ import numpy as np
 
 from tdo_mj.analysis import linearise as analysis
 from tdo_mj.analysis.search import Archive, spread
+from tdo_mj.base import defaults as D
 from tdo_mj.base import schema
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import metrics, runner, scenario
@@ -41,8 +42,8 @@ RATIOS = (2.0, 2.5, 3.0, 4.0)  # for n = 2 only 3 and 4 are admissible
 BASE_RANGE = (5.0, 250.0)
 PICKS = (0, 1, 2, 3)
 EULER_LIMIT = 2.0  # |p| L beyond which a forward-Euler observer mode leaves the unit circle
-MODEL_SCALES = (0.7, 1.0, 1.3)
-BUDGET = 800  # linearisations (≈ 70 ms each on the arm)
+MODEL_SCALES = D.TUNE_MODEL_SCALES
+BUDGET = D.TUNE_BUDGET  # linearisations (≈ 70 ms each on the arm)
 PATH_FRACTIONS = (0.25, 0.5, 0.75)  # poses along the reference path, by arc length
 
 
@@ -171,7 +172,7 @@ def axes_of(kind: registry.Kind, entry: dict, where: registry.Where, coarse: int
     return ax, {key, CTL_SCALE}, set()
 
 
-POSE_GROUPS = ("start", "path", "target")
+POSE_GROUPS = D.TUNE_POSES
 
 
 def setup(path: "str | Path | Scenario", variant: str | None, scales, coarse: int,

@@ -25,14 +25,15 @@ import numpy as np
 
 from tdo_mj.analysis.search import Archive
 from tdo_mj.apps import tune as T
+from tdo_mj.base import defaults as D
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import metrics, runner
 from tdo_mj.parts import registry
 
 TRACK_RANGE = (2.0, 400.0)  # tracking-pole magnitudes searched, rad/s
 TDO_RANGE = (5.0, 5000.0)  # the TDO's error-pole magnitudes searched, rad/s
-POPULATION = 12  # members per generation (× the dimension, at least 16)
-GENERATIONS = 12
+POPULATION = D.GOALS_POPULATION  # members per generation (× the dimension, at least 16)
+GENERATIONS = D.GOALS_GENERATIONS
 FRONT = 4  # front members certified (by tracking error)
 FAIL = 1e3  # a candidate that does not run or diverges scores this plus how early it stopped
 
@@ -278,7 +279,8 @@ def verdict(e: Evaluation, margin: float) -> tuple[bool, list[str]]:
     return not fails, fails
 
 
-def design(st: T.Setup, seed: int = 0, margin: float = 0.0, population: int = POPULATION,
+def design(st: T.Setup, seed: int = D.GOALS_SEED, margin: float = D.GOALS_MARGIN,
+           population: int = POPULATION,
            generations: int = GENERATIONS, nthread: int = 0, certify_top: int = FRONT,
            search_duration: float | None = None, on_generation=None) -> dict:
     """in: a setup (its scenario on the hardware and start the design is for), the seed,

@@ -21,6 +21,7 @@ from tdo_mj.apps.tune.core import (
     setup,
     simulate,
 )
+from tdo_mj.base import defaults as D
 from tdo_mj.base.errors import UserError
 from tdo_mj.base.jsonable import finite
 from tdo_mj.core import runner, scenario
@@ -30,7 +31,7 @@ from tdo_mj.parts import registry
 # --- the command ---------------------------------------------------------------------------
 
 def tune(path: "str | Path | Scenario", variant: str | None = None, budget: int = BUDGET,
-         model_scales=MODEL_SCALES, verify: int = 3, progress: bool = False,
+         model_scales=MODEL_SCALES, verify: int = D.TUNE_VERIFY, progress: bool = False,
          which: tuple = POSE_GROUPS, keep_poles: bool = False) -> dict:
     """in: a scenario path, the variant (None: the first with a tune key), the cap on
     linearisations, the controller model scales, how many candidates to simulate, which
@@ -62,7 +63,7 @@ def tune(path: "str | Path | Scenario", variant: str | None = None, budget: int 
 
 
 def tune_many(path: str | Path, variants: list, budget: int = BUDGET,
-              model_scales=MODEL_SCALES, verify: int = 3, progress: bool = False,
+              model_scales=MODEL_SCALES, verify: int = D.TUNE_VERIFY, progress: bool = False,
               which: tuple = POSE_GROUPS, keep_poles: bool = False) -> list[dict]:
     """in: a scenario path, the variants to tune in order, the rest as :func:`tune` (the
     budget per variant).  out: one :func:`tune` result per variant — the first searched

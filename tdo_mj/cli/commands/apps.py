@@ -3,6 +3,7 @@
 import argparse
 from pathlib import Path
 
+from tdo_mj.base import defaults as D
 from tdo_mj.base.errors import UserError
 from tdo_mj.cli.commands.tables import print_compare, print_summary
 
@@ -33,7 +34,7 @@ def _report(args: argparse.Namespace) -> int:
 def add_report(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="reproduce the paper: run its cases, figures, REPORT.md "
                                       "with a verdict per claim")
-    p.add_argument("--out", default="docs/reproduction", help="folder (default docs/reproduction)")
+    p.add_argument("--out", default=D.REPORT_OUT, help=f"folder (default {D.REPORT_OUT})")
     p.add_argument("--duration-scale", type=float, default=1.0, metavar="F",
                    help="run each scenario for F × its duration (default 1; less for a quick look)")
     p.add_argument("--grid", type=float, nargs="+", metavar="S",
@@ -54,7 +55,7 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="grid / Monte Carlo sweep over a scenario, batched "
                                      "(sweep.parquet, summary, heat maps)")
     p.add_argument("file", help="sweep file (sweeps/*.yaml) or a scenario with a sweep section")
-    p.add_argument("--out", default="logs", help="output folder (default logs/)")
+    p.add_argument("--out", default=D.OUT, help=f"output folder (default {D.OUT}/)")
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="local (default): batches in this process; ray: shards on a cluster")
     p.add_argument("--address", default=None, help="Ray cluster address (default: start one)")
@@ -85,7 +86,7 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("compare", help="every estimator tuned and compared by one protocol: "
                                        "open loop, closed loop, cost (COMPARE.md)")
-    p.add_argument("--out", default="logs/compare", help="folder (default logs/compare)")
+    p.add_argument("--out", default=D.COMPARE_OUT, help=f"folder (default {D.COMPARE_OUT})")
     p.add_argument("--quick", action="store_true",
                    help="a small grid (2 resolutions × 2 noises, 1 seed, coarse tuning, "
                         "durations × 0.25): minutes, not the full protocol")

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tdo_mj.base import defaults as D
 from tdo_mj.base.errors import UserError
 
 
@@ -182,11 +183,13 @@ def _horizon(tol: dict | None, v: str) -> str:
 def add_golden(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("golden", help="write decimated MCAP golden traces for regression tests")
     p.add_argument("scenarios", nargs="+", help="scenario files")
-    p.add_argument("--out", default="logs/golden",
-                   help="folder (default logs/golden; the regression set is --out tests/golden)")
-    p.add_argument("--decimate", type=int, default=10, help="keep every N-th tick (default 10)")
+    p.add_argument("--out", default=D.GOLDEN_OUT,
+                   help=f"folder (default {D.GOLDEN_OUT}; the regression set is --out "
+                        "tests/golden)")
+    p.add_argument("--decimate", type=int, default=D.GOLDEN_DECIMATE,
+                   help=f"keep every N-th tick (default {D.GOLDEN_DECIMATE})")
     p.add_argument("--no-tolerance", action="store_true",
                    help="skip tolerance.json (the perturbed reruns that measure round-off)")
-    p.add_argument("--workers", type=int, default=2,
-                   help="processes for the perturbed reruns (default 2)")
+    p.add_argument("--workers", type=int, default=D.GOLDEN_WORKERS,
+                   help=f"processes for the perturbed reruns (default {D.GOLDEN_WORKERS})")
     p.set_defaults(func=_golden)

@@ -4,6 +4,7 @@ the other commands share)."""
 import argparse
 import json
 
+from tdo_mj.base import defaults as D
 from tdo_mj.cli.commands.tables import print_table
 
 
@@ -61,11 +62,12 @@ def _run(args: argparse.Namespace) -> int:
 def add_run(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run a scenario YAML: every variant, a table, recordings")
     p.add_argument("scenario", help="scenario file (scenarios/*.yaml)")
-    p.add_argument("--out", default="logs", help="output folder (default logs/)")
+    p.add_argument("--out", default=D.OUT, help=f"output folder (default {D.OUT}/)")
     p.add_argument("--no-rrd", action="store_true", help="do not write the Rerun recording")
     p.add_argument("--no-mcap", action="store_true", help="do not write the MCAP files")
-    p.add_argument("--pose-rate", type=float, default=50.0, metavar="HZ",
-                   help="rate of the 3D robot poses in the recordings (default 50; 0: none)")
+    p.add_argument("--pose-rate", type=float, default=D.POSE_RATE, metavar="HZ",
+                   help="rate of the 3D robot poses in the recordings "
+                        f"(default {D.POSE_RATE:g}; 0: none)")
     p.add_argument("--large", action="store_true",
                    help="run a scenario of more than 1e8 physics steps (refused without it)")
     add_hardware_options(p)

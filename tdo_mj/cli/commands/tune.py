@@ -4,6 +4,7 @@ import argparse
 import json
 import time
 
+from tdo_mj.base import defaults as D
 from tdo_mj.base.errors import UserError
 from tdo_mj.cli.commands.run import add_hardware_options
 
@@ -94,18 +95,18 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
                         "the others with the poles it chose kept")
     p.add_argument("--out", default=None, metavar="FILE.yaml", help="write the tuned scenario")
     p.add_argument("--json", action="store_true", help="print a JSON object")
-    p.add_argument("--budget", type=int, default=800, metavar="N",
-                   help="at most N linearisations (default 800)")
-    p.add_argument("--poses", nargs="+", default=["start", "path", "target"],
+    p.add_argument("--budget", type=int, default=D.TUNE_BUDGET, metavar="N",
+                   help=f"at most N linearisations (default {D.TUNE_BUDGET})")
+    p.add_argument("--poses", nargs="+", default=list(D.TUNE_POSES),
                    metavar="WHERE", help="the operating points the worst case is taken over: "
                    "start, path (three poses along the reference), target (default: all)")
-    p.add_argument("--model-scales", type=float, nargs="+", default=[0.7, 1.0, 1.3],
+    p.add_argument("--model-scales", type=float, nargs="+", default=list(D.TUNE_MODEL_SCALES),
                    metavar="M", help="controller model scales the worst case is taken over "
-                                     "(default 0.7 1.0 1.3)")
+                                     f"(default {' '.join(map(str, D.TUNE_MODEL_SCALES))})")
     p.add_argument("--keep-poles", action="store_true",
                    help="keep the controller's tracking poles as given (tune the observer only)")
-    p.add_argument("--verify", type=int, default=3, metavar="K",
-                   help="simulate the K best candidates (default 3)")
+    p.add_argument("--verify", type=int, default=D.TUNE_VERIFY, metavar="K",
+                   help=f"simulate the K best candidates (default {D.TUNE_VERIFY})")
     g = p.add_argument_group(
         "design with goals (--goals; docs/theory.md §17.4)",
         "search tracking poles and observer jointly (log coordinates, any clustering) by "
@@ -113,12 +114,16 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
         "torque + 3 × noise floor within the limit, certified radius below 1 − margin; the "
         "front of tracking error vs chatter vs radius; exit 1 when no design meets every goal")
     g.add_argument("--goals", action="store_true", help="design with goals")
-    g.add_argument("--seed", type=int, default=0, help="the search's random seed (default 0)")
-    g.add_argument("--generations", type=int, default=12, help="default 12")
-    g.add_argument("--population", type=int, default=12,
-                   help="members per generation, per search coordinate (default 12)")
-    g.add_argument("--margin", type=float, default=0.0,
-                   help="the certified radius must stay below 1 − margin (default 0)")
+    g.add_argument("--seed", type=int, default=D.GOALS_SEED,
+                   help=f"the search's random seed (default {D.GOALS_SEED})")
+    g.add_argument("--generations", type=int, default=D.GOALS_GENERATIONS,
+                   help=f"default {D.GOALS_GENERATIONS}")
+    g.add_argument("--population", type=int, default=D.GOALS_POPULATION,
+                   help="members per generation, per search coordinate "
+                        f"(default {D.GOALS_POPULATION})")
+    g.add_argument("--margin", type=float, default=D.GOALS_MARGIN,
+                   help=f"the certified radius must stay below 1 − margin "
+                        f"(default {D.GOALS_MARGIN:g})")
     g.add_argument("--figure", metavar="FILE.png", help="write the front's figure")
     g.add_argument("--search-duration", type=float, default=None, metavar="S",
                    help="simulate S seconds per design while searching (default: the "

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tdo_mj.base import defaults as D
 from tdo_mj.base import provenance
 from tdo_mj.base.errors import UserError
 from tdo_mj.core import runner, scenario
@@ -304,7 +305,7 @@ class Reruns:
     pool per core type, ``workers`` processes shared out); the others in a plain pool.
     """
 
-    def __init__(self, workers: int = 2):
+    def __init__(self, workers: int = D.GOLDEN_WORKERS):
         self.workers, self.pools = workers, {}
 
     def __enter__(self) -> "Reruns":
@@ -353,7 +354,7 @@ class Reruns:
 
 
 def tolerances(path: str | Path, traces: dict[str, Trace], decimate: int,
-               workers: int = 2) -> dict:
+               workers: int = D.GOLDEN_WORKERS) -> dict:
     """in: a scenario path, its golden run's traces (full rate), the golden's decimation,
     processes for the reruns.  out: its ``tolerance.json`` document (:func:`document`;
     ``len(PERTURBATIONS)`` reruns a variant)."""

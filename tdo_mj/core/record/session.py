@@ -13,6 +13,7 @@ import json
 import shutil
 from pathlib import Path
 
+from tdo_mj.base import defaults as D
 from tdo_mj.base import provenance
 from tdo_mj.base.atomic import MIN_FREE_BYTES, Folder
 from tdo_mj.base.errors import UserError
@@ -44,7 +45,7 @@ class Recorder:
     each variant's trace in :attr:`traces` from its first tick (for a partial metrics.json)."""
 
     def __init__(self, sc: Scenario, out: str | Path, rrd: bool = True, mcap: bool = True,
-                 pose_rate: float = 50.0, decimate: int = 1):
+                 pose_rate: float = D.POSE_RATE, decimate: int = 1):
 
         self.folder = Folder(Path(out) / sc.name)  # sweeps dead runs' leftovers too
         self.final, self.tmp = self.folder.final, self.folder.tmp
