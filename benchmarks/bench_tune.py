@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from tdo_mj.apps import service
+from tdo_mj.base import defaults as D
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -29,7 +30,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "flexarm-ioltdc-paper.yaml"))
     ap.add_argument("--variant", default="tdo-ia")
-    ap.add_argument("--budget", type=int, default=800)
+    ap.add_argument("--budget", type=int, default=D.TUNE_BUDGET)
     ap.add_argument("--goals", action="store_true")
     ap.add_argument("--population", type=int, default=3)
     ap.add_argument("--generations", type=int, default=8)

@@ -23,7 +23,7 @@ from tdo_mj.apps.compare import protocol, trajectories
 from tdo_mj.parts import registry
 from tdo_mj.parts.contracts import observer_attr
 
-SCALE = {"flexarm": 0.05, "scara": 0.05, "flexjoint": 0.05}  # of 4, 2 and 3 s
+SCALE = 0.05  # of each robot's first case (4, 2 and 3 s on the shipped robots)
 TICKS, MORE = 60, 20  # ticks before the state is read, ticks repeated after it
 
 
@@ -33,7 +33,7 @@ def robots() -> dict:
     and the oracle."""
     out = {}
     for r, stem in protocol.bases().items():
-        P = trajectories.record(stem, SCALE[r])
+        P = trajectories.record(stem, SCALE)
         table = protocol.resolve_all(P, protocol.config())
         table[est.REFERENCE] = est.Resolved(est.Estimator("oracle", "oracle", "fixed"),
                                             {"kind": "oracle"})
@@ -44,7 +44,7 @@ def robots() -> dict:
 def _cases() -> list[tuple[str, str]]:
     """out: (robot, kind) for every registered kind but the user's plug-in class."""
     kinds = [k for k in registry.kinds("observer") if k != "plugin"]
-    return [(r, k) for r in ("flexarm", "scara", "flexjoint") for k in kinds]
+    return [(r, k) for r in protocol.bases() for k in kinds]
 
 
 def _entry(robots: dict, robot: str, kind: str):

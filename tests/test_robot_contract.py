@@ -26,6 +26,8 @@ A part declares what it needs of a robot (``Kind.for_robot`` and ``Kind.needs``,
 descriptor); the last tests check that every kind's acceptance follows from it.
 """
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -73,10 +75,11 @@ def test_the_descriptor_fits_itself(robot):
     q = r.q
     assert len(r.actuators) == len(r.outputs) == len(r.degrees) == q
     assert len(r.state_names) == r.n_state == 2 * (q + len(r.motors))
-    assert len(r.z_names) == r.nz == sum(r.degrees)
-    assert min(r.degrees) >= 1
+    assert len(r.z_names) == sum(r.degrees) and min(r.degrees) >= 1
+    assert len(r.links) == q and len(r.motors) in (0, q)
+    assert set(r.initial_states) >= {"rest"}
     x = _states(r, 1)[0]
-    assert np.array_equal(r.outputs_of(x), x[0:2 * q:2])
+    assert x.shape == (r.n_state,) and np.all(np.isfinite(x))
 
 
 def test_the_descriptor_fits_its_mjcf(robot):
@@ -152,12 +155,20 @@ def test_the_equations_are_mujoco_s(robot):
 
 # --- a part declares what it needs of a robot; no robot lists the parts it accepts --------
 
+# a robot offering less than any shipped one: no a(x) + b(x)·u, a varying input gain, and
+# outputs of degree 13 (beyond the robust exact differentiator's table)
+BARE = dataclasses.replace(ROBOTS["scara"], name="bare", degrees=(13, 13), a_b=None,
+                           input_gain_constant=False)
+
+
 @pytest.mark.parametrize("role", ["controller", "observer"])
 def test_a_kind_is_for_a_robot_exactly_when_the_robot_offers_what_it_needs(role):
-    """Every registered kind against every robot: ``lookup`` accepts it where its declared
-    capability holds and otherwise refuses in one line that names the need."""
+    """Every registered kind against every robot and a bare one: ``lookup`` accepts it where
+    its declared capability holds and otherwise refuses in one line that names the need —
+    and some kind of each role is refused somewhere, so the refusal is tested."""
+    refused = 0
     for name, kind in registry.kinds(role).items():
-        for r in ROBOTS.values():
+        for r in (*ROBOTS.values(), BARE):
             if kind.for_robot(r):
                 assert registry.lookup(role, name, f"{role}.kind", r) is kind
                 continue
@@ -166,6 +177,8 @@ def test_a_kind_is_for_a_robot_exactly_when_the_robot_offers_what_it_needs(role)
                 registry.lookup(role, name, f"{role}.kind", r)
             assert str(e.value).startswith(f"{role}.kind: {name} is not for the {r.name} "
                                            f"(it needs {kind.needs})")
+            refused += 1
+    assert refused > 0
 
 
 def test_the_laws_follow_from_the_robots_descriptors():

@@ -1,6 +1,7 @@
 """[layers] The one search core (tdo_mj/analysis/search.py) every tuner runs on: each point
-scored once, in batches, in the order asked; a score that is not finite never wins; and the
-three strategies on it (compare's, tune's grid, tune --goals) keep their archive's order."""
+scored once, in batches, in the order asked; a score that is not finite never wins; and
+tune --goals' evolution asks through it (compare's search: tests/test_compare.py; tune's
+grid: tests/test_tune.py)."""
 
 import math
 

@@ -418,7 +418,6 @@ class LoopMap:
         """in: the twin f, a loop state, the reference row, the twin's Φ there if known.
         out: whether the plant's own period map (one tick) equals the twin's RK4 there to
         TWIN_TOL (relative)."""
-
         nx, q = self.nx, self.robot.q
         if x1 is None:
             u = self.parts_map(s, yd)[-q:]
@@ -435,7 +434,6 @@ class LoopMap:
         plus γ_K times the absolute-value recursion composed the same way. None without an analytic
         twin, or when the twin's Φ(x, u) differs from the plant's by more than
         :data:`TWIN_TOL` at s or at s moved off rest (:meth:`_probe`; docs/theory.md §14.6)."""
-
         f = self.twin()
         if f is None:
             return None
@@ -684,7 +682,6 @@ def analyze_each(sc: Scenario) -> tuple[list[Linearisation], dict[str, str]]:
 
 def _points(sc: Scenario, v: Variant) -> list[Linearisation]:
     """out: the variant's loop linearised at its start output and at its target."""
-
     lm = LoopMap(sc, v)
     y0 = sc.robot.outputs_of(runner.initial_state(sc, lm.parts.true_params))
     r = sc.reference

@@ -6,11 +6,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from tdo_mj.base import defaults as D
 from tdo_mj.core import checks
 from tdo_mj.parts.plants.mujoco_plant import MujocoPlant, load_model
 
 
-def run(path: str | Path, n_states: int = 200, seed: int = 0) -> int:
+def run(path: str | Path, n_states: int = D.CHECK_STATES, seed: int = D.CHECK_SEED) -> int:
     """in: an MJCF path.  out: exit status (0 dynamics match, 1 they do not); prints a report.
     Raises UserError for a missing or uncompilable file."""
     plant = MujocoPlant(load_model(path))

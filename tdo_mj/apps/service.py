@@ -104,9 +104,10 @@ def analyze_rates(path: str | Path,
     return sc0, out, cannot
 
 
-def run_sweep(path: str | Path, out: str | Path = D.OUT, executor: str = "local",
-              address: str | None = None, fresh: bool = False, nthread: int = 0,
-              quiet: bool = False, duration_scale: float = 1.0, record: bool = True,
+def run_sweep(path: str | Path, out: str | Path = D.OUT, executor: str = D.EXECUTOR,
+              address: str | None = None, fresh: bool = False, nthread: int = D.THREADS,
+              quiet: bool = False, duration_scale: float = D.DURATION_SCALE,
+              record: bool = True,
               large: bool = False) -> dict:
     """in: a sweep file, an output folder, where to run (``local`` batches or ``ray``),
     whether to ignore earlier rows.  out: {"folder", "rows", "files", "resumed", "sweep"}
@@ -117,7 +118,7 @@ def run_sweep(path: str | Path, out: str | Path = D.OUT, executor: str = "local"
                large)
 
 
-def report(out: str | Path, duration_scale: float = 1.0, grid: tuple | None = None,
+def report(out: str | Path, duration_scale: float = D.DURATION_SCALE, grid: tuple | None = None,
            progress=None) -> dict:
     """in: an output folder, a duration factor, the stability map's pole scales.  out:
     :func:`tdo_mj.apps.reproduce.document.build`'s result (verdicts, REPORT.md, figures)."""
@@ -144,7 +145,8 @@ def compare(out: str | Path = D.COMPARE_OUT, quick: bool = False,
         return C.build(Path(out), cfg, progress)
 
 
-def golden(paths: list[str | Path], out: str | Path, decimate: int, tolerance: bool = True,
+def golden(paths: list[str | Path], out: str | Path = D.GOLDEN_OUT,
+           decimate: int = D.GOLDEN_DECIMATE, tolerance: bool = True,
            workers: int = D.GOLDEN_WORKERS) -> Iterator[tuple]:
     """in: scenario paths, a folder, keep every decimate-th tick, whether to measure the
     tolerance, processes for its reruns.  out: yields (scenario, metrics document, tolerance

@@ -9,6 +9,15 @@ COMPARE_OUT = "logs/compare"
 GOLDEN_OUT = "logs/golden"
 REPORT_OUT = "docs/reproduction"
 
+# runs
+DURATION_SCALE = 1.0  # report / sweep: each scenario run for this × its duration
+EXECUTOR = "local"  # sweep: batches in this process (or "ray")
+THREADS = 0  # MuJoCo batch threads (0: all CPUs)
+
+# tdo-mj check-model
+CHECK_STATES = 200  # random states the equations are compared with MuJoCo at
+CHECK_SEED = 0
+
 # recordings
 POSE_RATE = 50.0  # Hz: the robot's pose in the Rerun recording
 GOLDEN_DECIMATE = 10  # a golden trace keeps every N-th tick

@@ -1,7 +1,7 @@
 """Every figure the project writes, written one way: a PNG at :data:`DPI`, the machine's
 fingerprint in its text chunks (:func:`tdo_mj.base.provenance.figure_metadata`), written
 whole or not at all (:func:`tdo_mj.base.atomic.file`). matplotlib is the ``report`` extra:
-it is imported by the modules that draw, not here."""
+:func:`save` imports it when called, so importing this module needs none."""
 
 from pathlib import Path
 from typing import Any

@@ -8,6 +8,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
+from tdo_mj.base import defaults as D
 from tdo_mj.base.errors import UserError
 
 _NUM = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
@@ -75,8 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     c = sub.add_parser("check-model", help="identify a model's parameters and check its dynamics")
     c.add_argument("model", help="MJCF file (e.g. assets/flexarm.xml)")
-    c.add_argument("--states", type=int, default=200, help="random states to compare at")
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--states", type=int, default=D.CHECK_STATES,
+                   help=f"random states to compare at (default {D.CHECK_STATES})")
+    c.add_argument("--seed", type=int, default=D.CHECK_SEED,
+                   help=f"their random seed (default {D.CHECK_SEED})")
     c.set_defaults(func=_check_model)
     for register in _extra_commands():
         register(sub)

@@ -489,7 +489,6 @@ def parse(data: Any, base: Path | None = None, source: str = "",
 
 def _u_nominal(model, q: int) -> list[float] | None:
     """out: the MJCF's ``tdo_mj.u_max`` (q positive numbers), or None."""
-
     u = custom_numeric(model, "tdo_mj.u_max")
     ok = u is not None and len(u) == q and bool(np.all(np.isfinite(u) & (u > 0)))
     return [float(x) for x in u] if ok else None
@@ -537,7 +536,6 @@ def edited(data: dict, hardware: str | None = None, start: str | None = None) ->
 
 def _model(v: Any, base: Path | None):
     """out: (the MJCF's path, the compiled model, its robot)."""
-
     if v is ...:
         raise UserError("plant.model: required")
     if not isinstance(v, str):

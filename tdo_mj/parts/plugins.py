@@ -1,4 +1,5 @@
 """A user's own observer or controller, named in a scenario:
+
     observer:   {kind: plugin, class: "my_observer:AlphaBetaGamma", params: {…}}
     controller: {kind: plugin, class: "my_law:PD", params: {…}}
     controller: {kind: callback, callback: "my_law:law", poles: […]}   (a plain function)

@@ -45,5 +45,4 @@ def spread_repeats(poles: Sequence[float], spread: float = SPREAD) -> list[float
 def spread_param(doc: str):
     """in: the docs line.  out: the ``spread`` Param (a number in [0, 1], default
     :data:`SPREAD`) of a kind whose poles are generated from one rate."""
-
     return Param("spread", doc, lo=0, hi=1, default=SPREAD)

@@ -189,7 +189,7 @@ def _tune_one(P: tj.Trajectories, res: est.Resolved, cfg: Config, skip: float,
 
 
 def evaluate_all(plants: dict, table: dict, cfg: Config, notes: list, say) -> dict:
-    """Step 3.  out: {robot: {label: :func:`tdo_mj.apps.compare.protocol.evaluate`}}."""
+    """Step 3.  out: {robot: {label: :func:`tdo_mj.apps.compare.accuracy.evaluate`}}."""
     todo = [(r, lb) for r in plants for lb, res in table[r].items() if res.entry is not None]
     say(f"open loop: {len(todo)} estimator(s) × robot on {len(cfg.points())} sensor "
         f"conditions × {len(cfg.evaluation_seeds)} seed(s)")

@@ -16,9 +16,10 @@ from tdo_mj.base import interrupt
 from tdo_mj.base.atomic import check_destination
 
 
-def run_sweep(path: str | Path, out: str | Path = D.OUT, executor: str = "local",
-              address: str | None = None, fresh: bool = False, nthread: int = 0,
-              quiet: bool = False, duration_scale: float = 1.0, record: bool = True,
+def run_sweep(path: str | Path, out: str | Path = D.OUT, executor: str = D.EXECUTOR,
+              address: str | None = None, fresh: bool = False, nthread: int = D.THREADS,
+              quiet: bool = False, duration_scale: float = D.DURATION_SCALE,
+              record: bool = True,
               large: bool = False) -> dict:
     """in: a sweep file, an output folder.  out: {"folder", "rows", "files", "resumed"};
     writes ``DIR/<name>/`` (rows.jsonl, sweep.parquet, summary.json, heat maps, recordings

@@ -204,14 +204,14 @@ def search(st: T.Setup, ds: list[Dim], seed: int, population: int = POPULATION,
     archive: list[Evaluation] = []
     bounds = [(math.log10(d.lo), math.log10(d.hi)) for d in ds]
 
-    def score(thetas: list[np.ndarray]) -> list[float]:
+    def generation(thetas: list[np.ndarray]) -> list[float]:
         evs = simulate(st, ds, np.array(thetas), nthread)
         archive.extend(evs)
         if on_generation is not None:
             on_generation(len(archive))
         return [e.score for e in evs]
 
-    arc = Archive(score, key=lambda th: th.tobytes())
+    arc = Archive(generation, key=lambda th: th.tobytes())
 
     def f(X: np.ndarray) -> np.ndarray:
         return np.array(arc.ask([np.array(x) for x in X.T]))
@@ -386,7 +386,7 @@ def figure(res: dict, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from tdo_mj.base import figure
+    from tdo_mj.base.figure import save as save_png
 
     evs = [e for e in res["evaluations"] if math.isfinite(e.rms) and math.isfinite(e.chatter)]
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
@@ -406,7 +406,7 @@ def figure(res: dict, path) -> None:
     ax.set(xscale="log", yscale="log", xlabel="worst output's RMS tracking error, rad",
            ylabel="chatter, share of the torque limit")
     ax.legend(fontsize=7)
-    figure.save(fig, path)
+    save_png(fig, path)
 
 
 def write(res: dict, st: T.Setup, source, out, command: str) -> None:

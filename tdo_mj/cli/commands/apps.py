@@ -35,8 +35,9 @@ def add_report(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="reproduce the paper: run its cases, figures, REPORT.md "
                                       "with a verdict per claim")
     p.add_argument("--out", default=D.REPORT_OUT, help=f"folder (default {D.REPORT_OUT})")
-    p.add_argument("--duration-scale", type=float, default=1.0, metavar="F",
-                   help="run each scenario for F × its duration (default 1; less for a quick look)")
+    p.add_argument("--duration-scale", type=float, default=D.DURATION_SCALE, metavar="F",
+                   help="run each scenario for F × its duration "
+                        f"(default {D.DURATION_SCALE:g}; less for a quick look)")
     p.add_argument("--grid", type=float, nargs="+", metavar="S",
                    help="pole scales of the stability-region map (default 0.25 … 4)")
     p.set_defaults(func=_report)
@@ -56,11 +57,11 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
                                      "(sweep.parquet, summary, heat maps)")
     p.add_argument("file", help="sweep file (sweeps/*.yaml) or a scenario with a sweep section")
     p.add_argument("--out", default=D.OUT, help=f"output folder (default {D.OUT}/)")
-    p.add_argument("--executor", choices=("local", "ray"), default="local",
+    p.add_argument("--executor", choices=("local", "ray"), default=D.EXECUTOR,
                    help="local (default): batches in this process; ray: shards on a cluster")
     p.add_argument("--address", default=None, help="Ray cluster address (default: start one)")
     p.add_argument("--fresh", action="store_true", help="ignore rows of an earlier run")
-    p.add_argument("--threads", type=int, default=0,
+    p.add_argument("--threads", type=int, default=D.THREADS,
                    help="MuJoCo batch threads (default 0: all CPUs)")
     p.add_argument("--large", action="store_true",
                    help="run a sweep of more than 1e4 members or 1e8 physics steps")
@@ -94,7 +95,7 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
                    help="run each trajectory and case for F × its duration (default 1, "
                         "0.25 with --quick)")
     p.add_argument("--robots", nargs="+", metavar="R",
-                   help="robots of the paper cases: flexarm scara flexjoint (default: all)")
+                   help="robots of the paper cases (default: all of them)")
     p.add_argument("--kinds", nargs="+", metavar="K",
                    help="observer kinds to compare (default: every registered one)")
     p.add_argument_group("protocol", description=PROTOCOL)

@@ -230,7 +230,6 @@ def run_perturbed(sc, variant_name: str, perturbation: tuple[str, int] | None) -
     """in: a scenario, a variant's name, a perturbation from :data:`PERTURBATIONS` (None:
     none).  out: the variant's full trace, run from that start by the loop of
     :func:`tdo_mj.core.runner.run_lanes` (one lane)."""
-
     v = next(v for v in sc.variants if v.name == variant_name)
     parts = runner.build([(sc, v)])
     if perturbation is not None and perturbation[0] != "kernel":  # a kernel: the process's
@@ -250,7 +249,6 @@ def run_perturbed(sc, variant_name: str, perturbation: tuple[str, int] | None) -
 def _rerun_job(job: tuple) -> tuple:
     """in: (scenario path, variant, perturbation).  out: (variant, the rerun reduced to
     :class:`_Light`) — one job of a process pool."""
-
     path, name, pert = job
     return name, _Light.of(run_perturbed(scenario.load(path), name, pert))
 
@@ -297,6 +295,7 @@ def document(traces: dict[str, Trace], reruns: dict[str, list], decimate: int) -
 class Reruns:
     """A pool of ``workers`` spawned processes running the perturbed reruns of many
     scenarios at once (1 worker: in this process)::
+
         with Reruns(2) as rr:
             pending = rr.submit(path, traces, 20)   # returns at once
             doc = pending()                          # the tolerance document

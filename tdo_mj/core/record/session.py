@@ -46,7 +46,6 @@ class Recorder:
 
     def __init__(self, sc: Scenario, out: str | Path, rrd: bool = True, mcap: bool = True,
                  pose_rate: float = D.POSE_RATE, decimate: int = 1):
-
         self.folder = Folder(Path(out) / sc.name)  # sweeps dead runs' leftovers too
         self.final, self.tmp = self.folder.final, self.folder.tmp
         self.header = header(sc)

@@ -10,7 +10,7 @@ a robot; :mod:`~tdo_mj.parts.controllers.base` holds what they share.
   ``Ĥ = ŷ⁽ⁿ⁾(t − L) − b̄ u(t − L)`` from the observer's d_hat (or its a_hat, for an
   input-aware observer). With b̄(y) from the model it is IOLTDC (``ioltdc``); with a constant
   b̄ it is TDC (``tdc``), ``τ = M̄ (q̈_d + K_D ė + K_P e) + τ(t − L) − M̄ q̈̂(t − L)``, b̄ = N/M̄ —
-  for a robot whose input gain is constant.
+  for a robot whose input gain is constant (the formula is the SCARA's, n = 2).
 
 ``v = y_d⁽ⁿ⁾ + Σ_j k_j (y_d⁽ʲ⁾ − ẑ_(j+1))`` places the tracking poles. All act on the
 controller's model only (the modelling-error scale never touches the plant).

@@ -58,7 +58,6 @@ class Law:
         return self.u
 
 
-
 POLES = Param("poles", "tracking poles: the error obeys Π(s − p_i) e = 0 (one per "
               "derivative, n of them)", type="numbers", length="n", lo=-POLE_LIMIT, hi=0,
               hi_open=True)

@@ -203,7 +203,6 @@ def _parse_delay(v, path: str, where) -> float | str:
 def _check(p: dict, path: str, where) -> dict:
     """in: one lane's parameters.  out: them with the defaults filled (degree n, window
     2 (degree + 1)); UserError unless degree ≥ n, window ≥ degree + 1, delay ≤ window − 1."""
-
     n = max(where.robot.degrees)
     N = n if p["degree"] is None else p["degree"]
     W = 2 * (N + 1) if p["window"] is None else p["window"]

@@ -2,6 +2,7 @@
 
 Pure functions. Sign convention: K multiplies ``ẑ1 − y`` (eq. 13), gains are negative.
 Error characteristic polynomial with ``c = (1 − α)/(αL)``::
+
     s (s + c) (s^(n-1) − K1 s^(n-2) − … − K_(n-1)) − K_n/(αL) = 0
 """
 
@@ -179,7 +180,6 @@ def _check_poles(poles: list[complex], L: float) -> None:
     """The poles and L as ``tdo-mj design-gains`` takes them: L the period of an accepted
     ``control.rate``, each |pole| ≤ POLE_LIMIT, in the open left half-plane, in conjugate
     pairs; UserError naming the first that is not."""
-
     num(L, "--L", lo=1e-6, hi=1e3)  # 1/control.rate (tdo_mj/core/scenario.py)
     if len(poles) < 2:
         raise UserError(f"--poles: need n + 1 ≥ 2 poles for an n-state subsystem, got "

@@ -4,6 +4,7 @@ The state is the plant state x (links' (angle, rate), then motors'), the model t
 controller's (``ctx.model_params``: the scenario's ``controller.model_scale`` applies), the
 measurement the link angles y = H x. One update per sample, with u(k−1) held over the
 period L:
+
     predict   x⁻ = F(x̂(k−1), u(k−1))      m classical RK4 sub-steps of L/m on ẋ = f(x, u)
               P⁻ = Φ P Φᵀ + Q_d            Φ = ∂F/∂x by complex step (or forward
                                            differences), every column in one batched call
@@ -347,7 +348,6 @@ def build(params: list[dict], ctx) -> ExtendedKalmanFilter:
 def _jacobian_choice(v, path: str, where) -> str:
     """out: v, checked to be ``complex`` or ``forward`` (a kind's Param is checked by
     :func:`tdo_mj.base.schema.check_value`, which has no ``choice`` type)."""
-
     if v not in JACOBIANS:
         raise UserError(f"{path}: expected one of {', '.join(JACOBIANS)}, got {short(v)}")
     return v

@@ -31,7 +31,6 @@ def hgo_poles(alpha: list[float] | None, eps: float, n: int,
 
 def _check(p: dict, path: str, where) -> dict:
     """α must make the polynomial Hurwitz; the euler form needs |1 + λ L / ε| < 1."""
-
     n = where.n
     if p["alpha"] is not None:
         r = np.roots([1.0, *p["alpha"]])

@@ -7,6 +7,7 @@ measured as ``y(k) = x₀(k) + v(k)``, ``v`` white of variance ``R`` (the sensor
 period L (the closed form of Van Loan's integral for the chain, :func:`chain_model`), and
 every sample does the current-estimate (predictor–corrector) step with the steady-state gain
 K of the discrete algebraic Riccati equation (DARE)::
+
     x⁻ = F x(k−1),    x(k) = x⁻ + K (y(k) − x⁻₀)
 
 so ẑ(k) already uses y(k). ẑ = [x₀ … x_(n−1)], ``d_hat`` = x_n (the y⁽ⁿ⁾ estimate), ``a_hat``
@@ -330,7 +331,6 @@ R_STD_RANGE = (1e-150, 1e150)  # r's range: R = r² a normal float, neither 0 no
 def _positive(name: str, lo: float = 0, hi: float | None = None):
     """out: a parser of ``name``: a number > 0 (in [lo, hi] when lo > 0) for every output,
     or a list of q of them."""
-
     kw = {"lo": lo, "lo_open": lo == 0, "hi": hi}
 
     def parse(v, path: str, where) -> float | list[float] | None:
@@ -346,7 +346,6 @@ def _positive(name: str, lo: float = 0, hi: float | None = None):
 def _process(v, path: str, where) -> str:
     """out: v, one of :data:`PROCESSES` (kind parameters are checked by
     ``schema.check_value``, which knows no ``choice``)."""
-
     if v not in PROCESSES:
         raise UserError(f"{path}: expected one of {', '.join(PROCESSES)}, got {short(v)}")
     return v
@@ -370,7 +369,6 @@ def measurement_variance(params: dict, meas_std: np.ndarray | None, q: int) -> n
 def build(params: list[dict], ctx) -> ChainKalman:
     """in: one parameter dict per lane, the context.  out: the lanes' filter, each lane's
     gains from its q, process and measurement variance."""
-
     q, B = ctx.q, ctx.lanes
     gains, R = [], np.zeros((B, q))
     for b, p in enumerate(params):

@@ -374,7 +374,6 @@ class LinearChainObserver:
 
 def parse_rates(v, path: str, where) -> list[float]:
     """in: a positive number or one per output.  out: q floats (a Param parser)."""
-
     if isinstance(v, list):
         return nums(v, path, length=where.q, lo=0, lo_open=True)
     return [float(num(v, path, lo=0, lo_open=True))] * where.q
@@ -383,7 +382,6 @@ def parse_rates(v, path: str, where) -> list[float]:
 def _check_eso(p: dict, path: str, where) -> dict:
     """The Euler form is stable only while its fastest error pole 1 + λ L stays inside the
     unit circle: |λ| L < 2, |λ| = ω (1 + spread)^(n/2)."""
-
     if p["discretisation"] == "euler":
         for i, w in enumerate(p["omega"]):
             fast = abs(geometric(where.n + 1, w, p["spread"])[-1]) * where.L
@@ -410,7 +408,6 @@ def _build_eso(input_aware: bool):
 
 def _parse_form(v, path: str, where) -> str:
     """out: v, one of :data:`FORMS` (a Param parser)."""
-
     if v not in FORMS:
         raise UserError(f"{path}: expected one of {', '.join(FORMS)}, got {short(v)}")
     return v
@@ -419,7 +416,6 @@ def _parse_form(v, path: str, where) -> str:
 def form_param():
     """out: the ``discretisation`` Param, shared with the HGO (:mod:`tdo_mj.parts.observers.hgo`).
     (A ``custom`` type: :func:`tdo_mj.parts.registry.parse_params` does not take ``choice``.)"""
-
     return Param("discretisation", "`current`: the chain's exact transition corrected with "
                  "y(k) in the same update, discrete error poles at exp(λ L); `euler`: forward "
                  "Euler of the continuous observer corrected with y(k − 1), poles at "

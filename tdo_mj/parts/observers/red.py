@@ -5,6 +5,7 @@ Per output of degree n, a differentiator of order n: states z_0 … z_n estimate
 for signals whose y⁽ⁿ⁾ is Lipschitz with constant ``lipschitz`` (|y⁽ⁿ⁺¹⁾| ≤ L_f). The
 continuous law (non-recursive form, Levant 2003/2005), with ⌊a⌉ᵖ = |a|ᵖ sign a and
 σ = z_0 − y:
+
     ż_j = z_(j+1) − λ̃_(n−j) L_f^((j+1)/(n+1)) ⌊σ⌉^((n−j)/(n+1))      j = 0 … n−1
     ż_n = − λ̃_0 L_f sign σ
 
@@ -306,7 +307,6 @@ class RobustExactDifferentiator:
 
 def parse_lipschitz(v, path: str, where) -> list[float]:
     """in: a number > 0 (every output) or a list of q numbers > 0.  out: q floats."""
-
     if isinstance(v, list):
         return nums(v, path, length=where.q, lo=0.0, lo_open=True)
     return [float(num(v, path, lo=0.0, lo_open=True))] * where.q
@@ -315,7 +315,6 @@ def parse_lipschitz(v, path: str, where) -> list[float]:
 def parse_discretisation(v, path: str, where) -> str:
     """in: one of :data:`DISCRETISATIONS`.  out: it (a ``choice`` parameter, checked here:
     the registry's parameter reader takes no ``choice`` type)."""
-
     if v not in DISCRETISATIONS:
         raise UserError(f"{path}: expected one of {', '.join(DISCRETISATIONS)}, got {short(v)}")
     return v

@@ -1,6 +1,7 @@
 """The time delay observer for MIMO plants (paper eqs. 13-14, docs/theory.md §4 and §9).
 
 One update per sample ``update(y(k), u(k−1))``, per subsystem i (degree n, gains K, α):
+
     e(k−1) = ẑ1(k−1) − y(k−1)
     d_j    = ẑ_(j+1)(k−1) + K_j e(k−1)                       j = 1 .. n−1
     d_n    = α â(k−2) + b̄_i u_i(k−1) + K_n e(k−1)
@@ -172,7 +173,6 @@ def parse_gains(v, path: str, where) -> dict:
     """in: a ``gains`` entry — ``paper``, ``{K, alpha}`` or ``{poles, pick}`` (through the
     gain design, docs/theory.md §4.3).  out: ``{"K": [[…] per output], "alpha": [… per
     output], "label": …}``."""
-
     q, n = where.q, where.n
     if v == "paper":
         pg = where.robot.paper_gains
@@ -215,7 +215,6 @@ def _designed(poles: list, pick: int, L: float, path: str) -> dict:
     errors.  out: ``{"K": [[…] per output], "alpha": [… per output]}`` of solution ``pick``
     of each output's gain design (docs/theory.md §4.3); UserError naming the output's poles
     or the pick when there is none."""
-
     K, alpha = [], []
     for i, pp in enumerate(poles):
         try:
@@ -239,7 +238,6 @@ def _alpha_axis(entry: dict, value, where) -> dict:
 def _pole_scale_axis(entry: dict, value, where) -> dict:
     """``observer.pole_scale``: every error pole × s, gains redesigned; of several
     solutions, the one whose α is nearest the current."""
-
     g = parse_gains(entry.get("gains"), "observer.gains", where)
     K2, A2 = [], []
     for k, al in zip(g["K"], g["alpha"], strict=True):
@@ -257,7 +255,6 @@ def _pole_scale_axis(entry: dict, value, where) -> dict:
 def _poles_of(entry: dict, where) -> tuple[list, int]:
     """out: (the error poles per output — as given, or recomputed from K and α — and the
     solution index ``pick``) of a TDO entry."""
-
     v = entry.get("gains")
     if isinstance(v, dict) and "poles" in v:
         return [[complex(p) for p in pp] for pp in v["poles"]], int(v.get("pick", 0))

@@ -99,6 +99,7 @@ def _z3(q1, q2, p):
 
 def v(x: np.ndarray, p: FlexJointParams) -> np.ndarray:
     """in: x (…, 4).  out: z (…, 4) = v(x) = [y, ẏ, ÿ, y⁽³⁾]:
+
         z1 = q1,  z2 = q̇1,  z3 = −(m g l sin q1 + k (q1 − q2)) / I,
         z4 = −(m g l cos q1 · q̇1 + k (q̇1 − q̇2)) / I.
     """
@@ -109,6 +110,7 @@ def v(x: np.ndarray, p: FlexJointParams) -> np.ndarray:
 
 def v_inv(z: np.ndarray, p: FlexJointParams) -> np.ndarray:
     """in: z (…, 4).  out: x (…, 4) = v⁻¹(z), solving z3, z4 for the motor side:
+
         q1 = z1,  q̇1 = z2,  q2 = z1 + (I z3 + m g l sin z1) / k,
         q̇2 = z2 + (I z4 + m g l cos z1 · z2) / k.
     """
@@ -122,6 +124,7 @@ def a_b(x: np.ndarray, p: FlexJointParams) -> tuple[np.ndarray, np.ndarray]:
     """in: x (…, 4).  out: a (…, 1), b (…, 1) with ``y⁽⁴⁾ = a + b u``.
 
     Differentiating z4 along the dynamics (ż3 = z4, q̈2 = (u + k (q1 − q2)) / J):
+
         y⁽⁴⁾ = (m g l / I) sin q1 · q̇1² − ((m g l cos q1 + k) / I) z3
                + (k² / (I J)) (q1 − q2) + (k / (I J)) u,
 
@@ -232,14 +235,12 @@ def _random_states(n: int, rng: np.random.Generator) -> np.ndarray:
 def jacobian(x: np.ndarray, p: FlexJointParams) -> np.ndarray:
     """in: x (4,).  out: ∂v/∂x (4×4), exact to round-off by complex step (the observability
     matrix; analytically lower triangular with diagonal 1, 1, k/I, k/I)."""
-
     return jac(v, x, p)
 
 
 def observability(p: FlexJointParams, seed: int = 0, n_samples: int = 100) -> dict:
     """in: parameters, a seed.  out: ``{"samples", "min_rank", "max_condition", "need"}``
     (:func:`tdo_mj.parts.robots.observability.rank_test` over angles ±π, rates ±3 rad/s)."""
-
     return rank_test(v, p, np.array([np.pi, 3, np.pi, 3]), n_samples, seed)
 
 

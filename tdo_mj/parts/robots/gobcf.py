@@ -130,7 +130,6 @@ def input_gain(y: np.ndarray, p: Params) -> np.ndarray:
 def jacobian(x: np.ndarray, p: Params) -> np.ndarray:
     """in: x (8,).  out: ∂v/∂x (8×8), exact to round-off by complex-step differentiation
     (the observability matrix Q of eq. 2, rows ordered as z)."""
-
     return jac(v, x, p)
 
 
@@ -139,6 +138,5 @@ def transformability(p: Params, n_samples: int = 200, seed: int = 0,
     """in: parameters, how many random states to sample.  out: ``{"min_rank", "samples",
     "max_condition", "need"}`` — the GOBCF transformability test of eq. 2
     (:func:`tdo_mj.parts.robots.observability.rank_test`) over angles ±π and rates ±3 rad/s."""
-
     scale = np.array([np.pi, 3, np.pi, 3, np.pi, 3, np.pi, 3]) if scale is None else scale
     return rank_test(v, p, scale, n_samples, seed)

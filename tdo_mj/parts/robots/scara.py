@@ -147,7 +147,6 @@ def tdc_mbar(coeffs: ScaraCoefficients) -> tuple[np.ndarray, float]:
 def input_gain(c: ScaraCoefficients):
     """in: the controller's model (floats, or (B,) arrays for B lanes).  out: y (B, 2) ↦
     b̄ = N / diag(M̄) (B, 2), constant (see :func:`tdc_mbar`)."""
-
     B = np.atleast_1d(np.asarray(c.p1)).shape[0]
     lanes = [lane_params(c, i) for i in range(B)] if np.ndim(c.p1) else [c]
     b = np.array([[ci.N1 / tdc_mbar(ci)[0][0, 0], ci.N2 / tdc_mbar(ci)[0][1, 1]]
