@@ -8,6 +8,7 @@ README's sentences about what works on the motor are that block; a test checks i
 the JSON's rendering and reruns one case against the JSON.
 """
 
+import argparse
 import json
 import re
 import sys
@@ -174,8 +175,17 @@ def rendered_readme(text: str, doc: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if "--readme" not in argv:
+    """in: ``[--readme]``.  Runs every shipped scenario on its hardware profile (minutes)
+    and writes motor.json and MOTOR.md, then the README's block (``--readme``: only the
+    block, from the motor.json there is); out: the exit status."""
+    ap = argparse.ArgumentParser(prog="python -m tdo_mj.apps.reproduce.motor",
+                                 description="run every shipped scenario on its hardware "
+                                 "profile (minutes): motor.json, MOTOR.md and the README's "
+                                 "block")
+    ap.add_argument("--readme", action="store_true",
+                    help="only rewrite the README's block from docs/reproduction/motor.json")
+    args = ap.parse_args(argv)
+    if not args.readme:
         write(measure(say=print), OUT)
     doc = json.loads((OUT / "motor.json").read_text())
     README.write_text(rendered_readme(README.read_text(), doc))

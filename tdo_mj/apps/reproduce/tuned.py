@@ -7,6 +7,7 @@ that one set of gains serves a case with and without modelling error.
 machine); the search is deterministic, so the files come out the same.
 """
 
+import argparse
 import math
 import re
 import sys
@@ -211,11 +212,23 @@ def main(argv: list[str]) -> int:
     """in: ``[--rescore] [--readme] [CASE …]`` (no case: all).  Writes each case's tuned
     file (tuned anew, or with ``--rescore`` its stated radii computed anew), then the
     README's verdict table (``--readme`` alone: only the table); out: the exit status."""
-    if argv == ["--readme"]:
+    ap = argparse.ArgumentParser(prog="python -m tdo_mj.apps.reproduce.tuned",
+                                 description="tune the paper cases' files anew (minutes "
+                                 "each), or rescore their stated radii; then the README's "
+                                 "verdict table")
+    ap.add_argument("cases", nargs="*", metavar="CASE",
+                    help=f"of {', '.join([*PLAN, *TWINS])} (default: all)")
+    ap.add_argument("--rescore", action="store_true", help="compute the stated radii anew")
+    ap.add_argument("--readme", action="store_true", help="alone: only the README's table")
+    args = ap.parse_args(argv)
+    unknown = [c for c in args.cases if c not in (*PLAN, *TWINS)]
+    if unknown:
+        ap.error(f"CASE: expected some of {', '.join([*PLAN, *TWINS])}, got {unknown[0]!r}")
+    if args.readme and not args.rescore and not args.cases:
         README.write_text(rendered_readme(README.read_text(encoding="utf-8")), encoding="utf-8")
         return 0
-    rescore = "--rescore" in argv
-    for case in [a for a in argv if a not in ("--rescore", "--readme")] or [*PLAN, *TWINS]:
+    rescore = args.rescore
+    for case in args.cases or [*PLAN, *TWINS]:
         if rescore and case in PLAN:
             path_of(case).write_text(rescored_text(case), encoding="utf-8")
             print(f"rescored {path_of(case)}")
