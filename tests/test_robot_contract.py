@@ -112,8 +112,10 @@ def test_the_canonical_map_round_trips(robot):
 
 def test_a_plus_b_u_is_the_highest_derivative(robot):
     r, _, _ = robot
-    if r.a_b is None:
-        pytest.skip(f"the {r.name} offers no a(x) + b(x)·u form")
+    if r.a_b is None:  # no such form: the law that needs it is refused, the others are not
+        assert not registry.kinds("controller")["iolc"].for_robot(r)
+        assert registry.kinds("controller")["ioltdc"].for_robot(r)
+        return
     p, rng = r.paper, np.random.default_rng(1)
     for x in _states(r):
         u = rng.uniform(-1, 1, r.q) * 10.0
