@@ -21,17 +21,14 @@ reads as one module.
 
 from tdo_mj.apps.tune.core import (
     BASE_RANGE,
-    BUDGET,
     CTL_RANGE,
     CTL_SCALE,
     EULER_LIMIT,
-    MODEL_SCALES,
     OBS_BASE,
     OBS_PICK,
     OBS_RATIO,
     PATH_FRACTIONS,
     PICKS,
-    POSE_GROUPS,
     RATIOS,
     Budget,
     Candidate,
@@ -64,8 +61,8 @@ from tdo_mj.apps.tune.run import as_json, cand_json, chosen, tune, tune_many, ve
 from tdo_mj.apps.tune.table import print_table
 
 __all__ = [
-    "BASE_RANGE", "BUDGET", "CTL_RANGE", "CTL_SCALE", "EULER_LIMIT", "MODEL_SCALES",
-    "OBS_BASE", "OBS_PICK", "OBS_RATIO", "PATH_FRACTIONS", "PICKS", "POSE_GROUPS",
+    "BASE_RANGE", "CTL_RANGE", "CTL_SCALE", "EULER_LIMIT",
+    "OBS_BASE", "OBS_PICK", "OBS_RATIO", "PATH_FRACTIONS", "PICKS",
     "RADII_HEAD", "RATIOS", "Budget", "Candidate", "Setup", "as_json", "at_edge", "axes_of",
     "cand_json", "candidate", "cell", "check_out", "chosen", "command", "controller_section",
     "distinct_poles", "evaluate", "model_path_for", "pick_variant", "plain", "poses",

@@ -42,8 +42,6 @@ RATIOS = (2.0, 2.5, 3.0, 4.0)  # for n = 2 only 3 and 4 are admissible
 BASE_RANGE = (5.0, 250.0)
 PICKS = (0, 1, 2, 3)
 EULER_LIMIT = 2.0  # |p| L beyond which a forward-Euler observer mode leaves the unit circle
-MODEL_SCALES = D.TUNE_MODEL_SCALES
-BUDGET = D.TUNE_BUDGET  # linearisations (≈ 70 ms each on the arm)
 PATH_FRACTIONS = (0.25, 0.5, 0.75)  # poses along the reference path, by arc length
 
 
@@ -172,17 +170,14 @@ def axes_of(kind: registry.Kind, entry: dict, where: registry.Where, coarse: int
     return ax, {key, CTL_SCALE}, set()
 
 
-POSE_GROUPS = D.TUNE_POSES
-
-
 def setup(path: "str | Path | Scenario", variant: str | None, scales, coarse: int,
-          which: tuple = POSE_GROUPS, keep_poles: bool = False) -> Setup:
+          which: tuple = D.TUNE_POSES, keep_poles: bool = False) -> Setup:
     """in: the scenario path, the variant, model scales, the coarse grid's size, which
-    poses (of POSE_GROUPS), whether the tracking poles stay as given.  out: the
-    :class:`Setup` (UserError for bad input)."""
-    bad = [w for w in which if w not in POSE_GROUPS]
+    poses (of :data:`tdo_mj.base.defaults.TUNE_POSES`), whether the tracking poles stay as
+    given.  out: the :class:`Setup` (UserError for bad input)."""
+    bad = [w for w in which if w not in D.TUNE_POSES]
     if bad or not which:
-        raise UserError(f"--poses: expected some of {', '.join(POSE_GROUPS)}, got "
+        raise UserError(f"--poses: expected some of {', '.join(D.TUNE_POSES)}, got "
                         f"{' '.join(map(str, which)) or 'nothing'}")
     sc = path if isinstance(path, Scenario) else scenario.load(path)
     v = pick_variant(sc, variant)

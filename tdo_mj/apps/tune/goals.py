@@ -32,8 +32,6 @@ from tdo_mj.parts import registry
 
 TRACK_RANGE = (2.0, 400.0)  # tracking-pole magnitudes searched, rad/s
 TDO_RANGE = (5.0, 5000.0)  # the TDO's error-pole magnitudes searched, rad/s
-POPULATION = D.GOALS_POPULATION  # members per generation (× the dimension, at least 16)
-GENERATIONS = D.GOALS_GENERATIONS
 FRONT = 4  # front members certified (by tracking error)
 FAIL = 1e3  # a candidate that does not run or diverges scores this plus how early it stopped
 
@@ -191,8 +189,8 @@ def simulate(st: T.Setup, ds: list[Dim], thetas: np.ndarray, nthread: int = 0
     return evs
 
 
-def search(st: T.Setup, ds: list[Dim], seed: int, population: int = POPULATION,
-           generations: int = GENERATIONS, nthread: int = 0,
+def search(st: T.Setup, ds: list[Dim], seed: int, population: int = D.GOALS_POPULATION,
+           generations: int = D.GOALS_GENERATIONS, nthread: int = 0,
            on_generation=None) -> list[Evaluation]:
     """in: a setup, its coordinates, the random seed, the population per dimension, the
     generations.  out: every evaluation made, in order — SciPy's differential evolution
@@ -280,8 +278,8 @@ def verdict(e: Evaluation, margin: float) -> tuple[bool, list[str]]:
 
 
 def design(st: T.Setup, seed: int = D.GOALS_SEED, margin: float = D.GOALS_MARGIN,
-           population: int = POPULATION,
-           generations: int = GENERATIONS, nthread: int = 0, certify_top: int = FRONT,
+           population: int = D.GOALS_POPULATION,
+           generations: int = D.GOALS_GENERATIONS, nthread: int = 0, certify_top: int = FRONT,
            search_duration: float | None = None, on_generation=None) -> dict:
     """in: a setup (its scenario on the hardware and start the design is for), the seed,
     the margin, the search's size, the simulated seconds of the search's runs (None: the

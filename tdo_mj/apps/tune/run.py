@@ -9,9 +9,6 @@ from pathlib import Path
 import numpy as np
 
 from tdo_mj.apps.tune.core import (
-    BUDGET,
-    MODEL_SCALES,
-    POSE_GROUPS,
     Budget,
     Candidate,
     Setup,
@@ -30,9 +27,9 @@ from tdo_mj.parts import registry
 
 # --- the command ---------------------------------------------------------------------------
 
-def tune(path: "str | Path | Scenario", variant: str | None = None, budget: int = BUDGET,
-         model_scales=MODEL_SCALES, verify: int = D.TUNE_VERIFY, progress: bool = False,
-         which: tuple = POSE_GROUPS, keep_poles: bool = False) -> dict:
+def tune(path: "str | Path | Scenario", variant: str | None = None, budget: int = D.TUNE_BUDGET,
+         model_scales=D.TUNE_MODEL_SCALES, verify: int = D.TUNE_VERIFY, progress: bool = False,
+         which: tuple = D.TUNE_POSES, keep_poles: bool = False) -> dict:
     """in: a scenario path, the variant (None: the first with a tune key), the cap on
     linearisations, the controller model scales, how many candidates to simulate, which
     poses (start, path, target), whether the tracking poles are kept (not searched).
@@ -62,9 +59,9 @@ def tune(path: "str | Path | Scenario", variant: str | None = None, budget: int 
             "times": {"search_s": t1 - t0, "simulate_s": t2 - t1}}
 
 
-def tune_many(path: str | Path, variants: list, budget: int = BUDGET,
-              model_scales=MODEL_SCALES, verify: int = D.TUNE_VERIFY, progress: bool = False,
-              which: tuple = POSE_GROUPS, keep_poles: bool = False) -> list[dict]:
+def tune_many(path: str | Path, variants: list, budget: int = D.TUNE_BUDGET,
+              model_scales=D.TUNE_MODEL_SCALES, verify: int = D.TUNE_VERIFY, progress: bool = False,
+              which: tuple = D.TUNE_POSES, keep_poles: bool = False) -> list[dict]:
     """in: a scenario path, the variants to tune in order, the rest as :func:`tune` (the
     budget per variant).  out: one :func:`tune` result per variant — the first searched
     together with the tracking poles (unless ``keep_poles``), each later one with the
