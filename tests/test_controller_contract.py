@@ -35,18 +35,22 @@ def _cases() -> list[tuple[str, str]]:
             if k not in USER and kind.for_robot(ROBOTS[r])]
 
 
-def _scenario(robot: str, kind: str, poles: list | None = None, limit=None):
-    """out: the robot's first case, 0.1 s, true states only, under controller ``kind``."""
+def _scenario(robot: str, kind: str | None = None, poles: list | None = None, limit=None):
+    """out: the robot's first case, 0.1 s, true states only, under controller ``kind``
+    (None: the case's own) with ``poles`` (None: the case's) and torque ``limit`` (None:
+    none)."""
     path = ROOT / "scenarios" / f"{protocol.bases()[robot]}.yaml"
 
     def edit(d: dict) -> dict:
         d["duration"] = 0.1
-        d["controller"] = {"kind": kind, "poles": poles or d["controller"]["poles"]}
+        d["controller"] = {"kind": kind or d["controller"]["kind"],
+                           "poles": poles or d["controller"]["poles"]}
         d["variants"] = [{"name": "oracle", "observer": {"kind": "oracle"}}]
         d.pop("hardware", None)
-        d.setdefault("control", {})["torque_limit"] = limit
-        if limit is None:
-            d["control"].pop("torque_limit")
+        control = d.setdefault("control", {})
+        control.pop("torque_limit", None)
+        if limit is not None:
+            control["torque_limit"] = limit
         return d
     return scenario.derived(path, edit=edit)
 
@@ -54,13 +58,7 @@ def _scenario(robot: str, kind: str, poles: list | None = None, limit=None):
 @pytest.fixture(scope="module")
 def recorded() -> dict:
     """out: {robot: the true-state trace of its first case under its own law}."""
-    out = {}
-    for r, stem in protocol.bases().items():
-        sc = scenario.derived(ROOT / "scenarios" / f"{stem}.yaml",
-                              edit=lambda d: {**d, "duration": 0.1, "variants": [
-                                  {"name": "oracle", "observer": {"kind": "oracle"}}]})
-        out[r] = runner.run(sc)["oracle"]
-    return out
+    return {r: runner.run(_scenario(r))["oracle"] for r in protocol.bases()}
 
 
 def _controller(sc, lanes: int = 1):
